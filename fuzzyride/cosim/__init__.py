@@ -1,0 +1,1 @@
+"""Runs the FMUs: master loop, scenarios, metrics, CLI."""

@@ -1,0 +1,248 @@
+"""The ``fuzzyride`` command: a thin layer over the library.
+
+Every flag is a keyword of a library function; this module adds parsing, progress bars,
+output formats and exit codes: 0 success, 1 a run failed (an FMU refused, a solver
+failed), 2 bad input (arguments, design files, FMU files), 130 interrupted. Errors are
+one line on stderr, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from fuzzyride.errors import DesignError, FMUError, FMUFileError, FuzzyrideError, SynthesisError
+
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+class CLIError(FuzzyrideError, ValueError):
+    """Bad command-line input."""
+
+
+def _positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} {text!r} is not a number") from None
+        if not (x > 0 and x < float("inf")):
+            raise argparse.ArgumentTypeError(f"{kind} {text!r} must be a finite number > 0")
+        return x
+
+    return parse
+
+
+def _amplitude(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"amplitude {text!r} is not a number") from None
+    if not (x >= 0 and x < float("inf")):
+        raise argparse.ArgumentTypeError(f"amplitude {text!r} must be a finite number >= 0 m")
+    return x
+
+
+def _fmus(args):
+    from fuzzyride.fmus.build import ensure_fmus
+
+    return ensure_fmus(args.fmu_dir)
+
+
+def _design(args):
+    if args.passive:
+        return None
+    from fuzzyride.synthesis.design import resolve_design
+
+    return resolve_design(args.design)
+
+
+# -- commands ----------------------------------------------------------------------------
+def cmd_build(args) -> int:
+    from fuzzyride.fmus.build import build_fmus
+
+    paths = build_fmus(args.out)
+    print(paths.plant)
+    print(paths.controller)
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from fuzzyride.cosim.scenarios import BumpRunner, bump_metrics
+    from fuzzyride.fmus.parameters import PlantParameters
+
+    design = _design(args)
+    fmus = _fmus(args)
+    z1_max = PlantParameters().z1_max
+    eta = design.rules if design else 0
+    with BumpRunner(design, fmus=fmus, step=args.step, stop_time=args.stop_time) as runner:
+        trace = runner.trace(args.amplitude, eta_signals=eta)
+    result = bump_metrics(trace, args.amplitude, z1_max)
+    if args.csv:
+        trace.to_csv(args.csv)
+    if args.plot:
+        from fuzzyride.cosim.plots import plot_bump
+
+        open_trace = None
+        if design is not None:
+            with BumpRunner(None, fmus=fmus, step=args.step, stop_time=args.stop_time) as r:
+                open_trace = r.trace(args.amplitude)
+        name = design.name if design else "passive"
+        plot_bump(trace if design else None, open_trace if design else trace, args.plot,
+                  title=f"{name}, bump a = {100 * args.amplitude:.2f} cm", z1_max=z1_max)
+    out = {"design": design.name if design else "passive", **result.to_dict()}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"design          {out['design']}")
+        print(f"bump amplitude  {args.amplitude:.4f} m")
+        print(f"peak |body_acc| {result.peak_body_acc:.4f} m/s^2")
+        print(f"peak |z1|       {result.peak_travel:.5f} m (limit {z1_max} m)")
+        print(f"peak |F|        {result.peak_force:.1f} N")
+        print(f"limit hit       {'yes' if result.limit_hit else 'no'} "
+              f"({result.stop_contacts} stop contacts)")
+        print(f"cosim seconds   {result.cosim_seconds:.3f}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from fuzzyride.cosim.scenarios import parse_amplitudes, sweep
+
+    try:
+        grid = parse_amplitudes(args.amplitudes)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if grid.size == 0:
+        raise CLIError(f"amplitudes {args.amplitudes!r} give no amplitude > 0")
+    design = _design(args)
+    fmus = _fmus(args)
+    bar = None
+    if not args.json and not args.quiet or args.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, unit="run", desc="sweep", file=sys.stderr, leave=False)
+
+    def progress(done, total):
+        if bar is not None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+    try:
+        result = sweep(design, grid, fmus=fmus, step=args.step, stop_time=args.stop_time,
+                       progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    data = result.to_dict()
+    if args.plot:
+        from fuzzyride.cosim.plots import plot_sweeps
+
+        plot_sweeps([result], args.plot)
+    if args.json:
+        print(json.dumps(data))
+    else:
+        bound = "" if result.a_star_found else " (no hit found: lower bound)"
+        print(f"design   {data['design']}")
+        print(f"a*       {result.a_star:.5f} m{bound}")
+        print(f"X(0,5)   {result.X_0_5:.4f}")
+        print("   a [m]      X   peak|acc| [m/s^2]  peak|z1| [m]  hit")
+        for row in data["curve"]:
+            print(f"  {row['amplitude']:.4f}  {row['X']:.4f}  {row['peak_body_acc']:14.4f}"
+                  f"  {row['peak_travel']:12.5f}  {'yes' if row['limit_hit'] else 'no'}")
+    return 0
+
+
+# -- parser ------------------------------------------------------------------------------
+def _add_controller_choice(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--passive", action="store_true",
+                   help="the passive suspension, actuator removed (the paper's open loop)")
+    g.add_argument("--design", metavar="D",
+                   help="a design file (TOML/JSON) or the name of a shipped design")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+
+    p.add_argument("--step", type=_positive("step"), default=DEFAULT_STEP,
+                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    p.add_argument("--stop-time", type=_positive("stop time"), default=DEFAULT_STOP_TIME,
+                   help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="folder of the FMUs, built there when missing or stale "
+                   "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus)")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (usage stays behind --help)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="fuzzyride",
+        description="Fuzzy active-suspension control as FMUs (D'Amato & Viassolo, 2000). "
+        "SI units throughout: lengths in metres.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("build", help="build the plant and controller FMUs")
+    p.add_argument("--out", type=Path, default=None,
+                   help="destination folder (default the library's FMU folder)")
+    p.set_defaults(execute=cmd_build)
+
+    p = sub.add_parser("simulate", help="co-simulate one bump")
+    p.add_argument("--amplitude", type=_amplitude, required=True, help="bump height a [m]")
+    _add_controller_choice(p)
+    _add_run_options(p)
+    p.add_argument("--csv", type=Path, help="write the time traces to this CSV file")
+    p.add_argument("--plot", type=Path, help="write body acc., travel and force to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(execute=cmd_simulate)
+
+    p = sub.add_parser("sweep", help="bump-amplitude sweep: X(a), a* and X(0,5)")
+    _add_controller_choice(p)
+    from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES
+
+    p.add_argument("--amplitudes", default=DEFAULT_AMPLITUDES, metavar="START:STOP:STEP",
+                   help=f"amplitude grid in metres, STOP included (default {DEFAULT_AMPLITUDES})")
+    _add_run_options(p)
+    p.add_argument("--plot", type=Path, help="write the X(a) curve to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--progress", action="store_true", help="progress bar even with --json")
+    p.set_defaults(execute=cmd_sweep)
+
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.execute(args)
+    except KeyboardInterrupt:
+        print("fuzzyride: interrupted", file=sys.stderr)
+        return 130
+    except (DesignError, CLIError, FMUFileError, ValueError) as exc:
+        print(f"fuzzyride: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (FMUError, SynthesisError, FuzzyrideError, ArithmeticError) as exc:
+        print(f"fuzzyride: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:
+        print(f"fuzzyride: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+def _one_line(exc: Exception) -> str:
+    return " | ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

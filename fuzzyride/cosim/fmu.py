@@ -1,0 +1,229 @@
+"""One FMU instance driven through fmpy, with errors turned into :class:`FMUError`.
+
+The wrapper extracts each FMU file once per process, keeps the FMU's log messages (the
+instance is created with logging on, so the slaves' error reasons reach us), checks
+variable names before any call, and frees the instance on every path.
+"""
+
+from __future__ import annotations
+
+import threading
+import zipfile
+from collections import deque
+from ctypes import byref
+from pathlib import Path
+from typing import Any
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException, calloc, free
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+from fuzzyride.errors import FMUError, FMUFileError
+
+_STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+# One logger for all instances; messages are routed by instance name.
+_logs: dict[str, deque[str]] = {}
+_lock = threading.Lock()
+_counter = 0
+
+
+def _log_message(env, instance_name, status, category, message):  # ctypes callback
+    name = instance_name.decode("utf-8", "replace") if instance_name else "?"
+    text = message.decode("utf-8", "replace") if message else ""
+    label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+    queue = _logs.get(name)
+    if queue is not None:
+        queue.append(f"[{label}] {text}")
+
+
+_callbacks = fmi2CallbackFunctions()
+_callbacks.logger = fmi2CallbackLoggerTYPE(_log_message)
+_callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+_callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+try:  # fmpy's proxy formats printf-style messages before they reach the callback
+    from fmpy.logging import addLoggerProxy
+
+    addLoggerProxy(byref(_callbacks))
+except Exception:  # noqa: BLE001 - the proxy is optional; plain messages still arrive
+    pass
+
+_extracted: dict[tuple[str, int, int], tuple[str, Any]] = {}
+
+
+def load_fmu(path: str | Path) -> tuple[str, Any]:
+    """Extract ``path`` (once per process and file version); return (folder, model description).
+
+    Raises FMUFileError for a missing, corrupt or non-co-simulation FMU, or one whose zip
+    entries would land outside the extraction folder.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FMUFileError(f"{p}: no such FMU file")
+    st = p.stat()
+    key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+    if key in _extracted:
+        return _extracted[key]
+    try:
+        with zipfile.ZipFile(p) as z:
+            for entry in z.namelist():
+                parts = Path(entry).parts
+                if Path(entry).is_absolute() or ".." in parts:
+                    raise FMUFileError(f"{p}: zip entry {entry!r} points outside the FMU")
+            if "modelDescription.xml" not in z.namelist():
+                raise FMUFileError(f"{p}: not an FMU (no modelDescription.xml)")
+        md = read_model_description(str(p), validate=False)
+    except FMUFileError:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, KeyError) as exc:
+        raise FMUFileError(f"{p}: corrupt FMU ({exc})") from exc
+    except Exception as exc:  # lxml errors and the like from a damaged description
+        raise FMUFileError(f"{p}: unreadable modelDescription.xml ({exc})") from exc
+    if md.fmiVersion != "2.0":
+        raise FMUFileError(f"{p}: FMI version {md.fmiVersion}, only 2.0 is supported")
+    if md.coSimulation is None:
+        raise FMUFileError(f"{p}: not a co-simulation FMU")
+    folder = extract(str(p))
+    _extracted[key] = (folder, md)
+    return folder, md
+
+
+class FMUInstance:
+    """A co-simulation instance of one FMU, with named access and error context."""
+
+    def __init__(self, path: str | Path, role: str | None = None):
+        global _counter
+        self.path = Path(path)
+        self.folder, self.md = load_fmu(self.path)
+        self.model = self.md.modelName
+        self.label = role or self.model
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        with _lock:
+            _counter += 1
+            self.instance_name = f"{self.model}_{_counter}"
+        self.log: deque[str] = deque(maxlen=200)
+        _logs[self.instance_name] = self.log
+        self.time = 0.0
+        self.fmu: FMU2Slave | None = None
+        try:
+            self.fmu = FMU2Slave(
+                guid=self.md.guid,
+                unzipDirectory=self.folder,
+                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                instanceName=self.instance_name,
+            )
+            self.fmu.instantiate(callbacks=_callbacks, loggingOn=True)
+        except FMUError:
+            raise
+        except Exception as exc:
+            self._drop_library()
+            raise FMUError(
+                f"cannot instantiate ({exc})", fmu=self.label, function="fmi2Instantiate",
+                log=tuple(self.log),
+            ) from exc
+
+    # -- helpers --------------------------------------------------------------------------
+    def vr(self, name: str) -> int:
+        try:
+            return self.vars[name].valueReference
+        except KeyError:
+            raise FMUError(
+                f"has no variable {name!r}", fmu=self.label, variable=name
+            ) from None
+
+    def error(self, exc: Exception, function: str, variable: str | None = None) -> FMUError:
+        status = getattr(exc, "status", None)
+        what = _STATUS[status] if isinstance(status, int) and 0 <= status < 6 else str(exc)
+        return FMUError(
+            f"{function} returned {what}", fmu=self.label, function=function, time=self.time,
+            variable=variable, log=tuple(m for m in self.log if not m.startswith("[ok]")),
+        )
+
+    def call(self, function: str, *args, variable: str | None = None):
+        """Call a method of fmpy's FMU2Slave, raising FMUError with context on failure."""
+        try:
+            return getattr(self.fmu, function)(*args)
+        except FMICallException as exc:
+            raise self.error(exc, exc.function, variable) from None
+
+    # -- start values -----------------------------------------------------------------------
+    def set_values(self, values: dict[str, float | int | bool]) -> None:
+        """Set variables by name; checks names and types before the first call."""
+        by_type: dict[str, tuple[list[int], list]] = {}
+        for name, value in values.items():
+            v = self.vars.get(name)
+            if v is None:
+                raise FMUError(f"has no variable {name!r}", fmu=self.label, variable=name)
+            if v.type == "Real":
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise FMUError(f"{name} = {value!r} is not a number", fmu=self.label,
+                                   variable=name)
+                value = float(value)
+            elif v.type == "Integer":
+                if isinstance(value, bool) or int(value) != value:
+                    raise FMUError(f"{name} = {value!r} is not an integer", fmu=self.label,
+                                   variable=name)
+                value = int(value)
+            elif v.type == "Boolean":
+                value = bool(value)
+            vrs, vals = by_type.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            vals.append(value)
+        setters = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean"}
+        for typ, (vrs, vals) in by_type.items():
+            names = [n for n in values if self.vars[n].type == typ]
+            self.call(setters[typ], vrs, vals, variable=names[0] if len(names) == 1 else None)
+
+    def get_real(self, names: list[str]) -> list[float]:
+        return self.call("getReal", [self.vr(n) for n in names])
+
+    def get_integer(self, names: list[str]) -> list[int]:
+        return self.call("getInteger", [self.vr(n) for n in names])
+
+    # -- life cycle ---------------------------------------------------------------------------
+    def initialize(self, start_values: dict, start_time: float = 0.0,
+                   stop_time: float | None = None) -> None:
+        self.time = start_time
+        self.log.clear()
+        self.call("setupExperiment", None, start_time, stop_time)
+        self.call("enterInitializationMode")
+        if start_values:
+            self.set_values(start_values)
+        self.call("exitInitializationMode")
+
+    def reset(self) -> None:
+        self.call("reset")
+
+    def _drop_library(self) -> None:
+        if self.fmu is not None:
+            try:
+                self.fmu.freeLibrary()
+            except Exception:  # noqa: BLE001 - freeing after a failure is best effort
+                pass
+
+    def free(self) -> None:
+        """Terminate (if possible) and free the instance; safe to call twice."""
+        if self.fmu is None:
+            return
+        fmu, self.fmu = self.fmu, None
+        try:
+            fmu.terminate()
+        except Exception:  # noqa: BLE001 - an instance in error state may refuse terminate
+            pass
+        try:
+            fmu.freeInstance()
+        except Exception:  # noqa: BLE001
+            pass
+        _logs.pop(self.instance_name, None)
+
+    def __enter__(self) -> FMUInstance:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.free()

@@ -1,0 +1,245 @@
+"""The co-simulation master: plant and controller FMUs stepped together with fmpy.
+
+Two levels, like FMPy's own ``FMU2Slave``:
+
+* :class:`ClosedLoop` holds the two instances and runs the explicit loop in
+  :meth:`ClosedLoop.run` - read it to see exactly what happens at each communication
+  point;
+* :func:`simulate` is the one-call function on top.
+
+Order at each communication point t (Gauss-Seidel, no one-step delay): read the plant's
+outputs y(t) -> set them as the controller's inputs -> read u(t), which the controller
+computes from those inputs (direct feedthrough) -> set u(t) on the plant -> step the
+controller and the plant from t to t + h. The plant has no direct feedthrough, so this
+order has no algebraic loop.
+
+Value-reference and value buffers are ctypes arrays built once per run; the loop calls
+the FMI functions directly and writes into a preallocated record.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from ctypes import c_double, c_uint
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+
+from fuzzyride.errors import FMUError
+from fuzzyride.fmus.build import FMUPaths, ensure_fmus
+
+from .fmu import FMUInstance
+
+#: Plant outputs recorded at every communication point (the first five feed the controller).
+PLANT_SIGNALS = ("z1", "z2", "z3", "z4", "F", "body_acc", "road", "stop_force")
+#: Controller outputs recorded at every communication point (u first: it feeds the plant).
+CONTROLLER_SIGNALS = ("u", "F_cmd", "dF_cmd", "h", "zc")
+CONTROLLER_INPUTS = ("z1", "z2", "z3", "z4", "F")
+
+UNITS = {
+    "time": "s", "z1": "m", "z2": "m/s", "z3": "m", "z4": "m/s", "F": "N", "body_acc": "m/s2",
+    "road": "m", "stop_force": "N", "u": "1", "F_cmd": "N", "dF_cmd": "N/s", "h": "m",
+    "zc": "N",
+}
+
+DEFAULT_STEP = 1e-4  # s; docs/cosim.md gives the measured error against finer steps
+DEFAULT_STOP_TIME = 1.5  # s; bump from 0.5 to 0.75 s, peaks are over well before 1.5 s
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Recorded signals of one co-simulation.
+
+    ``data`` is a structured array with one row per communication point and one field per
+    signal (``time`` first); ``units`` maps each field to its unit. ``stop_contacts`` is
+    the plant's count of contacts with the rattle-space stop; ``cosim_seconds`` the wall
+    time of the stepping loop alone.
+    """
+
+    data: np.ndarray
+    units: dict[str, str]
+    stop_contacts: int
+    cosim_seconds: float
+    step: float
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[name]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.data.dtype.names
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write the trace as CSV with a header line of names and units."""
+        header = ",".join(f"{n} [{self.units.get(n, '')}]" for n in self.names)
+        np.savetxt(path, self.data.view((np.float64, len(self.names))), delimiter=",",
+                   header=header, comments="", fmt="%.10g")
+
+
+@dataclass
+class ClosedLoop:
+    """The plant FMU and (unless ``controller`` is None) the controller FMU, instantiated
+    once and reset between runs. Use as a context manager so instances are always freed."""
+
+    plant_fmu: Path
+    controller_fmu: Path | None = None
+    _plant: FMUInstance | None = field(default=None, init=False, repr=False)
+    _ctrl: FMUInstance | None = field(default=None, init=False, repr=False)
+    _used: bool = field(default=False, init=False, repr=False)
+
+    def _instances(self) -> tuple[FMUInstance, FMUInstance | None]:
+        if self._plant is None:
+            self._plant = FMUInstance(self.plant_fmu, role="QuarterCarPlant")
+        if self.controller_fmu is not None and self._ctrl is None:
+            self._ctrl = FMUInstance(self.controller_fmu, role="SuspensionController")
+        if self._used:
+            self._plant.reset()
+            if self._ctrl is not None:
+                self._ctrl.reset()
+        self._used = True
+        return self._plant, self._ctrl
+
+    def close(self) -> None:
+        for inst in (self._ctrl, self._plant):
+            if inst is not None:
+                inst.free()
+        self._plant = self._ctrl = None
+        self._used = False
+
+    def __enter__(self) -> ClosedLoop:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def run(
+        self,
+        plant_values: dict | None = None,
+        controller_values: dict | None = None,
+        *,
+        stop_time: float = DEFAULT_STOP_TIME,
+        step: float = DEFAULT_STEP,
+        start_time: float = 0.0,
+        eta_signals: int = 0,
+    ) -> Trace:
+        """Co-simulate from ``start_time`` to ``stop_time`` [s] with communication step
+        ``step`` [s]. ``plant_values`` / ``controller_values`` are start values by variable
+        name. Without a controller FMU the plant's input u stays 0. ``eta_signals`` records
+        the first that many normalised memberships eta[i] too."""
+        if not (math.isfinite(step) and step > 0.0):
+            raise ValueError(f"communication step {step!r} s must be a finite number > 0")
+        if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
+            raise ValueError(
+                f"stop time {stop_time!r} s must be finite and after start time {start_time!r} s"
+            )
+        n = int(round((stop_time - start_time) / step))
+        if n < 1:
+            raise ValueError(f"stop time {stop_time} s gives no step of {step} s")
+        try:
+            plant, ctrl = self._instances()
+            return self._loop(plant, ctrl, plant_values or {}, controller_values or {},
+                              start_time, step, n, eta_signals)
+        except BaseException:
+            self.close()  # an instance after an error is in an unknown state
+            raise
+
+    # The explicit loop: everything the master does, in order.
+    def _loop(self, plant, ctrl, plant_values, controller_values, t0, h, n, eta_signals):
+        stop_time = t0 + n * h
+        plant.initialize(plant_values, t0, stop_time)
+        names = list(PLANT_SIGNALS)
+        c_names: list[str] = []
+        if ctrl is not None:
+            ctrl.initialize(controller_values, t0, stop_time)
+            c_names = list(CONTROLLER_SIGNALS) + [f"eta[{i + 1}]" for i in range(eta_signals)]
+        np_, nc = len(names), len(c_names)
+
+        pf, cf = plant.fmu, ctrl.fmu if ctrl is not None else None
+        p_vr = (c_uint * np_)(*[plant.vr(s) for s in names])
+        p_val = (c_double * np_)()
+        p_arr = np.ctypeslib.as_array(p_val)
+        u_vr = (c_uint * 1)(plant.vr("u"))
+        if ctrl is not None:
+            ci_vr = (c_uint * 5)(*[ctrl.vr(s) for s in CONTROLLER_INPUTS])
+            co_vr = (c_uint * nc)(*[ctrl.vr(s) for s in c_names])
+            c_val = (c_double * nc)()
+            c_arr = np.ctypeslib.as_array(c_val)
+        rec = np.empty((n + 1, 1 + np_ + nc))
+        rec[:, 0] = t0 + h * np.arange(n + 1)
+        pc = pf.component
+        p_get, p_set, p_step = pf.fmi2GetReal, pf.fmi2SetReal, pf.fmi2DoStep
+        if cf is not None:
+            cc = cf.component
+            c_get, c_set, c_step = cf.fmi2GetReal, cf.fmi2SetReal, cf.fmi2DoStep
+
+        k = 0
+        who = plant
+        wall = _time.perf_counter()
+        try:
+            for k in range(n + 1):
+                t = t0 + k * h
+                plant.time = t
+                who = plant
+                p_get(pc, p_vr, np_, p_val)  # y(t)
+                rec[k, 1 : 1 + np_] = p_arr
+                if cf is not None:
+                    ctrl.time = t
+                    who = ctrl
+                    c_set(cc, ci_vr, 5, p_val)  # z1..z4, F are the plant's first 5 outputs
+                    c_get(cc, co_vr, nc, c_val)  # u(t) from y(t), no delay
+                    rec[k, 1 + np_ :] = c_arr
+                    if k == n:
+                        break
+                    who = plant
+                    p_set(pc, u_vr, 1, c_val)  # u is the controller's first output
+                    who = ctrl
+                    c_step(cc, t, h, 1)
+                elif k == n:
+                    break
+                who = plant
+                p_step(pc, t, h, 1)
+        except FMICallException as exc:
+            raise who.error(exc, exc.function) from None
+        wall = _time.perf_counter() - wall
+        contacts = plant.get_integer(["stop_contacts"])[0]
+        for inst in (plant, ctrl):
+            if inst is not None:
+                inst.call("terminate")
+
+        all_names = ["time", *names, *c_names]
+        dtype = np.dtype([(s, np.float64) for s in all_names])
+        data = np.ascontiguousarray(rec).view(dtype).reshape(n + 1)
+        units = {s: UNITS.get(s, "1") for s in all_names}
+        return Trace(data=data, units=units, stop_contacts=int(contacts), cosim_seconds=wall,
+                     step=h)
+
+
+def simulate(
+    plant_values: dict | None = None,
+    controller_values: dict | None = None,
+    *,
+    fmus: FMUPaths | None = None,
+    passive: bool | None = None,
+    stop_time: float = DEFAULT_STOP_TIME,
+    step: float = DEFAULT_STEP,
+    eta_signals: int = 0,
+) -> Trace:
+    """One call: build the FMUs if needed, co-simulate once, free everything.
+
+    With ``controller_values`` None the plant runs alone (u = 0); set ``passive`` to remove
+    the actuator (the paper's open loop).
+    """
+    fmus = fmus or ensure_fmus()
+    values = dict(plant_values or {})
+    if passive is not None:
+        values["passive"] = passive
+    ctrl = fmus.controller if controller_values is not None else None
+    with ClosedLoop(fmus.plant, ctrl) as loop:
+        return loop.run(values, controller_values, stop_time=stop_time, step=step,
+                        eta_signals=eta_signals)
+
+
+__all__ = ["ClosedLoop", "FMUError", "Trace", "simulate", "PLANT_SIGNALS", "CONTROLLER_SIGNALS"]

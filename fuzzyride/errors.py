@@ -1,0 +1,54 @@
+"""Exceptions of fuzzyride. Each subclasses the built-in it refines and carries context."""
+
+from __future__ import annotations
+
+
+class FuzzyrideError(Exception):
+    """Base class of all fuzzyride errors."""
+
+
+class DesignError(FuzzyrideError, ValueError):
+    """A design file or design object is invalid; ``field`` names the offending entry."""
+
+    def __init__(self, message: str, *, field: str | None = None, source: str | None = None):
+        self.field = field
+        self.source = source
+        where = f"{source}: " if source else ""
+        what = f"{field}: " if field else ""
+        super().__init__(f"{where}{what}{message}")
+
+
+class SynthesisError(FuzzyrideError, ArithmeticError):
+    """An LMI problem is infeasible, unbounded or solved too inaccurately to trust."""
+
+
+class FMUError(FuzzyrideError, RuntimeError):
+    """An FMU refused a call: carries the FMU name, the FMI function, the time and its log."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        fmu: str,
+        function: str | None = None,
+        time: float | None = None,
+        variable: str | None = None,
+        log: tuple[str, ...] = (),
+    ):
+        self.fmu = fmu
+        self.function = function
+        self.time = time
+        self.variable = variable
+        self.log = log
+        parts = [fmu]
+        if function:
+            parts.append(function)
+        if time is not None:
+            parts.append(f"t={time:.6g} s")
+        head = ", ".join(parts)
+        detail = f": {log[-1]}" if log else ""
+        super().__init__(f"{head}: {message}{detail}")
+
+
+class FMUFileError(FuzzyrideError, ValueError):
+    """An FMU file is missing, corrupt or not usable here."""

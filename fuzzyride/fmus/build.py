@@ -1,0 +1,124 @@
+"""Build the two FMUs with pythonfmu.
+
+Each FMU carries its slave script plus a copy of the shared modules of this package
+(parameters, quarter_car, membership, control_law, fmi_support) under the package name
+``fuzzyride_fmus_<hash>``, where the hash covers every file that goes in. So an FMU is
+self-contained, two FMUs of one build share one copy in a process, and FMUs of different
+builds never pick up each other's code. The same hash tells whether an FMU on disk is
+stale (``ensure_fmus``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import pythonfmu
+from pythonfmu.builder import FmuBuilder
+
+HERE = Path(__file__).parent
+CORE_MODULES = ("parameters.py", "quarter_car.py", "membership.py", "control_law.py",
+                "fmi_support.py")
+SLAVES = {
+    "QuarterCarPlant": HERE / "slaves" / "quarter_car_plant.py",
+    "SuspensionController": HERE / "slaves" / "suspension_controller.py",
+}
+CORE_FILE = "fuzzyride_core.txt"
+
+
+@dataclass(frozen=True)
+class FMUPaths:
+    """Paths of the plant and controller FMUs."""
+
+    plant: Path
+    controller: Path
+
+
+def source_hash() -> str:
+    """Hash of everything that goes into the FMUs (sources and pythonfmu's version)."""
+    h = hashlib.sha256(pythonfmu.__version__.encode())
+    for name in CORE_MODULES:
+        h.update(name.encode())
+        h.update((HERE / name).read_bytes())
+    for name, path in sorted(SLAVES.items()):
+        h.update(name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def core_package_name() -> str:
+    return f"fuzzyride_fmus_{source_hash()}"
+
+
+def default_fmu_dir() -> Path:
+    """Where the library keeps its FMUs: $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus."""
+    env = os.environ.get("FUZZYRIDE_FMU_DIR")
+    if env:
+        return Path(env)
+    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    return cache / "fuzzyride" / "fmus"
+
+
+def _build_one(model: str, out_dir: Path, core: str) -> Path:
+    script = SLAVES[model]
+    with tempfile.TemporaryDirectory(prefix="fuzzyride_build_") as tmp:
+        stage = Path(tmp)
+        pkg = stage / core
+        pkg.mkdir()
+        (pkg / "__init__.py").write_text('"""Shared fuzzyride modules embedded in the FMU."""\n')
+        for name in CORE_MODULES:
+            shutil.copy2(HERE / name, pkg / name)
+        (stage / CORE_FILE).write_text(core + "\n")
+        staged_script = stage / script.name
+        shutil.copy2(script, staged_script)
+        dest = out_dir / f"{model}.fmu"
+        saved_path = list(sys.path)
+        try:
+            FmuBuilder.build_FMU(
+                staged_script,
+                dest=dest,
+                project_files=[pkg, stage / CORE_FILE],
+                needsExecutionTool=False,
+            )
+        finally:
+            # pythonfmu leaves the script's folder on sys.path and the module imported
+            sys.path[:] = saved_path
+            for mod in [m for m in sys.modules if m == script.stem or m.split(".")[0] == core]:
+                del sys.modules[mod]
+        return dest
+
+
+def build_fmus(out_dir: str | Path | None = None) -> FMUPaths:
+    """Build QuarterCarPlant.fmu and SuspensionController.fmu into ``out_dir``."""
+    out = Path(out_dir) if out_dir is not None else default_fmu_dir()
+    out.mkdir(parents=True, exist_ok=True)
+    core = core_package_name()
+    plant = _build_one("QuarterCarPlant", out, core)
+    controller = _build_one("SuspensionController", out, core)
+    return FMUPaths(plant=plant, controller=controller)
+
+
+def fmu_core_name(path: Path) -> str | None:
+    """The embedded core package name of an FMU built here, or None if unreadable."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return z.read(f"resources/{CORE_FILE}").decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+
+
+def ensure_fmus(out_dir: str | Path | None = None) -> FMUPaths:
+    """Return the FMUs in ``out_dir``, (re)building them when missing or stale."""
+    out = Path(out_dir) if out_dir is not None else default_fmu_dir()
+    paths = FMUPaths(plant=out / "QuarterCarPlant.fmu",
+                     controller=out / "SuspensionController.fmu")
+    core = core_package_name()
+    if all(fmu_core_name(p) == core for p in (paths.plant, paths.controller)):
+        return paths
+    return build_fmus(out)

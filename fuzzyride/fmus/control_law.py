@@ -1,0 +1,149 @@
+"""Control law of the SuspensionController FMU as plain Python (SPEC §5-6).
+
+Outer loop: parallel distributed compensator F_cmd = sum_i eta_i(h) K_i z_l with the
+scheduling variable h = |z1| (or its peak-hold envelope). Inner loop: feedback
+linearisation of the hydraulic actuator so that F tracks F_cmd with pole lambda_t, and
+the anti-saturation state z_c beyond |F| = F1.
+
+The controller is sampled at the communication points: ``outputs`` is a function of the
+present inputs and the controller state (direct feedthrough, so a Gauss-Seidel master
+introduces no delay); ``advance`` moves the state over the step just taken.
+Standard library only (runs inside the FMU).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from .membership import normalized_memberships
+from .parameters import InnerLoopParameters, PlantParameters
+
+
+def sat(x: float, limit: float) -> float:
+    """Standard saturation at +-limit."""
+    if x > limit:
+        return limit
+    if x < -limit:
+        return -limit
+    return x
+
+
+def zc_rate(zc: float, F: float, F1: float, lam_c: float, k_c: float) -> float:
+    """z_c' = -lambda_c z_c - k_c lambda_c (F - sat_F1(F))."""
+    return -lam_c * zc - k_c * lam_c * (F - sat(F, F1))
+
+
+def inner_loop_input(
+    z2: float,
+    F: float,
+    F_cmd: float,
+    dF_cmd: float,
+    zc: float,
+    dzc: float,
+    lam_t: float,
+    F1: float,
+    alpha_Ap2: float,
+    beta: float,
+    gamma_Ap: float,
+    Ps: float,
+    inv_Ap: float,
+) -> float:
+    """Servo-valve input u of SPEC §5 (finite for any finite arguments since |sat F| <= F1 <
+    Ps A_p)."""
+    sF = sat(F, F1)
+    nu = alpha_Ap2 * z2 + (beta - lam_t) * sF + lam_t * (F_cmd + zc) + dF_cmd + dzc
+    if nu > 0.0:
+        dp = Ps - sF * inv_Ap
+    elif nu < 0.0:
+        dp = Ps + sF * inv_Ap
+    else:
+        return 0.0
+    return nu / (gamma_Ap * math.sqrt(dp))
+
+
+@dataclass
+class ControllerConfig:
+    """Everything the controller needs, in SI units.
+
+    gains: m rows of (K1, K2, K3, K4) [N/m, N s/m, N/m, N s/m]; c, d: m-1 abscissas [m];
+    envelope_tau: 0 for h = |z1|, else the decay time [s] of a peak-hold envelope of |z1|;
+    fcmd_derivative: 0 backward difference of F_cmd, 1 zero.
+    """
+
+    gains: Sequence[Sequence[float]]
+    c: Sequence[float]
+    d: Sequence[float]
+    inner: InnerLoopParameters
+    plant: PlantParameters
+    envelope_tau: float = 0.0
+    fcmd_derivative: int = 0
+
+
+class ControllerCore:
+    """State and evaluation of the controller between communication points."""
+
+    def __init__(self, cfg: ControllerConfig):
+        p, il = cfg.plant, cfg.inner
+        self.gains = [tuple(float(k) for k in row) for row in cfg.gains]
+        self.c = list(cfg.c)
+        self.d = list(cfg.d)
+        self.lam_t, self.lam_c, self.k_c, self.F1 = il.lam_t, il.lam_c, il.k_c, il.F1
+        self.alpha_Ap2 = p.alpha * p.A_p * p.A_p
+        self.beta = p.beta
+        self.gamma_Ap = p.gamma * p.A_p
+        self.Ps = p.Ps
+        self.inv_Ap = 1.0 / p.A_p
+        self.envelope_tau = cfg.envelope_tau
+        self.fcmd_derivative = cfg.fcmd_derivative
+        # state
+        self.zc = 0.0
+        self.prev_F_cmd: float | None = None
+        self.last_step = 0.0
+        self.envelope = 0.0
+        # last evaluation
+        self.h = 0.0
+        self.eta = [0.0] * len(self.gains)
+        self.F_cmd = 0.0
+        self.dF_cmd = 0.0
+        self.u = 0.0
+        self._F = 0.0
+
+    def schedule(self, z1: float) -> float:
+        a = abs(z1)
+        if self.envelope_tau > 0.0 and self.last_step > 0.0:
+            held = self.envelope * math.exp(-self.last_step / self.envelope_tau)
+            return a if a > held else held
+        return a
+
+    def evaluate(self, z1: float, z2: float, z3: float, z4: float, F: float) -> float:
+        """Compute h, eta, F_cmd, dF_cmd/dt and u from the present inputs; return u."""
+        h = self.schedule(z1)
+        eta = normalized_memberships(h, self.c, self.d)
+        F_cmd = 0.0
+        for w, (k1, k2, k3, k4) in zip(eta, self.gains, strict=True):
+            if w != 0.0:
+                F_cmd += w * (k1 * z1 + k2 * z2 + k3 * z3 + k4 * z4)
+        if self.fcmd_derivative == 0 and self.prev_F_cmd is not None and self.last_step > 0.0:
+            dF_cmd = (F_cmd - self.prev_F_cmd) / self.last_step
+        else:
+            dF_cmd = 0.0
+        dzc = zc_rate(self.zc, F, self.F1, self.lam_c, self.k_c)
+        u = inner_loop_input(
+            z2, F, F_cmd, dF_cmd, self.zc, dzc, self.lam_t, self.F1,
+            self.alpha_Ap2, self.beta, self.gamma_Ap, self.Ps, self.inv_Ap,
+        )
+        self.h, self.eta, self.F_cmd, self.dF_cmd, self.u = h, eta, F_cmd, dF_cmd, u
+        self._F = F
+        return u
+
+    def advance(self, step: float) -> None:
+        """Move the state over a step [s] taken with the last evaluated inputs held."""
+        F = self._F
+        target = -self.k_c * (F - sat(F, self.F1))  # z_c equilibrium for F held
+        decay = math.exp(-self.lam_c * step)
+        self.zc = target + (self.zc - target) * decay
+        self.prev_F_cmd = self.F_cmd
+        self.envelope = self.h
+        self.last_step = step

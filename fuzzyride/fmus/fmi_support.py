@@ -1,0 +1,115 @@
+"""Helpers shared by the two pythonfmu slaves: variables with units, unit definitions,
+and the error handling every slave call goes through.
+
+A Python exception inside a pythonfmu slave becomes fmi2Fatal with an unreadable message,
+so the slaves catch their own errors, log the reason with the slave's logger (status
+error, naming variable, value and time) and return an error status instead: do_step
+returns False (fmi2Discard); a refused initialisation logs the reason and then raises,
+which pythonfmu turns into fmi2Fatal (the only error status it can return there).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+
+class RealWithUnit(Real):
+    """pythonfmu Real with a ``unit`` attribute (declared in UnitDefinitions)."""
+
+    def __init__(self, name: str, unit: str | None = None, **kwargs):
+        super().__init__(name, **kwargs)
+        self.unit = unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        if self.unit:
+            node.find("Real").set("unit", self.unit)
+        return node
+
+
+class InitialisationRefused(RuntimeError):
+    """Raised (after logging the reason) when exitInitializationMode refuses the parameters."""
+
+
+class SlaveBase(Fmi2Slave):
+    """Common machinery: unit-aware registration, UnitDefinitions, error logging."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._units: list[str] = []
+        self._error: str | None = None
+
+    # -- registration -----------------------------------------------------------------
+    def real(
+        self,
+        name: str,
+        causality: Fmi2Causality,
+        description: str,
+        unit: str | None,
+        getter: Callable[[], float] | None = None,
+        setter: Callable[[float], None] | None = None,
+        variability: Fmi2Variability | None = None,
+    ) -> None:
+        initial = Fmi2Initial.exact if causality == Fmi2Causality.output else None
+        if variability is None:
+            variability = (
+                Fmi2Variability.fixed
+                if causality == Fmi2Causality.parameter
+                else Fmi2Variability.continuous
+            )
+        if unit and unit not in self._units:
+            self._units.append(unit)
+        self.register_variable(
+            RealWithUnit(
+                name, unit=unit, causality=causality, description=description,
+                variability=variability, initial=initial, getter=getter, setter=setter,
+            ),
+            nested=False,
+        )
+
+    def to_xml(self, model_options=None):  # noqa: D401 - pythonfmu hook
+        root = super().to_xml(model_options or {})
+        if self._units:
+            units = Element("UnitDefinitions")
+            for u in self._units:
+                SubElement(units, "Unit", attrib={"name": u})
+            root.insert(1, units)  # right after <CoSimulation>, as the schema orders it
+        return root
+
+    # -- errors -------------------------------------------------------------------------
+    def error(self, reason: str) -> None:
+        """Log ``reason`` with status error (shown by any master with logging on)."""
+        self.log(reason, Fmi2Status.error)
+
+    def refuse_initialisation(self, reason: str) -> None:
+        self._error = reason
+        self.error(reason)
+        raise InitialisationRefused(reason)
+
+    def fail_step(self, reason: str) -> bool:
+        self._error = reason
+        self.error(reason)
+        return False
+
+
+def check_finite(name: str, value: float, unit: str) -> str | None:
+    if not math.isfinite(value):
+        return f"{name} = {value!r} {unit} is not finite"
+    return None
+
+
+def check_positive(name: str, value: float, unit: str) -> str | None:
+    if not (math.isfinite(value) and value > 0.0):
+        return f"{name} = {value!r} {unit} must be a finite number > 0"
+    return None
+
+
+def check_nonnegative(name: str, value: float, unit: str) -> str | None:
+    if not (math.isfinite(value) and value >= 0.0):
+        return f"{name} = {value!r} {unit} must be a finite number >= 0"
+    return None

@@ -1,0 +1,149 @@
+"""Parameter values of the quarter car, the actuator, the road and the inner loop.
+
+This module is the one source of truth for every numerical constant of the
+method (SPEC.md §1-5): the plant FMU, the controller FMU, the linear model of
+the synthesis and the monolithic reference all read their defaults from here.
+It depends on the standard library only, because it is shipped inside the FMUs.
+
+All values are SI: kg, N/m, N s/m, m, s, Pa, m^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """Quarter car with hydraulic actuator and rattle-space stop.
+
+    Attributes (units in brackets):
+        Mb: body (sprung) mass [kg]
+        Mw: wheel (unsprung) mass [kg]
+        Ka: suspension spring stiffness [N/m]
+        Ca: suspension damper coefficient [N s/m]
+        Kt: tyre stiffness [N/m]
+        z1_max: rattle-space limit on the suspension travel |z1| [m]
+        alpha: actuator coefficient alpha [N/m^5]
+        beta: actuator leakage coefficient beta [1/s]
+        gamma: servo-valve coefficient gamma [N/(m^(5/2) kg^(1/2))]
+        Ps: supply pressure [Pa]
+        A_p: piston area (the paper's L) [m^2]
+        stop_stiffness: stiffness of the bump stop beyond |z1| = z1_max [N/m]
+        stop_damping: damping of the bump stop while it is compressed [N s/m]
+    """
+
+    Mb: float = 290.0
+    Mw: float = 59.0
+    Ka: float = 16812.0
+    Ca: float = 1000.0
+    Kt: float = 190000.0
+    z1_max: float = 0.08
+    alpha: float = 4.515e13
+    beta: float = 1.0
+    gamma: float = 1.545e9
+    Ps: float = 10342500.0
+    A_p: float = 3.35e-4
+    # Bump stop (design choice, docs/model.md): a stiff one-sided spring-damper
+    # as stiff as the locked actuator (alpha*A_p^2 = 5.07e6 N/m), damping ratio
+    # about 0.16 against the reduced mass.
+    stop_stiffness: float = 5.0e6
+    stop_damping: float = 5.0e3
+
+    @property
+    def M(self) -> float:
+        """Reduced mass 1/(1/Mb + 1/Mw) [kg] (the paper's M = 49 kg)."""
+        return 1.0 / (1.0 / self.Mb + 1.0 / self.Mw)
+
+    @property
+    def max_force(self) -> float:
+        """Largest force the actuator can hold, Ps*A_p [N]."""
+        return self.Ps * self.A_p
+
+    def replace(self, **changes: float) -> PlantParameters:
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+#: Names of the plant parameters that must be strictly positive.
+POSITIVE_PLANT_PARAMETERS = ("Mb", "Mw", "Ka", "Kt", "z1_max", "alpha", "gamma", "Ps", "A_p")
+#: Names of the plant parameters that must be non-negative.
+NONNEGATIVE_PLANT_PARAMETERS = ("Ca", "beta", "stop_stiffness", "stop_damping")
+
+PLANT_UNITS = {
+    "Mb": "kg", "Mw": "kg", "Ka": "N/m", "Ca": "N.s/m", "Kt": "N/m", "z1_max": "m",
+    "alpha": "N/m5", "beta": "1/s", "gamma": "N/(m5/2.kg1/2)", "Ps": "Pa", "A_p": "m2",
+    "stop_stiffness": "N/m", "stop_damping": "N.s/m",
+}
+
+
+@dataclass(frozen=True)
+class RoadBump:
+    """The bump of SPEC §3: r(t) = a (1 - cos(2 pi (t - t0)/T)) / 2 on [t0, t0 + T].
+
+    With the paper's values t0 = 0.5 s and T = 0.25 s this is a (1 - cos 8 pi t)/2.
+
+    Attributes:
+        amplitude: bump height a [m]
+        start: bump start time t0 [s]
+        duration: bump length T [s]
+    """
+
+    amplitude: float = 0.0
+    start: float = 0.5
+    duration: float = 0.25
+
+    def __call__(self, t: float) -> float:
+        return bump_road(t, self.amplitude, self.start, self.duration)
+
+
+def bump_road(t: float, amplitude: float, start: float, duration: float) -> float:
+    """Road displacement [m] of the (1 - cos) bump at time t [s]."""
+    x = t - start
+    if x < 0.0 or x > duration:
+        return 0.0
+    return 0.5 * amplitude * (1.0 - math.cos(2.0 * math.pi * x / duration))
+
+
+#: Default F1 as a fraction of Ps*A_p ("a force slightly less than Ps L"); docs/options.md.
+F1_FRACTION = 0.95
+
+
+@dataclass(frozen=True)
+class InnerLoopParameters:
+    """Force-tracking inner loop of SPEC §5.
+
+    Attributes:
+        lam_t: force tracking pole lambda_t [1/s]
+        lam_c: pole of the anti-saturation state z_c [1/s]
+        k_c: gain of the anti-saturation state [-]
+        F1: saturation level of sat_F1 [N]; default 0.95 Ps A_p
+    """
+
+    lam_t: float = 1260.0
+    lam_c: float = 2000.0
+    k_c: float = 10.0
+    F1: float = F1_FRACTION * PlantParameters().max_force
+
+
+#: How the controller forms dF_cmd/dt (SPEC §10); the road is not measured.
+FCMD_DERIVATIVE_OPTIONS = {
+    0: "difference",  # backward difference of F_cmd over the last communication step
+    1: "zero",  # dF_cmd/dt taken as 0 (plain tracking of F_cmd)
+}
+DEFAULT_FCMD_DERIVATIVE = 0
+
+#: Largest number of fuzzy rules the controller FMU accepts.
+MAX_RULES = 8
+
+#: Nondimensionalising scales of the performance outputs (SPEC §6).
+ACC_SCALE = 10.0  # m/s^2
+TRAVEL_SCALE = 0.08  # m
+FORCE_SCALE = 13000.0  # N
+
+
+def plant_field_names() -> tuple[str, ...]:
+    return tuple(f.name for f in fields(PlantParameters))

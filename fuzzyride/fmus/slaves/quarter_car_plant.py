@@ -1,0 +1,195 @@
+"""QuarterCarPlant: FMI 2.0 co-simulation slave of the quarter car with hydraulic actuator.
+
+A thin adapter: it maps FMI variables to the pure functions of
+``fuzzyride.fmus.quarter_car`` and does no physics of its own.
+"""
+
+import importlib
+import math
+from pathlib import Path
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Initial
+
+# Inside the FMU the shared modules live in a package whose name (with a content hash,
+# so FMUs of different builds never share a stale copy in one process) is written next
+# to this script; from a source checkout they are fuzzyride.fmus.
+_core_name = Path(__file__).with_name("fuzzyride_core.txt")
+_pkg = _core_name.read_text().strip() if _core_name.exists() else "fuzzyride.fmus"
+_support = importlib.import_module(_pkg + ".fmi_support")
+_params = importlib.import_module(_pkg + ".parameters")
+_qc = importlib.import_module(_pkg + ".quarter_car")
+
+
+# The pythonfmu loader finds the slave class by the text "class X(Fmi2Slave):".
+Fmi2Slave = _support.SlaveBase
+
+PAR = Fmi2Causality.parameter
+INP = Fmi2Causality.input
+OUT = Fmi2Causality.output
+
+_DESCRIPTIONS = {
+    "Mb": "Body (sprung) mass",
+    "Mw": "Wheel (unsprung) mass",
+    "Ka": "Suspension spring stiffness",
+    "Ca": "Suspension damper coefficient",
+    "Kt": "Tyre stiffness",
+    "z1_max": "Rattle-space limit on |z1| (bump stop engages beyond it)",
+    "alpha": "Actuator coefficient alpha",
+    "beta": "Actuator leakage coefficient beta",
+    "gamma": "Servo-valve coefficient gamma",
+    "Ps": "Supply pressure",
+    "A_p": "Piston area (the paper's L)",
+    "stop_stiffness": "Bump-stop stiffness beyond |z1| = z1_max",
+    "stop_damping": "Bump-stop damping while compressed",
+}
+
+
+class QuarterCarPlant(Fmi2Slave):
+    author = "fuzzyride"
+    description = (
+        "Quarter car with nonlinear hydraulic actuator, bump stop at the rattle-space limit "
+        "and a built-in (1 - cos) road bump (D'Amato & Viassolo 2000)"
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=1e-4)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        defaults = _params.PlantParameters()
+        self.par = defaults.as_dict()
+        self.bump_amplitude = 0.0
+        self.bump_start = _params.RoadBump().start
+        self.bump_duration = _params.RoadBump().duration
+        self.passive = False
+        self.max_substep = 1e-4
+        self.u = 0.0
+        self.road_in = 0.0
+        self.x = (0.0, 0.0, 0.0, 0.0, 0.0)
+        self.body_acc = 0.0
+        self.road = 0.0
+        self.stop_contacts = 0
+        self.in_contact = False
+        self.c = None
+
+        for name in _params.plant_field_names():
+            self.real(
+                name, PAR, _DESCRIPTIONS[name], _params.PLANT_UNITS[name],
+                getter=lambda n=name: self.par[n],
+                setter=lambda v, n=name: self.par.__setitem__(n, v),
+            )
+        self.real("bump_amplitude", PAR, "Height a of the built-in bump", "m")
+        self.real("bump_start", PAR, "Start time of the built-in bump", "s")
+        self.real("bump_duration", PAR, "Duration of the built-in bump", "s")
+        self.register_variable(
+            Boolean(
+                "passive", causality=PAR, variability=Fmi2Variability.fixed,
+                description="True: actuator removed, F = 0 (the paper's open loop)",
+            )
+        )
+        self.real(
+            "max_substep", PAR, "Longest internal RK4 step; a communication step is split "
+            "into equal substeps no longer than this", "s",
+        )
+        self.real("u", INP, "Servo-valve input", "1")
+        self.real("road_in", INP, "Road displacement added to the built-in bump", "m")
+        for i, (name, desc, unit) in enumerate(
+            [
+                ("z1", "Suspension travel x_b - x_w", "m"),
+                ("z2", "Suspension travel rate", "m/s"),
+                ("z3", "Wheel displacement x_w", "m"),
+                ("z4", "Wheel velocity", "m/s"),
+                ("F", "Actuator force on the body (reaction on the wheel)", "N"),
+            ]
+        ):
+            self.real(name, OUT, desc, unit, getter=lambda i=i: self.x[i])
+        self.real("body_acc", OUT, "Body acceleration x_b''", "m/s2")
+        self.real("road", OUT, "Total road displacement r", "m")
+        self.real(
+            "stop_force", OUT, "Force of the bump stop (0 inside the rattle space)", "N",
+            getter=lambda: _qc.stop_force(
+                self.x[0], self.x[1], self.par["z1_max"], self.par["stop_stiffness"],
+                self.par["stop_damping"],
+            ),
+        )
+        self.register_variable(
+            Integer(
+                "stop_contacts", causality=OUT, variability=Fmi2Variability.discrete,
+                initial=Fmi2Initial.exact,
+                description="Number of times the travel has reached the rattle-space limit",
+            )
+        )
+
+    # -- life cycle ---------------------------------------------------------------------
+    def _validate(self) -> str | None:
+        for name in _params.POSITIVE_PLANT_PARAMETERS:
+            reason = _support.check_positive(name, self.par[name], _params.PLANT_UNITS[name])
+            if reason:
+                return reason
+        for name in _params.NONNEGATIVE_PLANT_PARAMETERS:
+            reason = _support.check_nonnegative(name, self.par[name], _params.PLANT_UNITS[name])
+            if reason:
+                return reason
+        return (
+            _support.check_finite("bump_amplitude", self.bump_amplitude, "m")
+            or _support.check_finite("bump_start", self.bump_start, "s")
+            or _support.check_positive("bump_duration", self.bump_duration, "s")
+            or _support.check_positive("max_substep", self.max_substep, "s")
+            or _support.check_finite("u", self.u, "")
+            or _support.check_finite("road_in", self.road_in, "m")
+        )
+
+    def exit_initialization_mode(self):
+        reason = self._validate()
+        if reason:
+            self.refuse_initialisation(f"QuarterCarPlant refuses its parameters: {reason}")
+        p = _params.PlantParameters(**self.par)
+        self.c = _qc.PlantConstants(p, bool(self.passive))
+        self._bump = (self.bump_amplitude, self.bump_start, self.bump_duration)
+        self._t = getattr(self, "_start_time", 0.0)
+        self._update_outputs(self._t)
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = start_time
+
+    def _update_outputs(self, t: float) -> None:
+        z1, z2, _, _, F = self.x
+        self.body_acc = _qc.body_acceleration(z1, z2, F, self.c)
+        self.road = self.road_in + _params.bump_road(t, *self._bump)
+        contact = abs(z1) >= self.c.zmax
+        if contact and not self.in_contact:
+            self.stop_contacts += 1
+        self.in_contact = contact
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self.c is None:
+                return self.fail_step(
+                    f"doStep at t={current_time} s before exitInitializationMode"
+                )
+            if self._error:
+                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
+            if not (math.isfinite(step_size) and step_size > 0.0):
+                return self.fail_step(
+                    f"communication step {step_size!r} s at t={current_time} s must be > 0"
+                )
+            for name in ("u", "road_in"):
+                value = getattr(self, name)
+                if not math.isfinite(value):
+                    return self.fail_step(f"input {name} = {value!r} at t={current_time} s")
+            x = _qc.integrate(
+                self.x, current_time, step_size, self.u, self.road_in, self._bump, self.c,
+                self.max_substep,
+            )
+            t_end = current_time + step_size
+            if not _qc.check_state(x):
+                return self.fail_step(
+                    f"state diverged to {x} at t={t_end} s (u = {self.u!r})"
+                )
+            self.x = x
+            self._update_outputs(t_end)
+            return True
+        except Exception as exc:  # a slave must never raise into the host
+            return self.fail_step(
+                f"doStep at t={current_time} s: {type(exc).__name__}: {exc}"
+            )

@@ -1,0 +1,226 @@
+"""SuspensionController: FMI 2.0 co-simulation slave of the fuzzy PDC and the inner loop.
+
+A thin adapter over ``fuzzyride.fmus.control_law``. Its outputs depend directly on its
+inputs (sampled controller, no delay under a Gauss-Seidel master); its state (z_c, the
+last F_cmd, the envelope of |z1|) moves in doStep.
+"""
+
+import importlib
+import math
+from pathlib import Path
+
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer
+from pythonfmu.default_experiment import DefaultExperiment
+
+_core_name = Path(__file__).with_name("fuzzyride_core.txt")
+_pkg = _core_name.read_text().strip() if _core_name.exists() else "fuzzyride.fmus"
+_support = importlib.import_module(_pkg + ".fmi_support")
+_params = importlib.import_module(_pkg + ".parameters")
+_law = importlib.import_module(_pkg + ".control_law")
+_mf = importlib.import_module(_pkg + ".membership")
+
+
+# The pythonfmu loader finds the slave class by the text "class X(Fmi2Slave):".
+Fmi2Slave = _support.SlaveBase
+
+PAR = Fmi2Causality.parameter
+INP = Fmi2Causality.input
+OUT = Fmi2Causality.output
+M = _params.MAX_RULES
+INPUTS = ("z1", "z2", "z3", "z4", "F")
+INPUT_UNITS = ("m", "m/s", "m", "m/s", "N")
+GAIN_UNITS = ("N/m", "N.s/m", "N/m", "N.s/m")
+
+
+class SuspensionController(Fmi2Slave):
+    author = "fuzzyride"
+    description = (
+        f"Fuzzy parallel distributed compensator of up to {M} locally optimal state-feedback "
+        "gains plus feedback-linearising force-tracking inner loop (D'Amato & Viassolo 2000)"
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=1e-4)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        plant = _params.PlantParameters()
+        inner = _params.InnerLoopParameters()
+        self.n_rules = 1
+        self.c = [0.0] * (M - 1)
+        self.d = [0.0] * (M - 1)
+        self.K = [[0.0] * 4 for _ in range(M)]
+        self.lam_t, self.lam_c, self.k_c, self.F1 = inner.lam_t, inner.lam_c, inner.k_c, inner.F1
+        self.alpha, self.beta, self.gamma = plant.alpha, plant.beta, plant.gamma
+        self.Ps, self.A_p = plant.Ps, plant.A_p
+        self.z1_max = plant.z1_max
+        self.envelope_tau = 0.0
+        self.fcmd_derivative = _params.DEFAULT_FCMD_DERIVATIVE
+        self.inputs = [0.0] * 5
+        self.core = None
+        self._dirty = True
+
+        self.register_variable(
+            Integer(
+                "n_rules", causality=PAR, variability=Fmi2Variability.fixed,
+                description=f"Number m of fuzzy rules, 1 (a linear controller) to {M}",
+            )
+        )
+        for i in range(M - 1):
+            for name, lst, what in (("c", self.c, "starts"), ("d", self.d, "ends")):
+                self.real(
+                    f"{name}[{i + 1}]", PAR,
+                    f"Abscissa at which the transition from rule {i + 1} to {i + 2} {what}", "m",
+                    getter=lambda i=i, lst=lst: lst[i],
+                    setter=lambda v, i=i, lst=lst: lst.__setitem__(i, v),
+                )
+        for i in range(M):
+            for j in range(4):
+                self.real(
+                    f"K[{i + 1},{j + 1}]", PAR,
+                    f"Gain of rule {i + 1} on z{j + 1}", GAIN_UNITS[j],
+                    getter=lambda i=i, j=j: self.K[i][j],
+                    setter=lambda v, i=i, j=j: self.K[i].__setitem__(j, v),
+                )
+        self.real("lam_t", PAR, "Force-tracking pole lambda_t of the inner loop", "1/s")
+        self.real("lam_c", PAR, "Pole lambda_c of the anti-saturation state z_c", "1/s")
+        self.real("k_c", PAR, "Gain k_c of the anti-saturation state z_c", "1")
+        self.real("F1", PAR, "Saturation level of sat_F1 (slightly below Ps*A_p)", "N")
+        self.real("alpha", PAR, "Actuator coefficient alpha", "N/m5")
+        self.real("beta", PAR, "Actuator leakage coefficient beta", "1/s")
+        self.real("gamma", PAR, "Servo-valve coefficient gamma", "N/(m5/2.kg1/2)")
+        self.real("Ps", PAR, "Supply pressure", "Pa")
+        self.real("A_p", PAR, "Piston area", "m2")
+        self.real("z1_max", PAR, "Rattle-space limit: upper end of the universe of h", "m")
+        self.real(
+            "envelope_tau", PAR,
+            "0: schedule on h = |z1|; > 0: on a peak-hold envelope of |z1| decaying with this "
+            "time constant", "s",
+        )
+        self.register_variable(
+            Integer(
+                "fcmd_derivative", causality=PAR, variability=Fmi2Variability.fixed,
+                description="How dF_cmd/dt is formed: 0 backward difference over the last "
+                "communication step, 1 taken as zero",
+            )
+        )
+        for k, name in enumerate(INPUTS):
+            self.real(
+                name, INP, f"Measured {name}", INPUT_UNITS[k],
+                getter=lambda k=k: self.inputs[k],
+                setter=lambda v, k=k: self._set_input(k, v),
+            )
+        self.real("u", OUT, "Servo-valve input", "1", getter=lambda: self._out("u"))
+        self.real("F_cmd", OUT, "Force command of the fuzzy PDC", "N",
+                  getter=lambda: self._out("F_cmd"))
+        self.real("dF_cmd", OUT, "Rate of the force command used by the inner loop", "N/s",
+                  getter=lambda: self._out("dF_cmd"))
+        self.real("h", OUT, "Scheduling variable (suspension travel amplitude)", "m",
+                  getter=lambda: self._out("h"))
+        self.real("zc", OUT, "Anti-saturation state z_c of the inner loop", "N",
+                  getter=lambda: self.core.zc if self.core else 0.0)
+        for i in range(M):
+            self.real(
+                f"eta[{i + 1}]", OUT, f"Normalised membership of rule {i + 1} (0 if unused)", "1",
+                getter=lambda i=i: self._eta(i),
+            )
+
+    # -- inputs and outputs -------------------------------------------------------------
+    def _set_input(self, k: int, value: float) -> None:
+        self.inputs[k] = value
+        self._dirty = True
+
+    def _evaluate(self) -> None:
+        if self._dirty and self.core is not None and not self._error:
+            if all(math.isfinite(v) for v in self.inputs):
+                self.core.evaluate(*self.inputs)
+            self._dirty = False
+
+    def _out(self, name: str) -> float:
+        if self.core is None:
+            return 0.0
+        self._evaluate()
+        return getattr(self.core, name)
+
+    def _eta(self, i: int) -> float:
+        if self.core is None or i >= len(self.core.eta):
+            return 0.0
+        self._evaluate()
+        return self.core.eta[i]
+
+    # -- life cycle ---------------------------------------------------------------------
+    def _validate(self) -> str | None:
+        m = self.n_rules
+        if not 1 <= m <= M:
+            return f"n_rules = {m} must be between 1 and {M}"
+        check = _support
+        for name, unit in (("lam_t", "1/s"), ("lam_c", "1/s"), ("alpha", "N/m5"),
+                           ("gamma", ""), ("Ps", "Pa"), ("A_p", "m2"), ("z1_max", "m"),
+                           ("F1", "N")):
+            reason = check.check_positive(name, getattr(self, name), unit)
+            if reason:
+                return reason
+        for name, unit in (("k_c", ""), ("beta", "1/s"), ("envelope_tau", "s")):
+            reason = check.check_nonnegative(name, getattr(self, name), unit)
+            if reason:
+                return reason
+        if not self.F1 < self.Ps * self.A_p:
+            return f"F1 = {self.F1!r} N must be < Ps*A_p = {self.Ps * self.A_p:.6g} N"
+        if self.fcmd_derivative not in _params.FCMD_DERIVATIVE_OPTIONS:
+            return (f"fcmd_derivative = {self.fcmd_derivative} must be one of "
+                    f"{sorted(_params.FCMD_DERIVATIVE_OPTIONS)}")
+        reason = _mf.check_abscissas(self.c[: m - 1], self.d[: m - 1], self.z1_max)
+        if reason:
+            return reason
+        for i in range(m):
+            for j in range(4):
+                if not math.isfinite(self.K[i][j]):
+                    return f"K[{i + 1},{j + 1}] = {self.K[i][j]!r} is not finite"
+        for k, name in enumerate(INPUTS):
+            if not math.isfinite(self.inputs[k]):
+                return f"input {name} = {self.inputs[k]!r} is not finite"
+        return None
+
+    def exit_initialization_mode(self):
+        reason = self._validate()
+        if reason:
+            self.refuse_initialisation(f"SuspensionController refuses its parameters: {reason}")
+        m = self.n_rules
+        plant = _params.PlantParameters(
+            alpha=self.alpha, beta=self.beta, gamma=self.gamma, Ps=self.Ps, A_p=self.A_p,
+            z1_max=self.z1_max,
+        )
+        inner = _params.InnerLoopParameters(
+            lam_t=self.lam_t, lam_c=self.lam_c, k_c=self.k_c, F1=self.F1
+        )
+        cfg = _law.ControllerConfig(
+            gains=[list(row) for row in self.K[:m]], c=self.c[: m - 1], d=self.d[: m - 1],
+            inner=inner, plant=plant, envelope_tau=self.envelope_tau,
+            fcmd_derivative=self.fcmd_derivative,
+        )
+        self.core = _law.ControllerCore(cfg)
+        self._dirty = True
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self.core is None:
+                return self.fail_step(
+                    f"doStep at t={current_time} s before exitInitializationMode"
+                )
+            if self._error:
+                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
+            if not (math.isfinite(step_size) and step_size > 0.0):
+                return self.fail_step(
+                    f"communication step {step_size!r} s at t={current_time} s must be > 0"
+                )
+            for k, name in enumerate(INPUTS):
+                if not math.isfinite(self.inputs[k]):
+                    return self.fail_step(
+                        f"input {name} = {self.inputs[k]!r} at t={current_time} s"
+                    )
+            self._evaluate()
+            if not math.isfinite(self.core.u):
+                return self.fail_step(f"u = {self.core.u!r} at t={current_time} s")
+            self.core.advance(step_size)
+            self._dirty = True
+            return True
+        except Exception as exc:  # a slave must never raise into the host
+            return self.fail_step(f"doStep at t={current_time} s: {type(exc).__name__}: {exc}")

@@ -1,0 +1,1 @@
+"""Pure math, no simulation: linear model, GH2 LMIs, designs."""

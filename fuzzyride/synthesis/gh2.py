@@ -1,0 +1,790 @@
+"""Local generalized-H2 state-feedback gains of one TS rule (SPEC §7), as an LMI problem.
+
+For a rule with weight ``lam`` in [0, 1] and effort bound ``rho`` > 0 the gain K solves
+
+    min  max(||T_e1r||_2^2, ||T_e2r||_2^2)   over stabilising K
+    s.t. ||T_eFr||_2^2 < rho_eff
+
+which, with W = K Q, is the convex problem (Q = Q^T > 0, W 1x4, delta scalar)
+
+    min delta
+    A Q + Q A^T + B2 W + W^T B2^T + B1s B1s^T < 0
+    [[delta, C_k Q + D_k W], [(C_k Q + D_k W)^T, Q]] > 0      k = 1, 2
+    [[rho_eff, D_F W], [(D_F W)^T, Q]] > 0,                    K = W Q^-1.
+
+Two readings the paper leaves open (SPEC §10) are named options:
+
+* ``road_scale`` [m]: the length unit of r, B1s = B1 * road_scale. Every squared norm scales
+  with road_scale**2, so K depends on the readings only through rho_eff / road_scale**2.
+* ``rho_bounds``: ``"squared"`` (rho bounds ||T_eF||_2^2, rho_eff = rho) or ``"norm"``
+  (rho bounds ||T_eF||_2, rho_eff = rho**2).
+
+Numerics. :class:`GH2Synthesizer` compiles the cvxpy problem once: all data (the scaled A, B2,
+B1s B1s^T, the output rows at lam, rho_eff) are ``cp.Parameter``s multiplying variables, so the
+problem is DPP and a re-solve only updates numbers before Clarabel runs. The LMIs are posed in
+scaled coordinates z = T zs, F = FORCE_SCALE Fs, squared norms relative to the passive
+acceleration norm. Strong gains nearly cancel body motion or lock the travel, which makes the
+optimal Gramian extremely ill-conditioned (condition numbers of 1e15 in z_l); so the first
+solve uses a fixed scaling (:data:`SCALINGS`; by default each state divided by its passive
+standard deviation) and ``rescale_passes`` further solves use T from the principal axes of the
+previous gain's closed-loop Gramian. The best verified pass is returned. Unscaled (SI) LMIs
+are off by factors of 10-600 in delta for strong gains (benchmarks/bench_gh2.py).
+
+Strictness: the Lyapunov LMI is posed as <= -margin I, which also makes Q positive definite
+and A + B2 K Hurwitz; the effort block as rho_eff - margin * sigma >= ||D_F W Q^-1 W^T D_F||.
+The delta blocks need no margin (delta is minimised). On a passively stable plant the
+problem is feasible for every rho > 0 (K = 0 is strictly feasible), so "infeasible" there
+means rho_eff below the effort margin, margin * sigma (4e-4 for r in metres). Every solution
+is verified afterwards from Gramians in the original coordinates, independently of the
+solver. Gains of a problem that is not solved, or whose solution fails the verification, are
+never returned:
+:class:`fuzzyride.errors.SynthesisError` is raised.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cvxpy as cp
+import numpy as np
+import scipy.linalg as sla
+
+from fuzzyride.errors import SynthesisError
+from fuzzyride.fmus.parameters import FORCE_SCALE, PlantParameters
+from fuzzyride.synthesis.linear_model import LinearModel, linear_model, performance_outputs
+
+DEFAULT_ROAD_SCALE = 1.0
+"""Default road_scale [m]: r in metres, the SI unit the paper's model (1) states r in."""
+
+DEFAULT_RHO_BOUNDS = "squared"
+"""Default rho reading: the paper's LMI (30), rho_i I in the corner, bounds the squared norm."""
+
+RHO_BOUNDS = ("squared", "norm")
+"""Accepted values of ``rho_bounds``."""
+
+SCALINGS = ("absolute", "diagonal", "none")
+"""State scalings of the first solve: "absolute" (body and wheel displacements and velocities,
+each divided by its passive standard deviation), "diagonal" (z_l divided by its passive standard
+deviation) or "none" (raw SI units; for comparison only)."""
+
+DEFAULT_SCALING = "diagonal"
+"""Default first-pass scaling: with one rescaled pass it is the most robust measured (worst
+delta excess 2e-4 over lam in [0, 1], rho_eff / road_scale^2 in [1, 3e7]; "absolute" reaches
+1.2 where the travel is locked, lam = 0)."""
+
+DEFAULT_RESCALE_PASSES = 1
+"""Re-solves in the principal axes of the previous closed-loop Gramian: one brings delta to
+within 1e-5 of the Riccati optimum down to rho_eff / road_scale^2 ~ 3e7 (0 is twice as fast
+but off by 10 % from ~3e6 on) at ~8 ms per solve."""
+
+DEFAULT_MARGIN = 1e-8
+"""Margin of the strict LMIs in the scaled coordinates: 100 x the solver tolerance below."""
+
+DEFAULT_RTOL = 1e-5
+"""Relative tolerance of the a-posteriori check of the recomputed norms against delta and rho."""
+
+DEFAULT_SOLVER_OPTIONS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+"""Clarabel settings: tighter than its 1e-8 defaults, which leave K inaccurate to ~1e-2."""
+
+#: Floor of the Gramian eigenvalues (relative to the largest) used for a rescaling.
+_GRAMIAN_FLOOR = 1e-9
+
+_STATE_DIM = 4
+
+#: z = ABSOLUTE_TO_Z @ [x_b, x_b', x_w, x_w']: travel z1 = x_b - x_w, z3 = x_w.
+ABSOLUTE_TO_Z = np.array(
+    [[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
+
+
+def h2_norm_sq(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | None = None) -> float:
+    """Squared H2 norm of (A, B, C, D) from the controllability Gramian: trace(C P C^T).
+
+    P solves A P + P A^T + B B^T = 0. Returns ``math.inf`` when A is not Hurwitz or when the
+    feedthrough D is nonzero (the H2 norm of a non strictly proper system is infinite).
+    Units: those of C squared times those of B squared, per second.
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
+    C = np.asarray(C, dtype=float).reshape(-1, A.shape[0])
+    if D is not None and np.any(np.asarray(D, dtype=float) != 0.0):
+        return math.inf
+    if not np.all(np.isfinite(A)) or np.max(np.linalg.eigvals(A).real) >= 0.0:
+        return math.inf
+    P = _gramian(A, B)
+    return float(np.trace(C @ P @ C.T))
+
+
+def _gramian(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    P = sla.solve_continuous_lyapunov(A, -B @ B.T)
+    return 0.5 * (P + P.T)
+
+
+@dataclass(frozen=True, eq=False)
+class GH2Result:
+    """Gain of one rule and its verified norms.
+
+    Attributes:
+        K: state-feedback gain, F_cmd = K @ z_l, shape (4,), units [N/m, N s/m, N/m, N s/m]
+        delta: the LMI's certified bound on max(||T_e1r||^2, ||T_e2r||^2) [1/s, r in
+            road_scale units]
+        h2_sq_e1, h2_sq_e2, h2_sq_eF: squared H2 norms from r (in road_scale units) to e1, e2
+            and eF recomputed from the closed-loop Gramian [1/s]
+        eigenvalues: closed-loop eigenvalues of A + B2 K [1/s]
+        lam: rule weight; rho: the effort bound as given; rho_eff: the bound on ||T_eF||^2
+        road_scale: length unit of r [m]; rho_bounds: "squared" or "norm"
+        status: cvxpy status of the kept solve ("optimal" or a verified "optimal_inaccurate")
+        passes: number of LMI solves made; kept_pass: index of the one returned (0 = fixed
+            scaling, 1.. = rescaled)
+        solve_seconds: wall time of all passes, verification included [s]
+    """
+
+    K: np.ndarray
+    delta: float
+    h2_sq_e1: float
+    h2_sq_e2: float
+    h2_sq_eF: float
+    eigenvalues: np.ndarray
+    lam: float
+    rho: float
+    rho_eff: float
+    road_scale: float
+    rho_bounds: str
+    status: str
+    passes: int
+    kept_pass: int
+    solve_seconds: float
+
+    @property
+    def performance(self) -> float:
+        """max(||T_e1r||^2, ||T_e2r||^2) recomputed from the Gramian (<= delta)."""
+        return max(self.h2_sq_e1, self.h2_sq_e2)
+
+    @property
+    def certificate_gap(self) -> float:
+        """delta / performance - 1: how loose the LMI certificate is (~0 at the optimum)."""
+        return self.delta / self.performance - 1.0 if self.performance > 0 else math.inf
+
+    @property
+    def max_real_eigenvalue(self) -> float:
+        """Largest real part of the closed-loop eigenvalues [1/s] (< 0)."""
+        return float(np.max(self.eigenvalues.real))
+
+
+@dataclass(frozen=True, eq=False)
+class CommonGH2Result:
+    """Gains of m rules sharing one Lyapunov matrix (see :func:`synthesize_common`).
+
+    Attributes:
+        rules: per-rule results (delta_i bounds that rule's norms; h2_sq_* are recomputed)
+        Q: the shared matrix in the original state coordinates; it bounds the controllability
+           Gramian (input B1 * road_scale) of every closed loop, and P = Q^-1 is a common
+           quadratic Lyapunov matrix of {A + B2 K_i}
+        objective: "sum" or "max" of the deltas that was minimised
+        status: cvxpy status of the kept solve
+        solve_seconds: wall time including problem construction [s]
+    """
+
+    rules: tuple[GH2Result, ...]
+    Q: np.ndarray
+    objective: str
+    status: str
+    solve_seconds: float
+
+    @property
+    def gains(self) -> list[np.ndarray]:
+        return [r.K for r in self.rules]
+
+    @property
+    def deltas(self) -> np.ndarray:
+        return np.array([r.delta for r in self.rules])
+
+
+# ---------------------------------------------------------------------------- input checks
+
+
+def _check_lam(lam: float) -> float:
+    try:
+        value = float(lam)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"lam must be a number in [0, 1], got {lam!r}") from exc
+    if not (0.0 <= value <= 1.0):  # also rejects NaN
+        raise ValueError(f"lam must be in [0, 1], got {lam!r}")
+    return value
+
+
+def _check_rho(rho: float) -> float:
+    try:
+        value = float(rho)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"rho must be a positive finite number, got {rho!r}") from exc
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"rho must be a positive finite number, got {rho!r}")
+    return value
+
+
+def _check_options(road_scale: float, rho_bounds: str, margin: float, rtol: float) -> float:
+    try:
+        scale = float(road_scale)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"road_scale must be a positive length in m, got {road_scale!r}") from exc
+    if not (math.isfinite(scale) and scale > 0.0):
+        raise ValueError(f"road_scale must be a positive finite length in m, got {road_scale!r}")
+    if rho_bounds not in RHO_BOUNDS:
+        raise ValueError(f"rho_bounds must be one of {RHO_BOUNDS}, got {rho_bounds!r}")
+    if not (math.isfinite(margin) and margin > 0.0):
+        raise ValueError(f"margin must be positive, got {margin!r}")
+    if not (math.isfinite(rtol) and rtol > 0.0):
+        raise ValueError(f"rtol must be positive, got {rtol!r}")
+    return scale
+
+
+def _check_rules(lams: Sequence[float], rhos: Sequence[float]) -> tuple[list[float], list[float]]:
+    lams = list(lams)
+    rhos = list(rhos)
+    if len(lams) == 0 or len(lams) != len(rhos):
+        raise ValueError(
+            f"lams and rhos must be non-empty and of equal length, got {len(lams)} and {len(rhos)}"
+        )
+    return [_check_lam(v) for v in lams], [_check_rho(v) for v in rhos]
+
+
+def effective_rho(rho: float, rho_bounds: str = DEFAULT_RHO_BOUNDS) -> float:
+    """The bound on ||T_eF||_2^2 that ``rho`` stands for under the reading ``rho_bounds``."""
+    rho = _check_rho(rho)
+    if rho_bounds not in RHO_BOUNDS:
+        raise ValueError(f"rho_bounds must be one of {RHO_BOUNDS}, got {rho_bounds!r}")
+    return rho if rho_bounds == "squared" else rho * rho
+
+
+# ------------------------------------------------------------------------ scaled coordinates
+
+
+@dataclass(frozen=True, eq=False)
+class _Frame:
+    """Scaled coordinates z = T zs, F = f Fs, squared norms divided by sigma."""
+
+    T: np.ndarray
+    Tinv: np.ndarray
+    f: float
+    sigma: float
+
+    def data(self, model: LinearModel, road_scale: float, lam: float) -> dict[str, np.ndarray]:
+        """The LMI data of rule ``lam`` in these coordinates."""
+        po = performance_outputs(lam, model)
+        b1 = self.Tinv @ model.B1 * (road_scale / math.sqrt(self.sigma))
+        G = b1 @ b1.T
+        return {
+            "A": self.Tinv @ model.A @ self.T,
+            "B2": self.Tinv @ model.B2 * self.f,
+            "G": 0.5 * (G + G.T),
+            "c1": po.C1 @ self.T,
+            "d1": po.D1 * self.f,
+            "c2": po.C2 @ self.T,
+            "d2": po.D2 * self.f,
+            "dF": po.DF * self.f,
+        }
+
+    def gain(self, Ks: np.ndarray) -> np.ndarray:
+        """Gain in original units [N/m, N s/m, N/m, N s/m] from the scaled gain."""
+        return self.f * (np.asarray(Ks).reshape(1, -1) @ self.Tinv).reshape(-1)
+
+    def lyapunov_matrix(self, Qs: np.ndarray) -> np.ndarray:
+        """Scaled Q back to original coordinates (input B1 * road_scale)."""
+        Q = self.sigma * (self.T @ Qs @ self.T.T)
+        return 0.5 * (Q + Q.T)
+
+
+def _reference_gain(model: LinearModel) -> np.ndarray:
+    """Zero if the passive plant is stable, else an LQR gain that stabilises it."""
+    if np.max(np.linalg.eigvals(model.A).real) < 0.0:
+        return np.zeros((1, _STATE_DIM))
+    po = performance_outputs(0.5, model)
+    C = np.vstack([po.C1, po.C2])
+    D = np.vstack([po.D1, po.D2])
+    R = D.T @ D + po.DF.T @ po.DF
+    try:
+        X = sla.solve_continuous_are(model.A, model.B2, C.T @ C, R, s=C.T @ D)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SynthesisError(
+            f"the plant cannot be stabilised by the actuator force: {exc}"
+        ) from exc
+    return -np.linalg.solve(R, model.B2.T @ X + D.T @ C)
+
+
+def _fixed_frame(model: LinearModel, road_scale: float, scaling: str) -> _Frame:
+    if scaling not in SCALINGS:
+        raise ValueError(f"scaling must be one of {SCALINGS}, got {scaling!r}")
+    if scaling == "none":
+        return _Frame(T=np.eye(_STATE_DIM), Tinv=np.eye(_STATE_DIM), f=1.0, sigma=1.0)
+    # Squared norms relative to the passive ||T_e1r||^2 at lam = 1, scaled states of unit
+    # passive variance, force in units of FORCE_SCALE.
+    K0 = _reference_gain(model)
+    Acl = model.A + model.B2 @ K0
+    P0 = _gramian(Acl, model.B1 * road_scale)
+    po = performance_outputs(1.0, model)
+    c = po.C1 + po.D1 @ K0
+    sigma = float((c @ P0 @ c.T)[0, 0])
+    S = ABSOLUTE_TO_Z if scaling == "absolute" else np.eye(_STATE_DIM)
+    Sinv = np.linalg.inv(S)
+    std = np.sqrt(np.diag(Sinv @ P0 @ Sinv.T) / sigma)
+    T = S * std[None, :]
+    return _Frame(T=T, Tinv=np.linalg.inv(T), f=FORCE_SCALE, sigma=sigma)
+
+
+def _principal_frame(P: np.ndarray, like: _Frame) -> _Frame:
+    """Coordinates along the principal axes of P [z_l units, r in road_scale units]."""
+    ev, U = np.linalg.eigh(0.5 * (P + P.T) / like.sigma)
+    ev = np.maximum(ev, _GRAMIAN_FLOOR * max(float(ev[-1]), np.finfo(float).tiny))
+    T = U * np.sqrt(ev)[None, :]
+    Tinv = (U / np.sqrt(ev)[None, :]).T
+    return _Frame(T=T, Tinv=Tinv, f=like.f, sigma=like.sigma)
+
+
+# ------------------------------------------------------------------------------------ LMIs
+
+
+def _sym(M: cp.Expression) -> cp.Expression:
+    return 0.5 * (M + M.T)
+
+
+def _rule_constraints(
+    d: dict,
+    Q: cp.Variable,
+    W: cp.Variable,
+    delta: cp.Expression,
+    rho_s: cp.Expression | float,
+    margin: float,
+) -> list[cp.Constraint]:
+    """The four LMIs of one rule; ``d`` holds arrays or cp.Parameters of :meth:`_Frame.data`.
+
+    rho_s is rho_eff / sigma; the effort block carries the margin in its corner.
+    """
+    n = _STATE_DIM
+    lyap = d["A"] @ Q + Q @ d["A"].T + d["B2"] @ W + W.T @ d["B2"].T + d["G"]
+    cons = [_sym(lyap) << -margin * np.eye(n)]
+    zero_row = np.zeros((1, n))
+    for c, dd, corner in (
+        (d["c1"], d["d1"], delta),
+        (d["c2"], d["d2"], delta),
+        (zero_row, d["dF"], rho_s - margin),
+    ):
+        row = c @ Q + dd @ W
+        block = cp.bmat([[cp.reshape(corner, (1, 1), order="C"), row], [row.T, Q]])
+        cons.append(_sym(block) >> 0)
+    return cons
+
+
+def _solve_quietly(problem: cp.Problem, options: dict) -> None:
+    """Solve with Clarabel; cvxpy's "may be inaccurate" warning is dropped because every
+    solution is verified (and optimal_inaccurate reported in the result's status).
+
+    ``warm_start=False``: cvxpy would otherwise update the cached Clarabel solver in place,
+    which changes K in the 9th digit depending on the previous solves (measured cost: none).
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message="Solution may be inaccurate", category=UserWarning
+        )
+        problem.solve(solver=cp.CLARABEL, warm_start=False, **options)
+
+
+def _raise_status(status: str | None, where: str) -> str:
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise SynthesisError(f"GH2 problem not solved ({where}): status={status}")
+    return status
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidate:
+    K: np.ndarray
+    delta: float
+    h2: tuple[float, float, float]
+    eig: np.ndarray
+    status: str
+
+
+def _verify(
+    model: LinearModel,
+    K: np.ndarray,
+    lam: float,
+    rho_eff: float,
+    delta: float,
+    road_scale: float,
+    rtol: float,
+    where: str,
+) -> tuple[tuple[float, float, float], np.ndarray]:
+    """Recompute eigenvalues and squared norms in the original coordinates; raise if off."""
+    if not np.all(np.isfinite(K)) or not math.isfinite(delta):
+        raise SynthesisError(f"GH2 solution is not finite: {where}")
+    Kr = K.reshape(1, -1)
+    Acl = model.A + model.B2 @ Kr
+    eig = np.linalg.eigvals(Acl)
+    if np.max(eig.real) >= 0.0:
+        raise SynthesisError(
+            f"GH2 gain does not stabilise A + B2 K (max Re eig = {np.max(eig.real):.3g}): {where}"
+        )
+    P = _gramian(Acl, model.B1 * road_scale)
+    po = performance_outputs(lam, model)
+    h2 = tuple(
+        float((c @ P @ c.T)[0, 0]) for c in (po.C1 + po.D1 @ Kr, po.C2 + po.D2 @ Kr, po.DF @ Kr)
+    )
+    if not all(math.isfinite(x) and x >= 0.0 for x in h2):
+        raise SynthesisError(f"recomputed H2 norms are not finite: {where}")
+    j1, j2, jF = h2
+    if max(j1, j2) > delta * (1.0 + rtol):
+        raise SynthesisError(
+            f"recomputed max(||T_e1r||^2, ||T_e2r||^2) = {max(j1, j2):.6g} exceeds "
+            f"delta = {delta:.6g}: {where}"
+        )
+    if jF > rho_eff * (1.0 + rtol):
+        raise SynthesisError(
+            f"recomputed ||T_eFr||^2 = {jF:.6g} exceeds rho_eff = {rho_eff:.6g}: {where}"
+        )
+    return h2, eig  # type: ignore[return-value]
+
+
+class _VerificationError(SynthesisError):
+    """A solved pass whose gain failed verification; carries the gain for a rescaled pass."""
+
+    def __init__(self, message: str, K: np.ndarray):
+        super().__init__(message)
+        self.K = K
+
+
+def _candidate(
+    model: LinearModel,
+    frame: _Frame,
+    Qs: np.ndarray,
+    Ws: np.ndarray,
+    delta_s: float,
+    lam: float,
+    rho_eff: float,
+    road_scale: float,
+    rtol: float,
+    status: str,
+    where: str,
+) -> _Candidate:
+    where = f"{where}, status={status}"
+    if not (np.all(np.isfinite(Qs)) and np.all(np.isfinite(Ws))):
+        raise SynthesisError(f"GH2 solution is not finite: {where}")
+    try:
+        Ks = np.linalg.solve(Qs.T, np.asarray(Ws).reshape(-1))  # K Q = W <=> Q^T K^T = W^T
+    except np.linalg.LinAlgError as exc:
+        raise SynthesisError(f"GH2 solution Q is singular: {where}") from exc
+    K = frame.gain(Ks)
+    delta = float(delta_s) * frame.sigma
+    try:
+        h2, eig = _verify(model, K, lam, rho_eff, delta, road_scale, rtol, where)
+    except SynthesisError as exc:
+        raise _VerificationError(str(exc), K) from None
+    return _Candidate(K=K, delta=delta, h2=h2, eig=eig, status=status)
+
+
+def _result(
+    c: _Candidate,
+    lam: float,
+    rho: float,
+    rho_eff: float,
+    road_scale: float,
+    rho_bounds: str,
+    passes: int,
+    kept: int,
+    seconds: float,
+) -> GH2Result:
+    return GH2Result(
+        K=_readonly(c.K),
+        delta=c.delta,
+        h2_sq_e1=c.h2[0],
+        h2_sq_e2=c.h2[1],
+        h2_sq_eF=c.h2[2],
+        eigenvalues=_readonly(c.eig),
+        lam=lam,
+        rho=rho,
+        rho_eff=rho_eff,
+        road_scale=road_scale,
+        rho_bounds=rho_bounds,
+        status=c.status,
+        passes=passes,
+        kept_pass=kept,
+        solve_seconds=seconds,
+    )
+
+
+# ------------------------------------------------------------------------------ synthesizer
+
+
+class GH2Synthesizer:
+    """Compiled GH2 problem of one rule; :meth:`solve` re-solves it for new (lam, rho).
+
+    Args:
+        plant: plant parameters (default: the paper's)
+        road_scale: length unit of r [m] (SPEC §10), B1s = B1 * road_scale
+        rho_bounds: "squared" (rho bounds ||T_eF||^2) or "norm" (rho bounds ||T_eF||)
+        scaling: coordinates of the first solve, one of :data:`SCALINGS`
+        rescale_passes: re-solves in the principal axes of the previous closed-loop Gramian
+        margin: margin of the strict LMIs, in the scaled coordinates
+        rtol: relative tolerance of the a-posteriori verification
+        solver_options: Clarabel settings, merged over :data:`DEFAULT_SOLVER_OPTIONS`
+
+    A lock serialises :meth:`solve`; for parallel work give each process its own instance
+    (cvxpy problems do not pickle cheaply).
+    """
+
+    def __init__(
+        self,
+        plant: PlantParameters | None = None,
+        *,
+        road_scale: float = DEFAULT_ROAD_SCALE,
+        rho_bounds: str = DEFAULT_RHO_BOUNDS,
+        scaling: str = DEFAULT_SCALING,
+        rescale_passes: int = DEFAULT_RESCALE_PASSES,
+        margin: float = DEFAULT_MARGIN,
+        rtol: float = DEFAULT_RTOL,
+        solver_options: dict | None = None,
+    ):
+        self.road_scale = _check_options(road_scale, rho_bounds, margin, rtol)
+        if int(rescale_passes) != rescale_passes or rescale_passes < 0:
+            raise ValueError(
+                f"rescale_passes must be a non-negative integer, got {rescale_passes!r}"
+            )
+        self.rho_bounds = rho_bounds
+        self.plant = plant or PlantParameters()
+        self.model = linear_model(self.plant)
+        self.scaling = scaling
+        self.rescale_passes = int(rescale_passes)
+        self.margin = float(margin)
+        self.rtol = float(rtol)
+        self.solver_options = {**DEFAULT_SOLVER_OPTIONS, **(solver_options or {})}
+        self._frame = _fixed_frame(self.model, self.road_scale, scaling)
+        self._lock = threading.Lock()
+
+        n = _STATE_DIM
+        probe = self._frame.data(self.model, self.road_scale, 1.0)
+        self._params = {
+            key: cp.Parameter(value.shape, name=key, value=value) for key, value in probe.items()
+        }
+        self._rho = cp.Parameter(name="rho", nonneg=True, value=1.0)
+        self._Q = cp.Variable((n, n), symmetric=True, name="Q")
+        self._W = cp.Variable((1, n), name="W")
+        self._delta = cp.Variable(name="delta")
+        cons = _rule_constraints(self._params, self._Q, self._W, self._delta, self._rho, margin)
+        self.problem = cp.Problem(cp.Minimize(self._delta), cons)
+        if not self.problem.is_dcp(dpp=True):  # pragma: no cover - construction invariant
+            raise SynthesisError("GH2 problem is not DPP; it would be recompiled on every solve")
+
+    def effective_rho(self, rho: float) -> float:
+        """Bound on ||T_eF||_2^2 for the effort parameter ``rho`` under this reading."""
+        return effective_rho(rho, self.rho_bounds)
+
+    def _solve_in(self, frame: _Frame, lam: float, rho_eff: float, where: str) -> _Candidate:
+        for key, value in frame.data(self.model, self.road_scale, lam).items():
+            self._params[key].value = value
+        self._rho.value = rho_eff / frame.sigma
+        try:
+            _solve_quietly(self.problem, self.solver_options)
+        except cp.error.SolverError as exc:
+            raise SynthesisError(f"Clarabel failed on the GH2 problem ({where}): {exc}") from exc
+        status = _raise_status(self.problem.status, where)
+        return _candidate(
+            self.model,
+            frame,
+            np.array(self._Q.value),
+            np.array(self._W.value),
+            float(self._delta.value),
+            lam,
+            rho_eff,
+            self.road_scale,
+            self.rtol,
+            status,
+            where,
+        )
+
+    def solve(self, lam: float, rho: float) -> GH2Result:
+        """Gain of the rule (lam, rho); raises ValueError on bad input, SynthesisError if the
+        problem is infeasible, not solved or no pass's solution passes verification."""
+        lam = _check_lam(lam)
+        rho = _check_rho(rho)
+        rho_eff = self.effective_rho(rho)
+        where = (
+            f"lam={lam:.6g}, rho={rho:.6g} (rho_eff={rho_eff:.6g}, {self.rho_bounds}), "
+            f"road_scale={self.road_scale:g} m"
+        )
+        with self._lock:
+            t0 = time.perf_counter()
+            best: tuple[int, _Candidate] | None = None
+            errors: list[str] = []
+            frame = self._frame
+            passes = 0
+            for k in range(1 + self.rescale_passes):
+                passes += 1
+                try:
+                    cand = self._solve_in(frame, lam, rho_eff, f"{where}, pass {k}")
+                    K = cand.K
+                    if best is None or cand.delta < best[1].delta:
+                        best = (k, cand)
+                except _VerificationError as exc:  # solved, but not trusted: rescale from it
+                    errors.append(str(exc))
+                    K = exc.K
+                except SynthesisError as exc:  # not solved: nothing to rescale from
+                    errors.append(str(exc))
+                    break
+                if k == self.rescale_passes:
+                    break
+                Acl = self.model.A + self.model.B2 @ K.reshape(1, -1)
+                if not np.all(np.isfinite(Acl)) or np.max(np.linalg.eigvals(Acl).real) >= 0.0:
+                    break
+                frame = _principal_frame(
+                    _gramian(Acl, self.model.B1 * self.road_scale), self._frame
+                )
+            elapsed = time.perf_counter() - t0
+        if best is None:
+            raise SynthesisError("; ".join(errors))
+        return _result(
+            best[1], lam, rho, rho_eff, self.road_scale, self.rho_bounds, passes, best[0], elapsed
+        )
+
+
+@lru_cache(maxsize=8)
+def _cached_synthesizer(
+    plant: PlantParameters, road_scale: float, rho_bounds: str
+) -> GH2Synthesizer:
+    return GH2Synthesizer(plant, road_scale=road_scale, rho_bounds=rho_bounds)
+
+
+def synthesize_gh2(
+    lam: float,
+    rho: float,
+    plant: PlantParameters | None = None,
+    *,
+    road_scale: float = DEFAULT_ROAD_SCALE,
+    rho_bounds: str = DEFAULT_RHO_BOUNDS,
+) -> GH2Result:
+    """One-call GH2 gain of a rule (lam in [0, 1], rho > 0); reuses a cached compiled problem."""
+    lam = _check_lam(lam)
+    rho = _check_rho(rho)
+    road_scale = _check_options(road_scale, rho_bounds, DEFAULT_MARGIN, DEFAULT_RTOL)
+    synth = _cached_synthesizer(plant or PlantParameters(), road_scale, rho_bounds)
+    return synth.solve(lam, rho)
+
+
+def synthesize_rules(
+    lams: Sequence[float],
+    rhos: Sequence[float],
+    plant: PlantParameters | None = None,
+    *,
+    road_scale: float = DEFAULT_ROAD_SCALE,
+    rho_bounds: str = DEFAULT_RHO_BOUNDS,
+) -> list[GH2Result]:
+    """Independent GH2 gains of a design's m rules (all inputs checked before any solve)."""
+    lams, rhos = _check_rules(lams, rhos)
+    road_scale = _check_options(road_scale, rho_bounds, DEFAULT_MARGIN, DEFAULT_RTOL)
+    synth = _cached_synthesizer(plant or PlantParameters(), road_scale, rho_bounds)
+    return [synth.solve(lam, rho) for lam, rho in zip(lams, rhos, strict=True)]
+
+
+def synthesize_common(
+    lams: Sequence[float],
+    rhos: Sequence[float],
+    plant: PlantParameters | None = None,
+    *,
+    road_scale: float = DEFAULT_ROAD_SCALE,
+    rho_bounds: str = DEFAULT_RHO_BOUNDS,
+    objective: str = "sum",
+    rescale_passes: int = DEFAULT_RESCALE_PASSES,
+    margin: float = DEFAULT_MARGIN,
+    rtol: float = DEFAULT_RTOL,
+    solver_options: dict | None = None,
+) -> CommonGH2Result:
+    """GH2 gains of m rules with one shared Q (W_i, delta_i per rule), beyond the paper.
+
+    Minimises the sum (``objective="sum"``) or the max (``"max"``) of the deltas subject to
+    every rule's LMIs with the same Q; P = Q^-1 is then a common Lyapunov matrix of
+    {A + B2 K_i}, so the blended PDC is quadratically stable for frozen memberships. Each
+    delta_i is only an upper bound of that rule's norms (the shared Q is not each rule's
+    Gramian), so the gains are more conservative than :func:`synthesize_rules`. The rescaled
+    passes use the principal axes of the previous shared Q.
+    """
+    lams, rhos = _check_rules(lams, rhos)
+    road_scale = _check_options(road_scale, rho_bounds, margin, rtol)
+    if objective not in ("sum", "max"):
+        raise ValueError(f"objective must be 'sum' or 'max', got {objective!r}")
+    if int(rescale_passes) != rescale_passes or rescale_passes < 0:
+        raise ValueError(f"rescale_passes must be a non-negative integer, got {rescale_passes!r}")
+    rho_effs = [effective_rho(r, rho_bounds) for r in rhos]
+    model = linear_model(plant or PlantParameters())
+    options = {**DEFAULT_SOLVER_OPTIONS, **(solver_options or {})}
+    t0 = time.perf_counter()
+    frame = _fixed_frame(model, road_scale, DEFAULT_SCALING)
+    n, m = _STATE_DIM, len(lams)
+    base = f"common Q, lams={lams}, rhos={rhos} ({rho_bounds}), road_scale={road_scale:g} m"
+    best: tuple[float, tuple[_Candidate, ...], np.ndarray, str, int] | None = None
+    errors: list[str] = []
+    passes = 0
+    for k in range(1 + int(rescale_passes)):
+        passes += 1
+        where = f"{base}, pass {k}"
+        Q = cp.Variable((n, n), symmetric=True, name="Q")
+        Ws = [cp.Variable((1, n), name=f"W{i}") for i in range(m)]
+        deltas = cp.Variable(m, name="delta")
+        cons: list[cp.Constraint] = []
+        for i in range(m):
+            data = frame.data(model, road_scale, lams[i])
+            cons += _rule_constraints(data, Q, Ws[i], deltas[i], rho_effs[i] / frame.sigma, margin)
+        goal = cp.sum(deltas) if objective == "sum" else cp.max(deltas)
+        problem = cp.Problem(cp.Minimize(goal), cons)
+        try:
+            _solve_quietly(problem, options)
+            status = _raise_status(problem.status, where)
+            Qs = np.array(Q.value)
+            cands = tuple(
+                _candidate(
+                    model,
+                    frame,
+                    Qs,
+                    np.array(Ws[i].value),
+                    float(deltas.value[i]),
+                    lams[i],
+                    rho_effs[i],
+                    road_scale,
+                    rtol,
+                    status,
+                    f"{where}, rule {i + 1}",
+                )
+                for i in range(m)
+            )
+        except cp.error.SolverError as exc:
+            errors.append(f"Clarabel failed on the GH2 problem ({where}): {exc}")
+            break
+        except SynthesisError as exc:
+            errors.append(str(exc))
+            break
+        d = np.array([c.delta for c in cands])
+        value = float(d.sum() if objective == "sum" else d.max())
+        Q_orig = frame.lyapunov_matrix(Qs)
+        if best is None or value < best[0]:
+            best = (value, cands, Q_orig, status, k)
+        frame = _principal_frame(Q_orig, frame)
+    elapsed = time.perf_counter() - t0
+    if best is None:
+        raise SynthesisError("; ".join(errors))
+    _, cands, Q_orig, status, kept = best
+    rules = tuple(
+        _result(c, lams[i], rhos[i], rho_effs[i], road_scale, rho_bounds, passes, kept, elapsed)
+        for i, c in enumerate(cands)
+    )
+    return CommonGH2Result(
+        rules=rules, Q=_readonly(Q_orig), objective=objective, status=status, solve_seconds=elapsed
+    )
