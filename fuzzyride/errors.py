@@ -46,7 +46,9 @@ class FMUError(FuzzyrideError, RuntimeError):
         if time is not None:
             parts.append(f"t={time:.6g} s")
         head = ", ".join(parts)
-        detail = f": {log[-1]}" if log else ""
+        # the slave's own reason (status error) says more than pythonfmu's fatal wrapper
+        reasons = [m for m in log if m.startswith("[error]")] or list(log)
+        detail = f": {reasons[-1]}" if reasons else ""
         super().__init__(f"{head}: {message}{detail}")
 
 

@@ -47,9 +47,16 @@ def _amplitude(text: str) -> float:
 
 
 def _fmus(args):
-    from fuzzyride.fmus.build import ensure_fmus
+    from fuzzyride.cosim.fmu import load_fmu
+    from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 
-    return ensure_fmus(args.fmu_dir)
+    plant, ctrl = args.plant_fmu, args.controller_fmu
+    if plant is None or ctrl is None:
+        built = ensure_fmus(args.fmu_dir)
+        plant, ctrl = plant or built.plant, ctrl or built.controller
+    for path in (plant, ctrl):
+        load_fmu(path)  # FMUFileError (one line) for a missing or corrupt file
+    return FMUPaths(plant=Path(plant), controller=Path(ctrl))
 
 
 def _design(args):
@@ -174,6 +181,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmu-dir", type=Path, default=None,
                    help="folder of the FMUs, built there when missing or stale "
                    "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus)")
+    p.add_argument("--plant-fmu", type=Path, default=None,
+                   help="use this plant FMU file instead of the built one")
+    p.add_argument("--controller-fmu", type=Path, default=None,
+                   help="use this controller FMU file instead of the built one")
 
 
 class _Parser(argparse.ArgumentParser):

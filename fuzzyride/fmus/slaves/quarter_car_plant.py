@@ -6,6 +6,7 @@ A thin adapter: it maps FMI variables to the pure functions of
 
 import importlib
 import math
+import sys
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer
@@ -15,11 +16,26 @@ from pythonfmu.enums import Fmi2Initial
 # Inside the FMU the shared modules live in a package whose name (with a content hash,
 # so FMUs of different builds never share a stale copy in one process) is written next
 # to this script; from a source checkout they are fuzzyride.fmus.
-_core_name = Path(__file__).with_name("fuzzyride_core.txt")
+_here = Path(__file__).parent
+_core_name = _here / "fuzzyride_core.txt"
 _pkg = _core_name.read_text().strip() if _core_name.exists() else "fuzzyride.fmus"
-_support = importlib.import_module(_pkg + ".fmi_support")
-_params = importlib.import_module(_pkg + ".parameters")
-_qc = importlib.import_module(_pkg + ".quarter_car")
+
+
+def _core(module: str):
+    """Import a shared module from this FMU's own copy. Another FMU of the same build may
+    have imported the package first from a folder that is gone by now (fmpy's
+    simulate_fmu deletes its extraction folder), so this FMU's folder goes first on the
+    package's search path; the content hash in the name guarantees identical code."""
+    pkg = sys.modules.get(_pkg)
+    mine = str(_here / _pkg)
+    if pkg is not None and _core_name.exists() and mine not in list(pkg.__path__):
+        pkg.__path__.insert(0, mine)
+    return importlib.import_module(f"{_pkg}.{module}")
+
+
+_support = _core("fmi_support")
+_params = _core("parameters")
+_qc = _core("quarter_car")
 
 
 # The pythonfmu loader finds the slave class by the text "class X(Fmi2Slave):".

@@ -7,17 +7,33 @@ last F_cmd, the envelope of |z1|) moves in doStep.
 
 import importlib
 import math
+import sys
 from pathlib import Path
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.default_experiment import DefaultExperiment
 
-_core_name = Path(__file__).with_name("fuzzyride_core.txt")
+_here = Path(__file__).parent
+_core_name = _here / "fuzzyride_core.txt"
 _pkg = _core_name.read_text().strip() if _core_name.exists() else "fuzzyride.fmus"
-_support = importlib.import_module(_pkg + ".fmi_support")
-_params = importlib.import_module(_pkg + ".parameters")
-_law = importlib.import_module(_pkg + ".control_law")
-_mf = importlib.import_module(_pkg + ".membership")
+
+
+def _core(module: str):
+    """Import a shared module from this FMU's own copy. Another FMU of the same build may
+    have imported the package first from a folder that is gone by now (fmpy's
+    simulate_fmu deletes its extraction folder), so this FMU's folder goes first on the
+    package's search path; the content hash in the name guarantees identical code."""
+    pkg = sys.modules.get(_pkg)
+    mine = str(_here / _pkg)
+    if pkg is not None and _core_name.exists() and mine not in list(pkg.__path__):
+        pkg.__path__.insert(0, mine)
+    return importlib.import_module(f"{_pkg}.{module}")
+
+
+_support = _core("fmi_support")
+_params = _core("parameters")
+_law = _core("control_law")
+_mf = _core("membership")
 
 
 # The pythonfmu loader finds the slave class by the text "class X(Fmi2Slave):".

@@ -1,0 +1,127 @@
+"""Integration tests: real FMUs built into a temporary folder, co-simulated with fmpy, and
+compared with independent references (closed forms, the monolithic scipy simulation)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+from fuzzyride.cosim.master import ClosedLoop, simulate
+from fuzzyride.cosim.monolithic import simulate_monolithic
+from fuzzyride.cosim.scenarios import BumpRunner, find_a_star, sweep
+from fuzzyride.synthesis.design import load_design
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "designs" / "lqr-two-rule.toml"
+PASSIVE_PEAK_PER_M = 81.496  # m/s^2 per metre of bump: SPEC §3 (0.815 per cm), refined here
+
+
+@pytest.mark.parametrize("name", ["plant", "controller"])
+def test_fmus_pass_fmpy_validate(fmus, name):
+    problems = validate_fmu(str(getattr(fmus, name)))
+    assert problems == []
+
+
+def test_fmpy_simulate_of_the_plant_alone_gives_the_passive_bump(fmus):
+    res = simulate_fmu(str(fmus.plant), start_values={"bump_amplitude": 0.05, "passive": True},
+                       step_size=1e-4, output_interval=1e-4, output=["body_acc", "z1"])
+    ref = simulate_monolithic(None, 0.05)
+    assert np.max(np.abs(res["body_acc"])) == pytest.approx(ref.peak_body_acc, rel=1e-6)
+    assert np.max(np.abs(res["body_acc"])) == pytest.approx(4.07, rel=0.01)
+    assert np.max(np.abs(res["z1"])) == pytest.approx(ref.peak_travel, rel=1e-6)
+
+
+def test_passive_trace_matches_the_monolithic_reference_pointwise(fmus):
+    tr = simulate({"bump_amplitude": 0.05}, passive=True, fmus=fmus)
+    ref = simulate_monolithic(None, 0.05)
+    np.testing.assert_allclose(tr["time"], ref.time, atol=1e-12)
+    np.testing.assert_allclose(tr["z1"], ref.z[:, 0], atol=1e-8)
+    np.testing.assert_allclose(tr["body_acc"], ref.body_acc, atol=1e-5)
+    assert np.all(tr["F"] == 0.0)
+
+
+def test_passive_peak_is_linear_in_the_amplitude(fmus):
+    with BumpRunner(None, fmus=fmus) as r:
+        peaks = [r.run(a).peak_body_acc / a for a in (0.01, 0.05, 0.09)]
+    assert peaks == pytest.approx([PASSIVE_PEAK_PER_M] * 3, rel=1e-4)
+
+
+def test_passive_a_star_is_the_papers_9_3_cm(fmus):
+    with BumpRunner(None, fmus=fmus) as r:
+        assert not r.run(0.093).limit_hit and r.run(0.095).limit_hit
+        below, above = find_a_star(r.run, 0.093, 0.095, tol=5e-5)
+    assert above - below <= 5e-5
+    assert 0.0930 <= below <= 0.0945
+    assert below == pytest.approx(0.09363, abs=1e-4)
+
+
+@pytest.mark.parametrize("amplitude", [0.05, 0.11])
+def test_closed_loop_agrees_with_the_monolithic_simulation(fmus, amplitude):
+    design = load_design(EXAMPLE)
+    with BumpRunner(design, fmus=fmus) as r:
+        co = r.run(amplitude)
+    ref = simulate_monolithic(design, amplitude)
+    # 1 % on the peaks: the co-simulated controller samples at 1e-4 s and differences F_cmd
+    assert co.peak_body_acc == pytest.approx(ref.peak_body_acc, rel=0.01)
+    assert co.peak_travel == pytest.approx(ref.peak_travel, rel=0.01)
+    assert co.peak_force == pytest.approx(ref.peak_force, rel=0.01)
+    assert co.limit_hit == (ref.peak_travel >= 0.08 * (1 - 1e-4))
+
+
+def test_closed_loop_converges_to_the_reference_as_the_step_shrinks(fmus):
+    design = load_design(EXAMPLE)
+    ref = simulate_monolithic(design, 0.05, stop_time=1.0).peak_body_acc
+    errs = []
+    for h in (2e-4, 1e-4, 5e-5):
+        with BumpRunner(design, fmus=fmus, step=h, stop_time=1.0) as r:
+            errs.append(abs(r.run(0.05).peak_body_acc / ref - 1))
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 0.005
+
+
+def test_stop_is_engaged_beyond_the_limit_and_counted(fmus):
+    with BumpRunner(None, fmus=fmus) as r:
+        tr = r.trace(0.11)
+    z1 = tr["z1"]
+    inside = np.abs(z1) < 0.08
+    assert np.all(tr["stop_force"][inside] == 0.0)
+    assert np.max(np.abs(z1)) > 0.08
+    assert np.max(np.abs(z1)) < 0.085  # a stiff stop: penetration of a few millimetres
+    assert tr.stop_contacts >= 1
+    # the stop acts on the body: its acceleration peak jumps far above the linear value
+    assert np.max(np.abs(tr["body_acc"])) > 3 * PASSIVE_PEAK_PER_M * 0.11
+
+
+def test_closed_loop_records_controller_signals_and_memberships(fmus):
+    design = load_design(EXAMPLE)
+    tr = simulate({"bump_amplitude": 0.05}, design.controller_start_values(), fmus=fmus,
+                  eta_signals=2)
+    np.testing.assert_allclose(tr["eta[1]"] + tr["eta[2]"], 1.0, atol=1e-12)
+    np.testing.assert_allclose(tr["h"], np.abs(tr["z1"]), atol=1e-15)
+    # the inner loop tracks the command: |F - F_cmd| small against the force scale
+    assert np.max(np.abs(tr["F"] - tr["F_cmd"])) < 0.05 * np.max(np.abs(tr["F_cmd"]))
+
+
+def test_one_loop_reused_across_runs_gives_identical_results(fmus):
+    design = load_design(EXAMPLE)
+    values = design.controller_start_values()
+    with ClosedLoop(fmus.plant, fmus.controller) as loop:
+        a = loop.run({"bump_amplitude": 0.03}, values, stop_time=1.0)
+        b = loop.run({"bump_amplitude": 0.07}, values, stop_time=1.0)
+        c = loop.run({"bump_amplitude": 0.03}, values, stop_time=1.0)
+    np.testing.assert_array_equal(a.data, c.data)
+    assert np.max(np.abs(b["z1"])) > np.max(np.abs(a["z1"]))
+
+
+def test_sweep_gives_x_curve_a_star_and_x05(fmus):
+    design = load_design(EXAMPLE)
+    res = sweep(design, [0.02, 0.05, 0.08, 0.11], fmus=fmus, stop_time=1.2)
+    assert res.X.shape == (4,)
+    assert res.X_0_5 == pytest.approx(max(res.X[:2]))
+    assert res.a_star_found
+    lo, hi = res.a_star_bracket
+    assert hi - lo <= 5e-5
+    assert res.closed[-1].limit_hit  # this example design hits the stop at 11 cm
+    with BumpRunner(design, fmus=fmus, stop_time=1.2) as r:
+        assert not r.run(lo).limit_hit and r.run(hi).limit_hit

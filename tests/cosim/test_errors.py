@@ -1,0 +1,116 @@
+"""Bad input reaches the user as a clear error naming the FMU and the variable."""
+
+import zipfile
+
+import pytest
+
+from fuzzyride.cosim.fmu import FMUInstance, load_fmu
+from fuzzyride.cosim.master import ClosedLoop, simulate
+from fuzzyride.errors import DesignError, FMUError, FMUFileError
+from fuzzyride.synthesis.design import design_from_dict, load_design
+
+GOOD = {"name": "t", "rules": 2, "c": [0.02], "d": [0.05],
+        "gains": [[1e4, 0, 0, 0], [-1e4, 0, 0, 0]]}
+
+
+def test_negative_mass_is_refused_by_the_plant(fmus):
+    with pytest.raises(FMUError) as e:
+        simulate({"Mb": -290.0, "bump_amplitude": 0.05}, passive=True, fmus=fmus)
+    err = e.value
+    assert err.fmu == "QuarterCarPlant"
+    assert err.function == "fmi2ExitInitializationMode"
+    assert "Mb = -290.0 kg must be a finite number > 0" in str(err)
+
+
+def test_nan_amplitude_is_refused_by_the_plant(fmus):
+    with pytest.raises(FMUError, match=r"QuarterCarPlant.*bump_amplitude = nan"):
+        simulate({"bump_amplitude": float("nan")}, passive=True, fmus=fmus)
+
+
+def test_c_not_below_d_is_refused_by_the_controller(fmus):
+    values = {"n_rules": 2, "c[1]": 0.05, "d[1]": 0.04}
+    with pytest.raises(FMUError) as e:
+        simulate({"bump_amplitude": 0.05}, values, fmus=fmus)
+    assert e.value.fmu == "SuspensionController"
+    assert "c1 = 0.05 m must be < d1 = 0.04 m" in str(e.value)
+
+
+def test_unknown_variable_is_named_before_any_call(fmus):
+    with pytest.raises(FMUError) as e:
+        simulate({"bump_amplitud": 0.05}, passive=True, fmus=fmus)
+    assert e.value.variable == "bump_amplitud" and e.value.fmu == "QuarterCarPlant"
+
+
+def test_wrong_type_of_start_value(fmus):
+    with pytest.raises(FMUError, match="n_rules = 2.5 is not an integer"):
+        simulate({}, {"n_rules": 2.5}, fmus=fmus)
+
+
+def test_loop_recovers_after_a_refused_run(fmus):
+    with ClosedLoop(fmus.plant, fmus.controller) as loop:
+        with pytest.raises(FMUError):
+            loop.run({"Ka": float("nan")}, {"n_rules": 1}, stop_time=0.1)
+        tr = loop.run({"bump_amplitude": 0.0}, {"n_rules": 1}, stop_time=0.1)
+    assert tr["z1"].max() == 0.0
+
+
+def test_bad_step_is_refused_before_work(fmus):
+    with ClosedLoop(fmus.plant) as loop:
+        with pytest.raises(ValueError, match="communication step"):
+            loop.run({}, stop_time=0.1, step=0.0)
+        with pytest.raises(ValueError, match="stop time"):
+            loop.run({}, stop_time=float("nan"))
+
+
+def test_corrupt_fmu_file(tmp_path):
+    bad = tmp_path / "QuarterCarPlant.fmu"
+    bad.write_bytes(b"this is not a zip file")
+    with pytest.raises(FMUFileError, match="corrupt FMU"):
+        FMUInstance(bad)
+    with pytest.raises(FMUFileError, match="no such FMU"):
+        load_fmu(tmp_path / "missing.fmu")
+
+
+def test_fmu_with_escaping_zip_entry_is_refused_before_extraction(tmp_path):
+    bad = tmp_path / "evil.fmu"
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("modelDescription.xml", "<fmiModelDescription/>")
+        z.writestr("../outside.txt", "x")
+    with pytest.raises(FMUFileError, match="points outside"):
+        load_fmu(bad)
+    assert not (tmp_path.parent / "outside.txt").exists()
+
+
+@pytest.mark.parametrize(
+    "change,field",
+    [
+        ({"rules": 0}, "rules"),
+        ({"c": [0.06]}, "c/d"),
+        ({"gains": [[1, 2, 3], [1, 2, 3, 4]]}, "gains[1]"),
+        ({"lam": [0.5, 0.0]}, "lam"),
+        ({"rho": [1.0, -1.0]}, "rho[2]"),
+        ({"gian": 1}, "gian"),
+        ({"inner_loop": {"lamt": 1.0}}, "inner_loop.lamt"),
+        ({"inner_loop": {"F1": 4000.0}}, "inner_loop.F1"),
+        ({"scheduling": {"fcmd_derivative": "model"}}, "scheduling.fcmd_derivative"),
+    ],
+)
+def test_design_validation_names_the_field(change, field):
+    with pytest.raises(DesignError) as e:
+        design_from_dict({**GOOD, **change}, source="x.toml")
+    assert e.value.field == field
+    assert str(e.value).startswith("x.toml: ")
+
+
+def test_design_typo_suggests_the_key():
+    with pytest.raises(DesignError, match="did you mean 'gains'"):
+        design_from_dict({**GOOD, "gian": 1})
+
+
+def test_unknown_design_name(tmp_path):
+    with pytest.raises(DesignError, match="did you mean 'paper-C2fs'"):
+        load_design("paper-C2f")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("rules = [\n")
+    with pytest.raises(DesignError, match="cannot parse"):
+        load_design(broken)

@@ -1,0 +1,91 @@
+"""End-to-end tests of the ``fuzzyride`` command (real subprocesses, real FMUs)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "designs" / "lqr-two-rule.toml"
+
+
+def run(args, env, check=False):
+    proc = subprocess.run([sys.executable, "-m", "fuzzyride.cosim.cli", *args], env=env,
+                          capture_output=True, text=True, timeout=600)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_simulate_passive_json(cli_env):
+    out = run(["simulate", "--amplitude", "0.05", "--passive", "--json"], cli_env, check=True)
+    data = json.loads(out.stdout)
+    assert set(data) >= {"peak_body_acc", "peak_travel", "peak_force", "limit_hit",
+                         "cosim_seconds"}
+    assert data["peak_body_acc"] == pytest.approx(4.07, rel=0.01)
+    assert data["limit_hit"] is False and data["peak_force"] == 0.0
+
+
+def test_simulate_design_writes_csv_and_plot(cli_env, tmp_path):
+    csv, png = tmp_path / "t.csv", tmp_path / "t.png"
+    out = run(["simulate", "--amplitude", "0.11", "--design", str(EXAMPLE), "--json",
+               "--csv", str(csv), "--plot", str(png), "--stop-time", "1.2"], cli_env, check=True)
+    data = json.loads(out.stdout)
+    assert data["design"] == "lqr-two-rule" and data["limit_hit"] is True
+    header = csv.read_text().splitlines()[0]
+    assert header.startswith("time [s],z1 [m]") and "body_acc [m/s2]" in header
+    assert png.stat().st_size > 10_000
+
+
+def test_sweep_json(cli_env):
+    out = run(["sweep", "--passive", "--amplitudes", "0.03:0.12:0.03", "--json"], cli_env,
+              check=True)
+    data = json.loads(out.stdout)
+    assert 0.0930 <= data["a_star"] <= 0.0945
+    assert data["X_0_5"] == 1.0
+    assert [round(r["amplitude"], 4) for r in data["curve"]] == [0.03, 0.06, 0.09, 0.12]
+
+
+def test_build(cli_env, tmp_path):
+    out = run(["build", "--out", str(tmp_path)], cli_env, check=True)
+    assert (tmp_path / "QuarterCarPlant.fmu").is_file()
+    assert (tmp_path / "SuspensionController.fmu").is_file()
+    assert str(tmp_path) in out.stdout
+
+
+def _bad_design(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text('rules = 2\nc = [0.05]\nd = [0.04]\ngains = [[0,0,0,0],[0,0,0,0]]\n')
+    return p
+
+
+def _corrupt_fmu(tmp_path):
+    p = tmp_path / "broken.fmu"
+    p.write_bytes(b"PK\x03\x04 truncated")
+    return p
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["simulate", "--amplitude", "nan", "--passive"], "amplitude 'nan'"),
+        (["simulate", "--amplitude", "-0.01", "--passive"], "must be a finite number >= 0"),
+        (["simulate", "--amplitude", "0.05", "--design", "no-such-design"], "no-such-design"),
+        (["simulate", "--amplitude", "0.05", "--design", "BAD"], "c1 = 0.05 m must be < d1"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--step", "0"], "step '0'"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--plant-fmu", "CORRUPT"],
+         "corrupt FMU"),
+        (["sweep", "--passive", "--amplitudes", "0.1:0.05:0.01"], "START <= STOP"),
+        (["simulate", "--amplitude", "0.05"], "one of the arguments --passive --design"),
+    ],
+)
+def test_bad_input_gives_one_line_and_nonzero_exit(cli_env, tmp_path, args, needle):
+    args = [str(_bad_design(tmp_path)) if a == "BAD" else a for a in args]
+    args = [str(_corrupt_fmu(tmp_path)) if a == "CORRUPT" else a for a in args]
+    out = run(args, cli_env)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in out.stderr
