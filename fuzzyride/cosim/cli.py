@@ -162,6 +162,78 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_synthesize(args) -> int:
+    import dataclasses
+
+    from fuzzyride.synthesis.design import load_design, synthesize_rule_gains
+    from fuzzyride.synthesis.stability import common_lyapunov
+
+    design = load_design(args.design)
+    if args.common_q:
+        design = dataclasses.replace(design, common_q=True)
+    rules = synthesize_rule_gains(design)
+    stab = common_lyapunov([r.K for r in rules])
+    out = {
+        "design": design.name,
+        "gains": [[float(k) for k in r.K] for r in rules],
+        "bounds": [
+            {"lam": r.lam, "rho": r.rho, "rho_eff": r.rho_eff, "delta": r.delta,
+             "h2_sq_e1": r.h2_sq_e1, "h2_sq_e2": r.h2_sq_e2, "h2_sq_eF": r.h2_sq_eF,
+             "max_real_eigenvalue": float(max(e.real for e in r.eigenvalues))}
+            for r in rules
+        ],
+        "quadratically_stable": bool(stab.quadratically_stable),
+        "readings": {"road_scale": design.road_scale, "rho_bounds": design.rho_bounds,
+                     "common_q": design.common_q},
+    }
+    if args.out:
+        design.with_gains([r.K for r in rules]).save(args.out)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"design {design.name}: {design.rules} rules, road_scale {design.road_scale} m, "
+          f"rho bounds the {'squared norm' if design.rho_bounds == 'squared' else 'norm'}"
+          f"{', common Q' if design.common_q else ''}")
+    print("rule   lam      rho        K1 [N/m]   K2 [N s/m]    K3 [N/m]   K4 [N s/m]"
+          "       delta   |T_eF|^2")
+    for i, (r, k) in enumerate(zip(rules, out["gains"], strict=True), start=1):
+        print(f"{i:4d} {r.lam:6.4f} {r.rho:8.4g} " + " ".join(f"{x:12.5g}" for x in k)
+              + f" {r.delta:11.5g} {r.h2_sq_eF:10.5g}")
+    print(f"blend quadratically stable: {'yes' if stab.quadratically_stable else 'no'}")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from tqdm import tqdm
+
+    from fuzzyride.cosim.reproduce import reproduce
+
+    bars: dict = {}
+
+    def progress(label, done, total):
+        bar = bars.get(label)
+        if bar is None:
+            for b in bars.values():
+                b.close()
+            bar = bars[label] = tqdm(total=total, desc=f"{label:>22}", unit="run",
+                                     file=sys.stderr, disable=args.quiet)
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        results = reproduce(args.out, step=args.step, stop_time=args.stop_time,
+                            common_q=not args.no_common_q, progress=progress)
+    finally:
+        for b in bars.values():
+            b.close()
+    print(f"wrote {args.out / 'report.md'}, {args.out / 'results.json'} and figures")
+    print(f"{'design':24s} {'X(0,5)':>7s} {'paper':>6s} {'a* [cm]':>8s}")
+    for name, e in results["designs"].items():
+        px = e.get("paper_X_0_5")
+        print(f"{name:24s} {e['X_0_5']:7.3f} {px if px else '':>6} {100 * e['a_star']:8.2f}")
+    return 0
+
+
 # -- parser ------------------------------------------------------------------------------
 def _add_controller_choice(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group(required=True)
@@ -229,6 +301,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--progress", action="store_true", help="progress bar even with --json")
     p.set_defaults(execute=cmd_sweep)
 
+    p = sub.add_parser("synthesize", help="GH2 gains of a design's rules and their bounds")
+    p.add_argument("design", help="a design file or the name of a shipped design")
+    p.add_argument("--common-q", action="store_true",
+                   help="one Lyapunov matrix for all rules (certified blend)")
+    p.add_argument("--out", type=Path, help="write the design with its gains to this file")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(execute=cmd_synthesize)
+
+    p = sub.add_parser("reproduce", help="the paper's numerical example end to end")
+    p.add_argument("--out", type=Path, default=Path("reproduce"),
+                   help="output folder (default ./reproduce)")
+    _add_run_options(p)
+    p.add_argument("--no-common-q", action="store_true",
+                   help="skip the common-Lyapunov-matrix variants")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(execute=cmd_reproduce)
     return parser
 
 

@@ -10,6 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from fuzzyride.fmus.membership import memberships  # noqa: E402
+
 from .master import Trace  # noqa: E402
 from .scenarios import SweepResult  # noqa: E402
 
@@ -65,6 +67,31 @@ def plot_sweeps(sweeps: Sequence[SweepResult], path: str | Path, title: str = ""
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_memberships(designs, path: str | Path, z1_max: float) -> Path:
+    """The paper's Fig. 5: membership functions of each design against h [cm]."""
+    import numpy as np
+
+    fig, axes = plt.subplots(len(designs), 1, figsize=(7.5, 2.4 * len(designs)), sharex=True,
+                             squeeze=False)
+    h = np.linspace(0.0, z1_max, 801)
+    for ax, d in zip(axes[:, 0], designs, strict=True):
+        mu = np.array([memberships(x, d.c, d.d) for x in h])
+        for i in range(mu.shape[1]):
+            ax.plot(100 * h, mu[:, i], label=f"μ{i + 1}")
+        for x in (*d.c, *d.d):
+            ax.axvline(100 * x, color="0.7", lw=0.6, ls=":")
+        ax.set_ylabel(d.name)
+        ax.set_ylim(-0.05, 1.05)
+        ax.legend(fontsize=7, loc="center right")
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("suspension travel amplitude h = |z1| [cm]")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

@@ -182,8 +182,13 @@ def sweep(
     stop_time: float = DEFAULT_STOP_TIME,
     a_star_tol: float = A_STAR_TOL,
     progress: Callable[[int, int], None] | None = None,
+    open_loop: dict[float, BumpResult] | None = None,
 ) -> SweepResult:
-    """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m]."""
+    """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m].
+
+    ``open_loop`` may hold passive results by amplitude from an earlier sweep with the same
+    plant, step and horizon; they are reused instead of simulated again, and the ones
+    simulated here are added to it."""
     grid = np.asarray(
         list(amplitudes) if amplitudes is not None else parse_amplitudes(DEFAULT_AMPLITUDES),
         dtype=float,
@@ -193,7 +198,9 @@ def sweep(
     grid = np.sort(grid)
     fmus = fmus or ensure_fmus()
     plant = plant or PlantParameters()
-    total = 2 * grid.size if design is not None else grid.size
+    cache = open_loop if open_loop is not None else {}
+    missing = [float(a) for a in grid if float(a) not in cache]
+    total = len(missing) + (grid.size if design is not None else 0)
     done = 0
 
     def tick():
@@ -207,11 +214,11 @@ def sweep(
     try:
         if design is not None:
             runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time)
-        open_loop = []
-        for a in grid:
-            open_loop.append(passive.run(float(a)))
+        for a in missing:
+            cache[a] = passive.run(a)
             tick()
-        closed = open_loop
+        opened = [cache[float(a)] for a in grid]
+        closed = opened
         if design is not None:
             closed = []
             for a in grid:
@@ -228,13 +235,13 @@ def sweep(
     finally:
         passive.close()
         runner.close()
-    X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, open_loop,
+    X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, opened,
                                                                       strict=True)])
     small = grid <= SMALL_BUMP_LIMIT + 1e-12
     X_0_5 = float(np.max(X[small])) if np.any(small) else float("nan")
     return SweepResult(
         design=design.name if design else "passive", amplitudes=grid, closed=tuple(closed),
-        open_loop=tuple(open_loop), X=X, a_star=bracket[0], a_star_bracket=bracket,
+        open_loop=tuple(opened), X=X, a_star=bracket[0], a_star_bracket=bracket,
         X_0_5=X_0_5, a_star_found=found,
     )
 

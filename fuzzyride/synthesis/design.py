@@ -24,6 +24,7 @@ A design file (all lengths in metres, gains in N/m and N s/m)::
     [synthesis]               # optional, SPEC §10 readings of the GH2 problem
     road_scale = 1.0          # m: length unit of r
     rho_bounds = "squared"    # or "norm"
+    common_q = false          # true: one shared Lyapunov matrix for all rules
 
 Shipped designs (``fuzzyride/designs/*.toml``) are usable by name wherever a design is
 asked for.
@@ -55,7 +56,7 @@ _TOP_KEYS = ("name", "rules", "c", "d", "lam", "rho", "gains", "inner_loop", "sc
              "synthesis", "description")
 _INNER_KEYS = ("lam_t", "lam_c", "k_c", "F1")
 _SCHED_KEYS = ("envelope_tau", "fcmd_derivative")
-_SYNTH_KEYS = ("road_scale", "rho_bounds")
+_SYNTH_KEYS = ("road_scale", "rho_bounds", "common_q")
 #: Defaults of the GH2 readings (SPEC §10), see docs/options.md for the evidence.
 DEFAULT_ROAD_SCALE = 1.0
 DEFAULT_RHO_BOUNDS = "squared"
@@ -77,6 +78,7 @@ class Design:
     fcmd_derivative: str = FCMD_DERIVATIVE_OPTIONS[DEFAULT_FCMD_DERIVATIVE]
     road_scale: float = DEFAULT_ROAD_SCALE
     rho_bounds: str = DEFAULT_RHO_BOUNDS
+    common_q: bool = False
     description: str = ""
 
     @property
@@ -119,7 +121,8 @@ class Design:
         out["inner_loop"] = {k: getattr(self.inner, k) for k in _INNER_KEYS}
         out["scheduling"] = {"envelope_tau": self.envelope_tau,
                              "fcmd_derivative": self.fcmd_derivative}
-        out["synthesis"] = {"road_scale": self.road_scale, "rho_bounds": self.rho_bounds}
+        out["synthesis"] = {"road_scale": self.road_scale, "rho_bounds": self.rho_bounds,
+                            "common_q": self.common_q}
         return out
 
     def save(self, path: str | Path) -> Path:
@@ -273,13 +276,17 @@ def design_from_dict(
     if rho_bounds not in RHO_BOUNDS:
         raise DesignError(f"{rho_bounds!r} must be one of {list(RHO_BOUNDS)}",
                           field="synthesis.rho_bounds", source=source)
+    common_q = syn.get("common_q", False)
+    if not isinstance(common_q, bool):
+        raise DesignError(f"{common_q!r} must be true or false", field="synthesis.common_q",
+                          source=source)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise DesignError("must be a string", field="description", source=source)
     return Design(name=name, c=c, d=d, lam=lam, rho=rho, gains=gains,
                   inner=InnerLoopParameters(**inner_vals), envelope_tau=tau,
                   fcmd_derivative=deriv, road_scale=road_scale, rho_bounds=rho_bounds,
-                  description=description)
+                  common_q=common_q, description=description)
 
 
 def shipped_designs() -> list[str]:
@@ -312,19 +319,27 @@ def load_design(ref: str | Path, plant: PlantParameters | None = None) -> Design
     return design_from_dict(data, source=str(path), plant=plant)
 
 
-def synthesize_design(design: Design, plant: PlantParameters | None = None) -> Design:
-    """The design with its rules' GH2 gains (SPEC §7) under the design's readings.
-
-    Raises DesignError when lam or rho is missing and SynthesisError when a rule's LMI is
-    infeasible or inaccurate."""
+def synthesize_rule_gains(design: Design, plant: PlantParameters | None = None):
+    """GH2 results of the design's rules (SPEC §7) under the design's readings: a list of
+    :class:`~fuzzyride.synthesis.gh2.GH2Result`, one per rule, with the shared Q when
+    ``design.common_q``. Raises DesignError when lam or rho is missing and SynthesisError
+    when a rule's LMI is infeasible or inaccurate."""
     if design.lam is None or design.rho is None:
         raise DesignError("lam and rho are needed to synthesize gains", field="lam/rho",
                           source=design.name)
-    from .gh2 import synthesize_rules
+    from .gh2 import synthesize_common, synthesize_rules
 
-    results = synthesize_rules(design.lam, design.rho, plant, road_scale=design.road_scale,
-                               rho_bounds=design.rho_bounds)
-    return design.with_gains([r.K for r in results])
+    if design.common_q:
+        return list(synthesize_common(design.lam, design.rho, plant,
+                                      road_scale=design.road_scale,
+                                      rho_bounds=design.rho_bounds).rules)
+    return synthesize_rules(design.lam, design.rho, plant, road_scale=design.road_scale,
+                            rho_bounds=design.rho_bounds)
+
+
+def synthesize_design(design: Design, plant: PlantParameters | None = None) -> Design:
+    """The design with its rules' GH2 gains (see :func:`synthesize_rule_gains`)."""
+    return design.with_gains([r.K for r in synthesize_rule_gains(design, plant)])
 
 
 def resolve_design(ref: str | Path | Design, plant: PlantParameters | None = None) -> Design:

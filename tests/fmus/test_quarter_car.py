@@ -88,4 +88,5 @@ def test_bump_road_shape():
     assert bump_road(0.8, 0.05, 0.5, 0.25) == 0.0
     # SPEC's form a (1 - cos 8 pi t)/2
     t = 0.55
-    assert bump_road(t, 0.05, 0.5, 0.25) == pytest.approx(0.05 * (1 - math.cos(8 * math.pi * t)) / 2)
+    expected = 0.05 * (1 - math.cos(8 * math.pi * t)) / 2
+    assert bump_road(t, 0.05, 0.5, 0.25) == pytest.approx(expected)
