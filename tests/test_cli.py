@@ -89,3 +89,18 @@ def test_bad_input_gives_one_line_and_nonzero_exit(cli_env, tmp_path, args, need
     assert len(lines) == 1, out.stderr
     assert needle in lines[0]
     assert "Traceback" not in out.stderr
+
+
+def test_fmpy_command_line_simulates_the_plant_alone(fmus, tmp_path):
+    out = tmp_path / "passive.csv"
+    proc = subprocess.run(
+        [str(Path(sys.executable).with_name("fmpy")), "simulate", str(fmus.plant),
+         "--start-values", "bump_amplitude", "0.05", "passive", "true",
+         "--output-variables", "body_acc", "z1", "--output-file", str(out)],
+        capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    import numpy as np
+
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert np.max(np.abs(data["body_acc"])) == pytest.approx(4.07, rel=0.01)
+    assert np.max(np.abs(data["z1"])) == pytest.approx(0.0427, rel=0.01)

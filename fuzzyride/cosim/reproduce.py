@@ -61,6 +61,15 @@ def _write_json(path: Path, data) -> None:
     tmp.replace(path)
 
 
+def _save(out: Path, results: dict) -> None:
+    """results.json: an object keyed by design name ("passive" for the open loop), each
+    with X_0_5, a_star [m] and the paper's values; run.json: the settings of the run."""
+    by_design = {"passive": {"X_0_5": 1.0, **results["open_loop"]}, **results["designs"]}
+    _write_json(out / "results.json", by_design)
+    _write_json(out / "run.json", {k: results[k] for k in ("plant", "step", "stop_time",
+                                                           "grid")})
+
+
 def _entry(design: Design, rules, stab, sw: SweepResult, seconds: float) -> dict:
     paper = PAPER_RESULTS.get(design.name, {})
     return {
@@ -95,7 +104,8 @@ def reproduce(
     linear: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> dict:
-    """Run the reproduction into ``out_dir``; return the results dict (also results.json).
+    """Run the reproduction into ``out_dir``; return the results (``designs`` by name,
+    ``open_loop``, settings), written as results.json and run.json (see :func:`_save`).
 
     ``progress(label, done, total)`` is called after every co-simulation of a sweep.
     """
@@ -112,7 +122,7 @@ def reproduce(
         jobs += [("common-Q", dataclasses.replace(d, name=f"{d.name}+commonQ", common_q=True))
                  for d in base]
     results: dict = {"plant": plant.as_dict(), "step": step, "stop_time": stop_time,
-                     "designs": {}, "open_loop": {}}
+                     "grid": grid.tolist(), "designs": {}, "open_loop": {}}
     open_cache: dict[float, BumpResult] = {}
     sweeps: dict[str, SweepResult] = {}
 
@@ -122,10 +132,8 @@ def reproduce(
     passive = sweep(None, grid, fmus=fmus, step=step, stop_time=stop_time,
                     open_loop=open_cache, progress=tick("open loop"))
     results["open_loop"] = {"a_star": passive.a_star, "paper_a_star": PAPER_OPEN_LOOP_A_STAR,
-                            "peak_body_acc_per_m": passive.open_loop[-1].peak_body_acc
-                            / passive.amplitudes[-1] if not passive.closed[-1].limit_hit
-                            else None}
-    _write_json(out / "results.json", results)
+                            "a_star_bracket": list(passive.a_star_bracket)}
+    _save(out, results)
 
     for kind, design in jobs:
         t0 = time.perf_counter()
@@ -138,7 +146,7 @@ def reproduce(
         entry = _entry(design, rules, stab, sw, time.perf_counter() - t0)
         entry["kind"] = kind
         results["designs"][design.name] = entry
-        _write_json(out / "results.json", results)
+        _save(out, results)
 
     _figures(out, base, sweeps, fmus, step, stop_time, plant, passive)
     figures = sorted(p.name for p in out.glob("fig*.png"))
