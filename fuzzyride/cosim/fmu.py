@@ -110,6 +110,7 @@ class FMUInstance:
         self.log: deque[str] = deque(maxlen=200)
         _logs[self.instance_name] = self.log
         self.time = 0.0
+        self.fatal = False  # an fmi2Fatal makes the instance unsafe to free (see free())
         self.fmu: FMU2Slave | None = None
         try:
             self.fmu = FMU2Slave(
@@ -150,6 +151,8 @@ class FMUInstance:
         try:
             return getattr(self.fmu, function)(*args)
         except FMICallException as exc:
+            if exc.status == 4:
+                self.fatal = True
             raise self.error(exc, exc.function, variable) from None
 
     # -- start values -----------------------------------------------------------------------
@@ -196,31 +199,44 @@ class FMUInstance:
         if start_values:
             self.set_values(start_values)
         self.call("exitInitializationMode")
+        # a Python slave cannot return an error status from exitInitializationMode; the
+        # slaves log the reason with status error instead (fuzzyride/fmus/fmi_support.py)
+        if any(m.startswith("[error]") for m in self.log):
+            raise FMUError("refused its start values", fmu=self.label,
+                           function="fmi2ExitInitializationMode", time=start_time,
+                           log=tuple(self.log))
 
     def reset(self) -> None:
         self.call("reset")
 
     def _drop_library(self) -> None:
-        if self.fmu is not None:
-            try:
-                self.fmu.freeLibrary()
-            except Exception:  # noqa: BLE001 - freeing after a failure is best effort
-                pass
+        # nothing was instantiated; the library stays loaded (see free())
+        self.fmu = None
 
     def free(self) -> None:
         """Terminate (if possible) and free the instance; safe to call twice."""
         if self.fmu is None:
             return
         fmu, self.fmu = self.fmu, None
+        _logs.pop(self.instance_name, None)
+        if self.fatal:
+            # pythonfmu 0.7 has already released the slave's Python objects on the fatal
+            # error and would release them again in fmi2FreeInstance, corrupting the
+            # interpreter: the (small) instance is left allocated instead.
+            return
         try:
             fmu.terminate()
         except Exception:  # noqa: BLE001 - an instance in error state may refuse terminate
             pass
         try:
-            fmu.freeInstance()
+            # fmi2FreeInstance only: fmpy's freeInstance() would also dlclose the shared
+            # library, and unloading and reloading pythonfmu's library in one process
+            # crashes the interpreter later (seen as a segfault in the garbage collector).
+            # The library stays loaded for the life of the process, shared by all instances
+            # of the FMU.
+            fmu.fmi2FreeInstance(fmu.component)
         except Exception:  # noqa: BLE001
             pass
-        _logs.pop(self.instance_name, None)
 
     def __enter__(self) -> FMUInstance:
         return self

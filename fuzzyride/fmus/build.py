@@ -11,6 +11,7 @@ stale (``ensure_fmus``).
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 import sys
@@ -30,6 +31,9 @@ SLAVES = {
     "SuspensionController": HERE / "slaves" / "suspension_controller.py",
 }
 CORE_FILE = "fuzzyride_core.txt"
+#: Optional resource of a controller FMU: start values (by variable name) that replace the
+#: slave's defaults, written by :func:`build_controller_fmu` (``fuzzyride export``).
+DEFAULTS_FILE = "controller_defaults.json"
 
 
 @dataclass(frozen=True)
@@ -65,7 +69,7 @@ def default_fmu_dir() -> Path:
     return cache / "fuzzyride" / "fmus"
 
 
-def _build_one(model: str, out_dir: Path, core: str) -> Path:
+def _build_one(model: str, out_dir: Path, core: str, defaults: dict | None = None) -> Path:
     script = SLAVES[model]
     with tempfile.TemporaryDirectory(prefix="fuzzyride_build_") as tmp:
         stage = Path(tmp)
@@ -75,6 +79,10 @@ def _build_one(model: str, out_dir: Path, core: str) -> Path:
         for name in CORE_MODULES:
             shutil.copy2(HERE / name, pkg / name)
         (stage / CORE_FILE).write_text(core + "\n")
+        extra = []
+        if defaults is not None:
+            (stage / DEFAULTS_FILE).write_text(json.dumps(defaults, indent=2) + "\n")
+            extra.append(stage / DEFAULTS_FILE)
         staged_script = stage / script.name
         shutil.copy2(script, staged_script)
         dest = out_dir / f"{model}.fmu"
@@ -83,7 +91,7 @@ def _build_one(model: str, out_dir: Path, core: str) -> Path:
             FmuBuilder.build_FMU(
                 staged_script,
                 dest=dest,
-                project_files=[pkg, stage / CORE_FILE],
+                project_files=[pkg, stage / CORE_FILE, *extra],
                 needsExecutionTool=False,
             )
         finally:
@@ -102,6 +110,16 @@ def build_fmus(out_dir: str | Path | None = None) -> FMUPaths:
     plant = _build_one("QuarterCarPlant", out, core)
     controller = _build_one("SuspensionController", out, core)
     return FMUPaths(plant=plant, controller=controller)
+
+
+def build_controller_fmu(out_dir: str | Path, defaults: dict[str, float | int]) -> Path:
+    """Build SuspensionController.fmu into ``out_dir`` with ``defaults`` (start values by
+    variable name, e.g. ``Design.controller_start_values()``) as its parameters' defaults:
+    they become the start values in modelDescription.xml and the values the slave starts
+    from (also after fmi2Reset). The file is carried in the FMU's resources."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return _build_one("SuspensionController", out, core_package_name(), defaults=dict(defaults))
 
 
 def fmu_core_name(path: Path) -> str | None:

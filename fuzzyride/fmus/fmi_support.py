@@ -2,10 +2,13 @@
 and the error handling every slave call goes through.
 
 A Python exception inside a pythonfmu slave becomes fmi2Fatal with an unreadable message,
-so the slaves catch their own errors, log the reason with the slave's logger (status
-error, naming variable, value and time) and return an error status instead: do_step
-returns False (fmi2Discard); a refused initialisation logs the reason and then raises,
-which pythonfmu turns into fmi2Fatal (the only error status it can return there).
+and pythonfmu (0.7) then releases the slave's Python objects twice when the instance is
+freed, which corrupts the host interpreter. So no exception may leave a slave: the slaves
+catch their own errors, log the reason with the slave's logger (status error, naming
+variable, value and time) and return an error status where FMI lets them: do_step returns
+False (fmi2Discard). exitInitializationMode cannot return a status from Python, so a
+refused initialisation logs the reason (a master with logging on sees it at once; ours
+raises on it) and every later doStep is refused with fmi2Discard.
 """
 
 from __future__ import annotations
@@ -30,10 +33,6 @@ class RealWithUnit(Real):
         if self.unit:
             node.find("Real").set("unit", self.unit)
         return node
-
-
-class InitialisationRefused(RuntimeError):
-    """Raised (after logging the reason) when exitInitializationMode refuses the parameters."""
 
 
 class SlaveBase(Fmi2Slave):
@@ -87,9 +86,9 @@ class SlaveBase(Fmi2Slave):
         self.log(reason, Fmi2Status.error)
 
     def refuse_initialisation(self, reason: str) -> None:
+        """Log why the parameters are refused; every later doStep fails with that reason."""
         self._error = reason
         self.error(reason)
-        raise InitialisationRefused(reason)
 
     def fail_step(self, reason: str) -> bool:
         self._error = reason

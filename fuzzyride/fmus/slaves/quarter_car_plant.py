@@ -156,9 +156,16 @@ class QuarterCarPlant(Fmi2Slave):
         )
 
     def exit_initialization_mode(self):
+        try:
+            self._exit_initialization_mode()
+        except Exception as exc:  # a slave must never raise into the host
+            self.refuse_initialisation(f"{self.modelName}: {type(exc).__name__}: {exc}")
+
+    def _exit_initialization_mode(self):
         reason = self._validate()
         if reason:
             self.refuse_initialisation(f"QuarterCarPlant refuses its parameters: {reason}")
+            return
         p = _params.PlantParameters(**self.par)
         self.c = _qc.PlantConstants(p, bool(self.passive))
         self._bump = (self.bump_amplitude, self.bump_start, self.bump_duration)
@@ -179,12 +186,12 @@ class QuarterCarPlant(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         try:
+            if self._error:
+                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
             if self.c is None:
                 return self.fail_step(
                     f"doStep at t={current_time} s before exitInitializationMode"
                 )
-            if self._error:
-                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
             if not (math.isfinite(step_size) and step_size > 0.0):
                 return self.fail_step(
                     f"communication step {step_size!r} s at t={current_time} s must be > 0"

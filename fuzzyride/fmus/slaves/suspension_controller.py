@@ -6,6 +6,7 @@ last F_cmd, the envelope of |z1|) moves in doStep.
 """
 
 import importlib
+import json
 import math
 import sys
 from pathlib import Path
@@ -44,6 +45,9 @@ INP = Fmi2Causality.input
 OUT = Fmi2Causality.output
 M = _params.MAX_RULES
 INPUTS = ("z1", "z2", "z3", "z4", "F")
+#: Start values replacing the defaults below, if the FMU carries this resource (an exported
+#: design, fuzzyride.fmus.build.build_controller_fmu).
+DEFAULTS_FILE = "controller_defaults.json"
 INPUT_UNITS = ("m", "m/s", "m", "m/s", "N")
 GAIN_UNITS = ("N/m", "N.s/m", "N/m", "N.s/m")
 
@@ -138,6 +142,18 @@ class SuspensionController(Fmi2Slave):
                 f"eta[{i + 1}]", OUT, f"Normalised membership of rule {i + 1} (0 if unused)", "1",
                 getter=lambda i=i: self._eta(i),
             )
+        self._apply_defaults()
+
+    def _apply_defaults(self) -> None:
+        path = Path(self.resources) / DEFAULTS_FILE if self.resources else None
+        if path is None or not path.is_file():
+            return
+        by_name = {v.name: v for v in self.vars.values() if v.causality == PAR}
+        for name, value in json.loads(path.read_text()).items():
+            var = by_name.get(name)
+            if var is None:
+                raise ValueError(f"{DEFAULTS_FILE}: {name!r} is not a parameter")
+            var.setter(int(value) if isinstance(var, Integer) else float(value))
 
     # -- inputs and outputs -------------------------------------------------------------
     def _set_input(self, k: int, value: float) -> None:
@@ -196,9 +212,16 @@ class SuspensionController(Fmi2Slave):
         return None
 
     def exit_initialization_mode(self):
+        try:
+            self._exit_initialization_mode()
+        except Exception as exc:  # a slave must never raise into the host
+            self.refuse_initialisation(f"{self.modelName}: {type(exc).__name__}: {exc}")
+
+    def _exit_initialization_mode(self):
         reason = self._validate()
         if reason:
             self.refuse_initialisation(f"SuspensionController refuses its parameters: {reason}")
+            return
         m = self.n_rules
         plant = _params.PlantParameters(
             alpha=self.alpha, beta=self.beta, gamma=self.gamma, Ps=self.Ps, A_p=self.A_p,
@@ -217,12 +240,12 @@ class SuspensionController(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         try:
+            if self._error:
+                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
             if self.core is None:
                 return self.fail_step(
                     f"doStep at t={current_time} s before exitInitializationMode"
                 )
-            if self._error:
-                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
             if not (math.isfinite(step_size) and step_size > 0.0):
                 return self.fail_step(
                     f"communication step {step_size!r} s at t={current_time} s must be > 0"
