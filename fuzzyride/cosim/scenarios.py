@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
-from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design
 
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, Trace
@@ -28,6 +28,7 @@ from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, Trace
 HIT_TOLERANCE = 1e-4  # relative: limit hit when peak travel >= z1_max (1 - 1e-4)
 A_STAR_TOL = 5e-5  # m
 SMALL_BUMP_LIMIT = 0.05  # m: the "a <= 5 cm" of X(0,5)
+BUMP_START = RoadBump().start  # s: the plant FMU's default bump_start
 
 
 @dataclass(frozen=True)
@@ -76,8 +77,10 @@ class BumpRunner:
         plant: PlantParameters | None = None,
         step: float = DEFAULT_STEP,
         stop_time: float = DEFAULT_STOP_TIME,
+        start_at_bump: bool = True,
     ):
         self.design = design
+        self.start_at_bump = start_at_bump
         self.fmus = fmus or ensure_fmus()
         self.plant = plant or PlantParameters()
         self.step = step
@@ -89,15 +92,22 @@ class BumpRunner:
                              if v != getattr(defaults, k)}
         self.plant_values["passive"] = design is None
 
-    def trace(self, amplitude: float, eta_signals: int = 0) -> Trace:
+    def trace(self, amplitude: float, eta_signals: int = 0, start_time: float = 0.0) -> Trace:
+        """Co-simulate one bump of ``amplitude`` [m] from ``start_time`` [s]; the full trace."""
         if not math.isfinite(amplitude):
             raise ValueError(f"bump amplitude {amplitude!r} m is not finite")
         values = dict(self.plant_values, bump_amplitude=float(amplitude))
         return self.loop.run(values, self.controller_values, stop_time=self.stop_time,
-                             step=self.step, eta_signals=eta_signals)
+                             step=self.step, eta_signals=eta_signals, start_time=start_time)
 
     def run(self, amplitude: float) -> BumpResult:
-        return bump_metrics(self.trace(amplitude), amplitude, self.plant.z1_max)
+        """Peaks of one bump. With ``start_at_bump`` (default) the stepping starts when the
+        bump does: before it the road is flat, the initial state is zero and the controller
+        commands nothing, so plant and controller are exactly at rest and the peaks are
+        those of the full horizon (tests/cosim/test_closed_loop.py)."""
+        start = BUMP_START if self.start_at_bump and self.stop_time > BUMP_START else 0.0
+        return bump_metrics(self.trace(amplitude, start_time=start), amplitude,
+                            self.plant.z1_max)
 
     def close(self) -> None:
         self.loop.close()

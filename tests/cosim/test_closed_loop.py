@@ -125,3 +125,15 @@ def test_sweep_gives_x_curve_a_star_and_x05(fmus):
     assert res.closed[-1].limit_hit  # this example design hits the stop at 11 cm
     with BumpRunner(design, fmus=fmus, stop_time=1.2) as r:
         assert not r.run(lo).limit_hit and r.run(hi).limit_hit
+
+
+@pytest.mark.parametrize("amplitude", [0.03, 0.11])
+def test_starting_at_the_bump_gives_the_peaks_of_the_full_horizon(fmus, amplitude):
+    design = load_design(EXAMPLE)
+    with BumpRunner(design, fmus=fmus, start_at_bump=True) as fast, \
+            BumpRunner(design, fmus=fmus, start_at_bump=False) as full:
+        a, b = fast.run(amplitude), full.run(amplitude)
+    assert a.peak_body_acc == pytest.approx(b.peak_body_acc, rel=1e-9)
+    assert a.peak_travel == pytest.approx(b.peak_travel, rel=1e-9)
+    assert a.peak_force == pytest.approx(b.peak_force, rel=1e-9)
+    assert a.limit_hit == b.limit_hit and a.stop_contacts == b.stop_contacts
