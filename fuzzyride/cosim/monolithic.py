@@ -123,25 +123,39 @@ def simulate_monolithic(
         K = np.array(design.gains, dtype=float)
         il = design.inner
         F1, lt, lc, kc = il.F1, il.lam_t, il.lam_c, il.k_c
-        if design.envelope_tau != 0.0:
-            raise ValueError("the monolithic reference schedules on h = |z1| only")
+        tau = design.envelope_tau
         use_dfcmd = design.fcmd_derivative == "difference"
 
-    def controller(t, z, F, zc):
-        eta, deta = _eta_and_slope(abs(z[0]), design.c, design.d)
+    # envelope: holding and decaying (True; so at rest) or tracking |z1| (False)
+    mode = {"hold": True}
+
+    def schedule(z, env):
+        """h and dh/dt: |z1|, or its peak-hold envelope decaying with tau. The envelope
+        tracks |z1| until |z1| falls faster than the decay (event), then holds env,
+        env' = -env/tau, until |z1| reaches it again (event)."""
+        a = abs(z[0])
+        da = math.copysign(1.0, z[0]) * z[1] if z[0] != 0.0 else 0.0
+        if tau <= 0.0:
+            return a, da, 0.0
+        if mode["hold"]:
+            return env, -env / tau, -env / tau
+        return a, da, da
+
+    def controller(t, z, F, zc, env):
+        h, dh, denv = schedule(z, env)
+        eta, deta = _eta_and_slope(h, design.c, design.d)
         Kz = K @ z
         F_cmd = float(np.dot(eta, Kz))
         r, _ = road(t)
         fs = stop(z[0], z[1])
         zdot = A @ z + B1 * r + B2 * (F - fs)
-        dh = math.copysign(1.0, z[0]) * z[1] if z[0] != 0.0 else 0.0
         dF_cmd = float(np.dot(eta, K @ zdot) + np.dot(deta, Kz) * dh) if use_dfcmd else 0.0
         sF = min(max(F, -F1), F1)
         dzc = -lc * zc - kc * lc * (F - sF)
         nu = aAp2 * z[1] + (p.beta - lt) * sF + lt * (F_cmd + zc) + dF_cmd + dzc
         if nu == 0.0:
-            return 0.0, dzc, F_cmd
-        return nu / (gAp * math.sqrt(p.Ps - math.copysign(1.0, nu) * sF / Ap)), dzc, F_cmd
+            return 0.0, dzc, denv
+        return nu / (gAp * math.sqrt(p.Ps - math.copysign(1.0, nu) * sF / Ap)), dzc, denv
 
     def rhs(t, x):
         z, F = x[:4], x[4]
@@ -149,43 +163,77 @@ def simulate_monolithic(
         fs = stop(z[0], z[1])
         dz = A @ z + B1 * r + B2 * (F - fs)
         if design is None:
-            return np.concatenate([dz, [0.0, 0.0]])
-        u, dzc, _ = controller(t, z, F, x[5])
+            return np.concatenate([dz, [0.0, 0.0, 0.0]])
+        u, dzc, denv = controller(t, z, F, x[5], x[6])
         dp = p.Ps - math.copysign(1.0, u) * F / Ap if u != 0.0 else p.Ps
         N = math.copysign(math.sqrt(abs(dp)), dp)
         dF = -p.beta * F - aAp2 * z[1] + gAp * N * u
-        return np.concatenate([dz, [dF, dzc]])
+        return np.concatenate([dz, [dF, dzc, denv]])
 
     n = int(round(stop_time / sample_step))
     t_eval = sample_step * np.arange(n + 1)
-    scale = np.array([0.01, 0.1, 0.01, 0.1, 1000.0, 1000.0]) * max(amplitude / 0.05, 1e-3)
+    scale = np.array([0.01, 0.1, 0.01, 0.1, 1000.0, 1000.0, 0.01]) * max(amplitude / 0.05, 1e-3)
     # integrate piecewise so the solver never steps across the bump's corners
     edges = sorted({0.0, bump.start, bump.start + bump.duration, stop_time})
     edges = [e for e in edges if 0.0 <= e <= stop_time]
-    x0 = np.zeros(6)
+    x0 = np.zeros(7)
     ts, xs = [], []
+    enveloped = design is not None and tau > 0.0
+
+    # the offsets keep a state at rest (both functions exactly 0) from counting as a switch
+    def to_hold(t, x):  # |z1| starts falling faster than the envelope decays
+        a = abs(x[0])
+        da = math.copysign(1.0, x[0]) * x[1] if x[0] != 0.0 else 0.0
+        return da + a / tau + 1e-12
+
+    def to_track(t, x):  # |z1| reaches the decaying envelope again
+        return abs(x[0]) - x[6] - 1e-12
+
+    switches = 0
+
+    to_hold.terminal, to_hold.direction = True, -1
+    to_track.terminal, to_track.direction = True, 1
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         last = b >= stop_time
-        te = t_eval[(t_eval >= a) & (t_eval < b)]
-        te = np.append(te, b)  # b itself closes the segment and starts the next one
-        sol = solve_ivp(rhs, (a, b), x0, method=method, t_eval=te, rtol=rtol,
-                        atol=atol_scale * scale)
-        if not sol.success:
-            raise ArithmeticError(f"monolithic reference failed at t={sol.t[-1]}: {sol.message}")
-        keep = slice(None) if last else slice(None, -1)
-        ts.append(sol.t[keep])
-        xs.append(sol.y.T[keep])
-        x0 = sol.y[:, -1]
+        t0 = a
+        while True:
+            te = t_eval[(t_eval >= t0) & (t_eval < b)]
+            te = np.append(te, b)  # b itself closes the segment and starts the next one
+            events = ([to_track] if mode["hold"] else [to_hold]) if enveloped else None
+            sol = solve_ivp(rhs, (t0, b), x0, method=method, t_eval=te, rtol=rtol,
+                            atol=atol_scale * scale, events=events)
+            if not sol.success:
+                raise ArithmeticError(
+                    f"monolithic reference failed at t={sol.t[-1]}: {sol.message}")
+            hit = sol.status == 1  # an envelope event ended the solve before b
+            keep = slice(None) if (last and not hit) else slice(None, -1)
+            if hit:
+                keep = slice(None)  # t_eval points before the event are all valid
+            ts.append(sol.t[keep])
+            xs.append(sol.y.T[keep])
+            if not hit:
+                x0 = sol.y[:, -1]
+                break
+            t0 = float(sol.t_events[0][0])
+            x0 = sol.y_events[0][0].copy()
+            x0[6] = abs(x0[0])  # the envelope equals |z1| at either switch
+            mode["hold"] = not mode["hold"]
+            switches += 1
+            if switches > 100_000:
+                raise ArithmeticError("monolithic reference: the envelope keeps switching")
+            if t0 >= b:
+                break
     t = np.concatenate(ts)
     x = np.concatenate(xs)
-    z, F = x[:, :4], x[:, 4]
+    z, F, env = x[:, :4], x[:, 4], x[:, 6]
     fs = np.array([stop(a, b) for a, b in zip(z[:, 0], z[:, 1], strict=True)])
     acc = z @ C_acc + D_acc * (F - fs)
     if design is None:
         F_cmd = np.zeros_like(F)
     else:
+        h = np.maximum(np.abs(z[:, 0]), env) if tau > 0.0 else np.abs(z[:, 0])
         F_cmd = np.array([
-            float(np.dot(normalized_memberships(abs(zi[0]), design.c, design.d), K @ zi))
-            for zi in z
+            float(np.dot(normalized_memberships(hi, design.c, design.d), K @ zi))
+            for hi, zi in zip(h, z, strict=True)
         ])
     return MonolithicResult(time=t, z=z, F=F, body_acc=acc, F_cmd=F_cmd)

@@ -18,12 +18,12 @@ A design file (all lengths in metres, gains in N/m and N s/m)::
     F1 = 3291.5               # N
 
     [scheduling]              # optional, SPEC §10 readings
-    envelope_tau = 0.0        # s; 0 schedules on h = |z1|
+    envelope_tau = 0.2        # s; peak-hold envelope of |z1|; 0 schedules on h = |z1|
     fcmd_derivative = "difference"
 
     [synthesis]               # optional, SPEC §10 readings of the GH2 problem
     road_scale = 1.0          # m: length unit of r
-    rho_bounds = "squared"    # or "norm"
+    rho_bounds = "norm"       # rho bounds the norm, or "squared": its square
     common_q = false          # true: one shared Lyapunov matrix for all rules
 
 Shipped designs (``fuzzyride/designs/*.toml``) are usable by name wherever a design is
@@ -49,6 +49,7 @@ from fuzzyride.fmus.parameters import (
     InnerLoopParameters,
     PlantParameters,
 )
+from fuzzyride.synthesis.options import DEFAULT_RHO_BOUNDS, DEFAULT_ROAD_SCALE, RHO_BOUNDS
 
 DESIGN_DIR = Path(__file__).resolve().parent.parent / "designs"
 
@@ -57,10 +58,9 @@ _TOP_KEYS = ("name", "rules", "c", "d", "lam", "rho", "gains", "inner_loop", "sc
 _INNER_KEYS = ("lam_t", "lam_c", "k_c", "F1")
 _SCHED_KEYS = ("envelope_tau", "fcmd_derivative")
 _SYNTH_KEYS = ("road_scale", "rho_bounds", "common_q")
-#: Defaults of the GH2 readings (SPEC §10), see docs/options.md for the evidence.
-DEFAULT_ROAD_SCALE = 1.0
-DEFAULT_RHO_BOUNDS = "squared"
-RHO_BOUNDS = ("squared", "norm")
+#: Default scheduling variable: a peak-hold envelope of |z1| decaying with 0.2 s, the
+#: paper's "suspension travel amplitude" (docs/options.md, docs/readings.md).
+DEFAULT_ENVELOPE_TAU = 0.2
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ class Design:
     rho: tuple[float, ...] | None = None
     gains: tuple[tuple[float, float, float, float], ...] | None = None
     inner: InnerLoopParameters = field(default_factory=InnerLoopParameters)
-    envelope_tau: float = 0.0
+    envelope_tau: float = DEFAULT_ENVELOPE_TAU
     fcmd_derivative: str = FCMD_DERIVATIVE_OPTIONS[DEFAULT_FCMD_DERIVATIVE]
     road_scale: float = DEFAULT_ROAD_SCALE
     rho_bounds: str = DEFAULT_RHO_BOUNDS
@@ -255,7 +255,8 @@ def design_from_dict(
     for k in sched:
         if k not in _SCHED_KEYS:
             raise _unknown(k, _SCHED_KEYS, "scheduling.", source)
-    tau = _number(sched.get("envelope_tau", 0.0), "scheduling.envelope_tau", source)
+    tau = _number(sched.get("envelope_tau", DEFAULT_ENVELOPE_TAU), "scheduling.envelope_tau",
+                  source)
     if tau < 0:
         raise DesignError("must be >= 0 s", field="scheduling.envelope_tau", source=source)
     deriv = sched.get("fcmd_derivative", FCMD_DERIVATIVE_OPTIONS[DEFAULT_FCMD_DERIVATIVE])

@@ -58,15 +58,7 @@ import scipy.linalg as sla
 from fuzzyride.errors import SynthesisError
 from fuzzyride.fmus.parameters import FORCE_SCALE, PlantParameters
 from fuzzyride.synthesis.linear_model import LinearModel, linear_model, performance_outputs
-
-DEFAULT_ROAD_SCALE = 1.0
-"""Default road_scale [m]: r in metres, the SI unit the paper's model (1) states r in."""
-
-DEFAULT_RHO_BOUNDS = "squared"
-"""Default rho reading: the paper's LMI (30), rho_i I in the corner, bounds the squared norm."""
-
-RHO_BOUNDS = ("squared", "norm")
-"""Accepted values of ``rho_bounds``."""
+from fuzzyride.synthesis.options import DEFAULT_RHO_BOUNDS, DEFAULT_ROAD_SCALE, RHO_BOUNDS
 
 SCALINGS = ("absolute", "diagonal", "none")
 """State scalings of the first solve: "absolute" (body and wheel displacements and velocities,

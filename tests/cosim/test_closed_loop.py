@@ -98,7 +98,11 @@ def test_closed_loop_records_controller_signals_and_memberships(fmus):
     tr = simulate({"bump_amplitude": 0.05}, design.controller_start_values(), fmus=fmus,
                   eta_signals=2)
     np.testing.assert_allclose(tr["eta[1]"] + tr["eta[2]"], 1.0, atol=1e-12)
-    np.testing.assert_allclose(tr["h"], np.abs(tr["z1"]), atol=1e-15)
+    # h is the peak-hold envelope of |z1| (default tau = 0.2 s), recomputed here
+    tau, h = design.envelope_tau, np.zeros_like(tr["z1"])
+    for k in range(1, len(h)):
+        h[k] = max(abs(tr["z1"][k]), h[k - 1] * np.exp(-(tr["time"][k] - tr["time"][k - 1]) / tau))
+    np.testing.assert_allclose(tr["h"], h, rtol=1e-12, atol=1e-15)
     # the inner loop tracks the command: |F - F_cmd| small against the force scale
     assert np.max(np.abs(tr["F"] - tr["F_cmd"])) < 0.05 * np.max(np.abs(tr["F_cmd"]))
 
