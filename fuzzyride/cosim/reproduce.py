@@ -55,6 +55,24 @@ def linear_baselines(reference: Design) -> list[Design]:
     return out
 
 
+def _report_readings():
+    from .readings import Reading
+
+    return (Reading(1.0, "squared", 0.0), Reading(1.0, "norm", 0.0),
+            Reading(0.2, "squared", 0.0), Reading(1.0, "norm", 0.2))
+
+
+def tick_rows(progress, total):
+    count = {"n": 0}
+
+    def on_row(_row):
+        count["n"] += 1
+        if progress:
+            progress("readings", count["n"], total)
+
+    return on_row
+
+
 def _write_json(path: Path, data) -> None:
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(data, indent=1))
@@ -67,7 +85,8 @@ def _save(out: Path, results: dict) -> None:
     by_design = {"passive": {"X_0_5": 1.0, **results["open_loop"]}, **results["designs"]}
     _write_json(out / "results.json", by_design)
     _write_json(out / "run.json", {k: results[k] for k in ("plant", "step", "stop_time",
-                                                           "grid")})
+                                                           "grid", "readings")
+                                   if k in results})
 
 
 def _entry(design: Design, rules, stab, sw: SweepResult, seconds: float) -> dict:
@@ -102,6 +121,7 @@ def reproduce(
     stop_time: float = DEFAULT_STOP_TIME,
     common_q: bool = True,
     linear: bool = True,
+    readings: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> dict:
     """Run the reproduction into ``out_dir``; return the results (``designs`` by name,
@@ -148,6 +168,15 @@ def reproduce(
         results["designs"][design.name] = entry
         _save(out, results)
 
+    if readings and base:
+        from .readings import COARSE_AMPLITUDES, format_table, readings_table
+
+        chosen = _report_readings()
+        rows = readings_table(base, chosen, COARSE_AMPLITUDES,
+                              on_row=tick_rows(progress, len(chosen) * len(base)))
+        results["readings"] = {"amplitudes": list(COARSE_AMPLITUDES), "rows": rows,
+                               "table": format_table(rows)}
+        _save(out, results)
     _figures(out, base, sweeps, fmus, step, stop_time, plant, passive)
     figures = sorted(p.name for p in out.glob("fig*.png"))
     (out / "report.md").write_text(report_markdown(results, figures))
