@@ -45,7 +45,7 @@ UNITS = {
     "zc": "N",
 }
 
-DEFAULT_STEP = 1e-4  # s; docs/cosim.md gives the measured error against finer steps
+DEFAULT_STEP = 5e-5  # s; docs/cosim.md: the measured error against finer steps, and why not 1e-4
 DEFAULT_STOP_TIME = 1.5  # s; bump from 0.5 to 0.75 s, peaks are over well before 1.5 s
 
 

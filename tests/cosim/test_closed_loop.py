@@ -33,8 +33,8 @@ def test_fmpy_simulate_of_the_plant_alone_gives_the_passive_bump(fmus):
 
 
 def test_passive_trace_matches_the_monolithic_reference_pointwise(fmus):
-    tr = simulate({"bump_amplitude": 0.05}, passive=True, fmus=fmus)
-    ref = simulate_monolithic(None, 0.05)
+    tr = simulate({"bump_amplitude": 0.05}, passive=True, fmus=fmus, step=1e-4)
+    ref = simulate_monolithic(None, 0.05, sample_step=1e-4)
     np.testing.assert_allclose(tr["time"], ref.time, atol=1e-12)
     np.testing.assert_allclose(tr["z1"], ref.z[:, 0], atol=1e-8)
     np.testing.assert_allclose(tr["body_acc"], ref.body_acc, atol=1e-5)

@@ -68,7 +68,7 @@ class QuarterCarPlant(Fmi2Slave):
         "Quarter car with nonlinear hydraulic actuator, bump stop at the rattle-space limit "
         "and a built-in (1 - cos) road bump (D'Amato & Viassolo 2000)"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=1e-4)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=5e-5)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -58,7 +58,7 @@ class SuspensionController(Fmi2Slave):
         f"Fuzzy parallel distributed compensator of up to {M} locally optimal state-feedback "
         "gains plus feedback-linearising force-tracking inner loop (D'Amato & Viassolo 2000)"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=1e-4)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=5e-5)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
