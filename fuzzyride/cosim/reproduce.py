@@ -254,6 +254,14 @@ def report_markdown(results: dict, figures: list[str] = ()) -> str:
                   f"h = {'|z1|' if sch['envelope_tau'] == 0 else 'envelope of |z1|'}, "
                   f"dF_cmd/dt by {sch['fcmd_derivative']}, F1 = "
                   f"{d0['design']['inner_loop']['F1']:.1f} N. See docs/options.md."]
+    if "readings" in results:
+        amps = ", ".join(f"{100 * a:g}" for a in results["readings"]["amplitudes"])
+        lines += ["", "## The open readings (SPEC §10)", "",
+                  f"X(0,5) on the coarse grid {amps} cm and the check at 11 cm (ok or HIT, "
+                  "with the peak travel in cm) under four readings: s = road_scale, ρ bounds "
+                  "the norm or its square, tau = envelope time constant (0: h = |z1|), "
+                  "dF_cmd/dt by difference. The full study: docs/readings.md "
+                  "(benchmarks/readings_study.py).", "", results["readings"]["table"]]
     lines += ["", "## Gains and bounds", ""]
     for name, e in results["designs"].items():
         lines.append(f"**{name}**")

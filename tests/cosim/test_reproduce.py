@@ -22,3 +22,13 @@ def test_reproduce_writes_report_results_and_figures(tmp_path, fmus):
                 "fig07_paper-C2fs_5cm.png", "fig12_amplification.png"):
         assert (tmp_path / fig).stat().st_size > 10_000
         assert fig in report
+
+
+def test_report_includes_the_readings_table():
+    from fuzzyride.cosim.reproduce import report_markdown
+
+    results = {"step": 5e-5, "stop_time": 1.5, "open_loop": {"a_star": 0.0936},
+               "designs": {}, "readings": {"amplitudes": [0.01, 0.05],
+                                           "table": "| reading | x |\n|---|---|"}}
+    text = report_markdown(results)
+    assert "## The open readings" in text and "| reading | x |" in text and "1, 5 cm" in text
