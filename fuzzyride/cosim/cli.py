@@ -317,6 +317,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the common-Lyapunov-matrix variants")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(execute=cmd_reproduce)
+    from fuzzyride.cosim.cli_tuning import add_commands
+    add_commands(sub)
     return parser
 
 

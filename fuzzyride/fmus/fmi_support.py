@@ -30,8 +30,11 @@ class RealWithUnit(Real):
 
     def to_xml(self) -> Element:
         node = super().to_xml()
+        real = node.find("Real")
         if self.unit:
-            node.find("Real").set("unit", self.unit)
+            real.set("unit", self.unit)
+        if self.start is not None:  # repr round-trips; pythonfmu's 16 digits may not
+            real.set("start", repr(float(self.start)))
         return node
 
 

@@ -33,7 +33,7 @@ MODEL = linear_model()
 
 @pytest.fixture(scope="module")
 def synth() -> GH2Synthesizer:
-    return GH2Synthesizer()
+    return GH2Synthesizer(rho_bounds="squared")
 
 
 def lqr_reference(lam: float, mu: float, road_scale: float = 1.0):
@@ -143,8 +143,8 @@ def test_large_rho_matches_riccati(synth, lam):
 def test_rescaling_matters_in_the_stiff_regime():
     """Measured, not assumed: with r in metres and rho = 1e6 the fixed scaling alone is off."""
     _, j_ref, jF_ref = lqr_at_rho(1.0, 1e6)
-    once = GH2Synthesizer(rescale_passes=0).solve(1.0, jF_ref)
-    twice = GH2Synthesizer(rescale_passes=1).solve(1.0, jF_ref)
+    once = GH2Synthesizer(rho_bounds="squared", rescale_passes=0).solve(1.0, jF_ref)
+    twice = GH2Synthesizer(rho_bounds="squared", rescale_passes=1).solve(1.0, jF_ref)
     assert twice.delta <= once.delta
     assert twice.delta == pytest.approx(j_ref, rel=1e-4)
     assert once.delta > j_ref * (1.0 + 1e-3)  # the single pass is ~1e-2 suboptimal here
@@ -188,7 +188,7 @@ def test_delta_monotone_in_rho_and_effort_tight_when_active(synth, lam):
 def test_interior_lambda_optimum_saturates_without_effort():
     """For 0 < lam < 1 the min-max of two norms is attained with finite effort: beyond some
     rho the bound is slack and the gain no longer changes."""
-    s = GH2Synthesizer(road_scale=0.01)
+    s = GH2Synthesizer(rho_bounds="squared", road_scale=0.01)
     a, b = s.solve(0.4108, 1e3), s.solve(0.4108, 1e5)
     assert a.h2_sq_eF < 0.1 * a.rho_eff
     assert b.delta == pytest.approx(a.delta, rel=1e-5)
@@ -212,7 +212,7 @@ def test_rho_norm_reading_is_squared_reading_of_rho_squared(synth):
 def test_road_scale_only_rescales_norms(synth):
     """All squared norms scale with road_scale^2, so K(s, rho) = K(1 m, rho / s^2)."""
     s = 0.05
-    a = GH2Synthesizer(road_scale=s).solve(0.0, 37.3661)
+    a = GH2Synthesizer(rho_bounds="squared", road_scale=s).solve(0.0, 37.3661)
     b = synth.solve(0.0, 37.3661 / s**2)
     assert a.delta == pytest.approx(b.delta * s**2, rel=1e-5)
     assert rel(a.K, b.K) < 1e-3
@@ -231,7 +231,7 @@ def test_tiny_rho_raises_with_context(synth):
 def test_genuinely_infeasible_effort_on_unstable_plant_raises():
     """A negative spring makes the passive car unstable: stabilising it needs a minimum
     effort, so a small rho is infeasible while a larger one is not."""
-    s = GH2Synthesizer(PlantParameters(Ka=-5000.0))
+    s = GH2Synthesizer(PlantParameters(Ka=-5000.0), rho_bounds="squared")
     with pytest.raises(SynthesisError):
         s.solve(1.0, 1e-3)
     res = s.solve(1.0, 10.0)
@@ -261,9 +261,9 @@ def test_bad_input_raises_value_error_before_solving(synth, monkeypatch, lam, rh
     with pytest.raises(ValueError):
         synth.solve(lam, rho)
     with pytest.raises(ValueError):
-        synthesize_gh2(lam, rho)
+        synthesize_gh2(lam, rho, rho_bounds="squared")
     with pytest.raises(ValueError):
-        synthesize_rules([1.0, lam], [10.0, rho])
+        synthesize_rules([1.0, lam], [10.0, rho], rho_bounds="squared")
 
 
 @pytest.mark.parametrize(
@@ -285,9 +285,9 @@ def test_bad_options_raise_value_error(kwargs):
 
 def test_rule_lists_must_match():
     with pytest.raises(ValueError):
-        synthesize_rules([1.0, 0.0], [10.0])
+        synthesize_rules([1.0, 0.0], [10.0], rho_bounds="squared")
     with pytest.raises(ValueError):
-        synthesize_rules([], [])
+        synthesize_rules([], [], rho_bounds="squared")
 
 
 # ------------------------------------------------------------------------ compiled problem
@@ -301,16 +301,16 @@ def test_repeated_solves_equal_fresh_problem(synth):
     assert synth.problem._cache.param_prog is program  # reused, never recompiled
     assert np.array_equal(again[-1].K, first.K)
     for (lam, rho), r in zip(pairs, again, strict=True):
-        fresh = GH2Synthesizer().solve(lam, rho)
+        fresh = GH2Synthesizer(rho_bounds="squared").solve(lam, rho)
         # bitwise: the solver is not warm-started, so the history of solves does not matter
         assert np.array_equal(r.K, fresh.K)
         assert r.delta == fresh.delta
 
 
 def test_one_call_functions_and_result_types():
-    res = synthesize_gh2(1.0, 34.7462)
+    res = synthesize_gh2(1.0, 34.7462, rho_bounds="squared")
     assert isinstance(res, GH2Result) and res.K.shape == (4,) and res.status.startswith("optimal")
-    rules = synthesize_rules([1.0, 0.0], [34.7462, 37.3661])
+    rules = synthesize_rules([1.0, 0.0], [34.7462, 37.3661], rho_bounds="squared")
     assert len(rules) == 2 and np.allclose(rules[0].K, res.K, rtol=1e-9)
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.delta = 0.0  # type: ignore[misc]
@@ -323,8 +323,8 @@ def test_one_call_functions_and_result_types():
 
 def test_common_q_gives_common_lyapunov_matrix():
     lams, rhos = (1.0, 0.4108, 0.9264, 0.0), (43.5843, 43.5843, 61.5425, 40.6836)
-    common = synthesize_common(lams, rhos, road_scale=0.05)
-    alone = synthesize_rules(lams, rhos, road_scale=0.05)
+    common = synthesize_common(lams, rhos, road_scale=0.05, rho_bounds="squared")
+    alone = synthesize_rules(lams, rhos, road_scale=0.05, rho_bounds="squared")
     P = np.linalg.inv(common.Q)
     assert np.min(np.linalg.eigvalsh(common.Q)) > 0.0
     for r, a in zip(common.rules, alone, strict=True):
@@ -346,9 +346,9 @@ def test_common_q_gives_common_lyapunov_matrix():
 
 def test_common_q_objectives():
     lams, rhos = (1.0, 0.0), (34.7462, 37.3661)
-    s = synthesize_common(lams, rhos, objective="sum")
-    m = synthesize_common(lams, rhos, objective="max")
+    s = synthesize_common(lams, rhos, objective="sum", rho_bounds="squared")
+    m = synthesize_common(lams, rhos, objective="max", rho_bounds="squared")
     assert s.deltas.sum() <= m.deltas.sum() * (1.0 + 1e-6)
     assert m.deltas.max() <= s.deltas.max() * (1.0 + 1e-6)
     with pytest.raises(ValueError):
-        synthesize_common(lams, rhos, objective="mean")
+        synthesize_common(lams, rhos, objective="mean", rho_bounds="squared")

@@ -60,7 +60,7 @@ def nonconvex_pair():
 
 
 def test_common_q_gains_are_certified():
-    common = synthesize_common(*C4FS, road_scale=0.05)
+    common = synthesize_common(*C4FS, road_scale=0.05, rho_bounds="squared")
     cert = common_lyapunov(common.gains)
     assert isinstance(cert, StabilityCertificate)
     assert cert.quadratically_stable and bool(cert) and cert.status == "certified"
@@ -75,7 +75,7 @@ def test_common_q_gains_are_certified():
 
 
 def test_accepts_gh2_results_and_single_stable_gain():
-    rules = synthesize_rules(*C2FS)
+    rules = synthesize_rules(*C2FS, rho_bounds="squared")
     assert common_lyapunov(rules).quadratically_stable  # r in metres, squared: certified
     assert common_lyapunov([np.zeros(4)]).quadratically_stable  # passive car
 

@@ -1,0 +1,356 @@
+"""Executors: where the GA's evaluations run.
+
+All executors have one interface (:class:`Executor`): ``start(settings, fmus)`` once per
+run, then ``map(xs)`` per generation, which returns one
+:class:`~fuzzyride.cosim.tuning.Evaluation` per candidate, in order, and never raises for
+a candidate (a candidate that fails, or whose worker keeps dying, is a penalty).
+
+* :class:`InlineExecutor`: in this process (``--workers 0``), for debugging and tests;
+* :class:`ProcessExecutor`: N worker processes on this machine (``--workers N``). Each
+  worker gets the settings and the FMU paths once (pool initializer) and keeps its own
+  evaluator: the FMUs are extracted and the GH2 problem compiled once per worker. A worker
+  that dies breaks the pool: the pool is rebuilt and the unfinished candidates resubmitted
+  (each up to ``max_retries`` times);
+* :class:`DaskExecutor`: a Dask distributed cluster (``--scheduler ADDRESS``). The FMU
+  files travel as bytes inside a worker plugin, which writes them into each worker's local
+  folder when the worker starts (and again on a restarted worker); each worker process then
+  keeps its evaluator as above. No FMU object is ever pickled. The scheduler reschedules
+  the tasks of a worker that dies (up to ``distributed.scheduler.allowed-failures``);
+  ``retries`` resubmits tasks that raised; a task that still fails is a penalty.
+
+Worker processes are started with ``spawn`` (no fork of a process that has FMU libraries
+loaded). The package must be importable on the workers (same environment).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import multiprocessing
+import shutil
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+import numpy as np
+
+from fuzzyride.fmus.build import FMUPaths
+
+from .tuning import Evaluation, TuningSettings, evaluate_in_process, penalty
+
+OnResult = Callable[[int, Evaluation], None]
+
+
+class Executor(ABC):
+    """Evaluates candidate vectors; see the module docstring."""
+
+    workers: int = 0
+
+    def __init__(self):
+        self.settings: TuningSettings | None = None
+        self.fmus: FMUPaths | None = None
+
+    def start(self, settings: TuningSettings, fmus: FMUPaths) -> None:
+        """Bind the run's settings and FMUs (call before :meth:`map`; may be called again
+        for another run)."""
+        self.settings, self.fmus = settings, fmus
+
+    def _check_started(self) -> tuple[TuningSettings, FMUPaths]:
+        if self.settings is None or self.fmus is None:
+            raise RuntimeError(f"{type(self).__name__}.map before start(settings, fmus)")
+        return self.settings, self.fmus
+
+    @abstractmethod
+    def map(self, xs: Sequence[Sequence[float]], on_result: OnResult | None = None
+            ) -> list[Evaluation]:
+        """One evaluation per candidate, in the order of ``xs``. ``on_result(i, ev)`` is
+        called as each one arrives (in completion order)."""
+
+    def close(self) -> None:  # noqa: B027 - nothing to free by default
+        """Free the workers (idempotent)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class InlineExecutor(Executor):
+    """Evaluations in this process, one after the other."""
+
+    workers = 0
+
+    def map(self, xs, on_result=None):
+        settings, fmus = self._check_started()
+        out = []
+        for i, x in enumerate(xs):
+            ev = evaluate_in_process(settings, fmus, x)
+            out.append(ev)
+            if on_result is not None:
+                on_result(i, ev)
+        return out
+
+
+# ----------------------------------------------------------------- local processes
+_worker_context: tuple[TuningSettings, FMUPaths] | None = None
+
+
+def _init_process_worker(settings: TuningSettings, fmus: FMUPaths) -> None:
+    global _worker_context
+    _worker_context = (settings, fmus)
+
+
+def _process_task(x: tuple[float, ...]) -> Evaluation:
+    if _worker_context is None:  # pragma: no cover - the initializer always runs first
+        raise RuntimeError("worker process without settings")
+    return evaluate_in_process(*_worker_context, x)
+
+
+class ProcessExecutor(Executor):
+    """``workers`` local worker processes (spawned), each with its own evaluator.
+
+    Args:
+        workers: number of processes (>= 1)
+        max_retries: how often a candidate is resubmitted after its worker died
+    """
+
+    def __init__(self, workers: int, *, max_retries: int = 2):
+        super().__init__()
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers = {workers!r} must be an integer >= 1")
+        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+            raise ValueError(f"max_retries = {max_retries!r} must be an integer >= 0")
+        self.workers = workers
+        self.max_retries = max_retries
+        self.pool_restarts = 0
+        self._pool: ProcessPoolExecutor | None = None
+
+    def start(self, settings, fmus):
+        if (settings, fmus) != (self.settings, self.fmus):
+            self._shutdown()
+        super().start(settings, fmus)
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        settings, fmus = self._check_started()
+        return ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init_process_worker, initargs=(settings, fmus))
+
+    def worker_pids(self) -> list[int]:
+        """Process ids of the live workers (for tests and monitoring)."""
+        procs = getattr(self._pool, "_processes", None) or {}
+        return [p.pid for p in procs.values() if p.is_alive()]
+
+    def map(self, xs, on_result=None):
+        self._check_started()
+        xs = [tuple(float(v) for v in np.asarray(x, dtype=float)) for x in xs]
+        results: list[Evaluation | None] = [None] * len(xs)
+        attempts = [0] * len(xs)
+        pending = list(range(len(xs)))
+        while pending:
+            if self._pool is None:
+                self._pool = self._new_pool()
+            futures = {self._pool.submit(_process_task, xs[i]): i for i in pending}
+            broken: list[int] = []
+            not_done = set(futures)
+            try:
+                while not_done:
+                    done, not_done = wait(not_done, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        i = futures[fut]
+                        try:
+                            ev = fut.result()
+                        except BrokenProcessPool:
+                            broken.append(i)
+                            continue
+                        except Exception as exc:  # noqa: BLE001 - e.g. unpicklable result
+                            ev = penalty(xs[i], "failed", f"{type(exc).__name__}: {exc}")
+                        results[i] = ev
+                        if on_result is not None:
+                            on_result(i, ev)
+            except BaseException:
+                self._shutdown()
+                raise
+            pending = []
+            if broken:  # a worker died: fresh pool, resubmit what did not finish
+                self._shutdown()
+                self.pool_restarts += 1
+                for i in sorted(broken):
+                    attempts[i] += 1
+                    if attempts[i] > self.max_retries:
+                        ev = penalty(xs[i], "failed", f"worker process died {attempts[i]} "
+                                     "times while evaluating this candidate")
+                        results[i] = ev
+                        if on_result is not None:
+                            on_result(i, ev)
+                    else:
+                        pending.append(i)
+        return results  # type: ignore[return-value]
+
+    def _shutdown(self) -> None:
+        if self._pool is not None:
+            pool, self._pool = self._pool, None
+            pool.shutdown(wait=False, cancel_futures=True)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            pool, self._pool = self._pool, None
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+# --------------------------------------------------------------------------- Dask
+def _fmu_files(fmus: FMUPaths) -> dict[str, bytes]:
+    return {"plant": Path(fmus.plant).read_bytes(),
+            "controller": Path(fmus.controller).read_bytes()}
+
+
+def _make_plugin(files: dict[str, bytes], digest: str):
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class _Plugin(FMUFilesPlugin, WorkerPlugin):
+        pass
+
+    return _Plugin(files, digest)
+
+
+class FMUFilesPlugin:
+    """Dask worker plugin carrying the FMU files as bytes; on each worker (also one that
+    joins or restarts later) it writes them into the worker's local folder once, and
+    tasks find their paths in ``paths``."""
+
+    idempotent = True
+
+    def __init__(self, files: dict[str, bytes], digest: str):
+        self.files = files
+        self.digest = digest
+        self.paths: FMUPaths | None = None
+        self._folder: Path | None = None
+
+    def __reduce__(self):  # rebuilt on the worker as a distributed WorkerPlugin
+        return (_make_plugin, (self.files, self.digest))
+
+    def setup(self, worker) -> None:
+        folder = Path(worker.local_directory) / f"fuzzyride-fmus-{self.digest[:16]}"
+        folder.mkdir(parents=True, exist_ok=True)
+        paths = {}
+        for role, name in (("plant", "QuarterCarPlant.fmu"),
+                           ("controller", "SuspensionController.fmu")):
+            path = folder / name
+            if not path.is_file() or path.stat().st_size != len(self.files[role]):
+                tmp = folder / f".{name}.tmp"
+                tmp.write_bytes(self.files[role])
+                tmp.replace(path)
+            paths[role] = path
+        self._folder = folder
+        self.paths = FMUPaths(plant=paths["plant"], controller=paths["controller"])
+
+    def teardown(self, worker) -> None:
+        if self._folder is not None:
+            shutil.rmtree(self._folder, ignore_errors=True)
+
+
+def _dask_task(settings: TuningSettings, x: tuple[float, ...], plugin: str) -> Evaluation:
+    from distributed import get_worker
+
+    paths = get_worker().plugins[plugin].paths
+    return evaluate_in_process(settings, paths, x)
+
+
+class DaskExecutor(Executor):
+    """Evaluations on a Dask distributed cluster.
+
+    Args:
+        address: scheduler address (e.g. ``tcp://127.0.0.1:8786``); or give ``client``
+        client: an existing ``distributed.Client`` (not closed by :meth:`close`)
+        retries: resubmissions of a task that raised (Dask's ``retries``)
+        timeout: seconds to wait for the scheduler
+    """
+
+    def __init__(self, address: str | None = None, *, client=None, retries: int = 2,
+                 timeout: float = 30.0):
+        super().__init__()
+        if (address is None) == (client is None):
+            raise ValueError("give either a scheduler address or a client")
+        self.address = address
+        self.retries = retries
+        self.timeout = timeout
+        self._client = client
+        self._own_client = client is None
+        self._plugin: str | None = None
+
+    @property
+    def client(self):
+        if self._client is None:
+            from distributed import Client
+
+            try:
+                self._client = Client(self.address, timeout=self.timeout,
+                                      set_as_default=False)
+            except OSError as exc:
+                raise OSError(f"cannot reach the Dask scheduler at {self.address}: "
+                              f"{exc}") from None
+        return self._client
+
+    @property
+    def workers(self) -> int:  # type: ignore[override]
+        return len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
+
+    def start(self, settings, fmus):
+        super().start(settings, fmus)
+        files = _fmu_files(fmus)
+        h = hashlib.sha256(files["plant"])
+        h.update(files["controller"])
+        digest = h.hexdigest()
+        name = f"fuzzyride-fmus-{digest[:16]}"
+        if name != self._plugin:
+            self.client.register_plugin(_make_plugin(files, digest), name=name)
+            self._plugin = name
+
+    def map(self, xs, on_result=None):
+        from distributed import as_completed
+
+        settings, _ = self._check_started()
+        xs = [tuple(float(v) for v in np.asarray(x, dtype=float)) for x in xs]
+        n = len(xs)
+        futures = self.client.map(_dask_task, [settings] * n, xs, [self._plugin] * n,
+                                  retries=self.retries, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[Evaluation | None] = [None] * n
+        try:
+            for fut in as_completed(futures, loop=self.client.loop):
+                i = index[fut.key]
+                try:
+                    ev = fut.result()
+                except Exception as exc:  # noqa: BLE001 - KilledWorker, lost worker, ...
+                    ev = penalty(xs[i], "failed", f"Dask task failed: "
+                                 f"{type(exc).__name__}: {exc}")
+                results[i] = ev
+                if on_result is not None:
+                    on_result(i, ev)
+        except BaseException:
+            self.client.cancel(futures)
+            raise
+        return results  # type: ignore[return-value]
+
+    def close(self) -> None:
+        if self._client is not None and self._own_client:
+            client, self._client = self._client, None
+            try:
+                if self._plugin is not None:
+                    client.unregister_worker_plugin(self._plugin)
+            except Exception:  # noqa: BLE001 - closing anyway
+                pass
+            client.close()
+        self._plugin = None
+
+
+def make_executor(workers: int = 1, scheduler: str | None = None) -> Executor:
+    """The executor of the CLI flags: Dask at ``scheduler`` if given, else ``workers``
+    local processes (0: this process)."""
+    if scheduler:
+        return DaskExecutor(scheduler)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise ValueError(f"workers = {workers!r} must be an integer >= 0")
+    return InlineExecutor() if workers == 0 else ProcessExecutor(workers)

@@ -1,0 +1,91 @@
+"""Export a design as a pair of FMUs ready for another tool.
+
+``export_design(D, out)`` writes into ``out``:
+
+* ``SuspensionController.fmu``: the controller FMU whose parameter defaults - and so the
+  start values in its modelDescription.xml - are the design's (n_rules, abscissas c[i] and
+  d[i], gains K[i,j], inner loop, scheduling). The values travel in the FMU's resources
+  (``controller_defaults.json``), so the FMU stays self-contained; a master that sets no
+  start values at all simulates the design;
+* ``QuarterCarPlant.fmu``: the plant FMU (a copy of the library's build);
+* ``design.toml``: the design with its gains.
+
+The start values in modelDescription.xml are written so that they round-trip (Python's
+repr), so the description, the FMU's defaults and the design agree to the last bit: a tool
+that sets the described start values and one that sets none simulate the same.
+"""
+
+from __future__ import annotations
+
+import shutil
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from fuzzyride.errors import FMUFileError
+from fuzzyride.fmus.build import DEFAULTS_FILE, FMUPaths, build_controller_fmu, ensure_fmus
+from fuzzyride.synthesis.design import Design, resolve_design
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """Paths written by :func:`export_design` and the controller's start values."""
+
+    controller: Path
+    plant: Path
+    design_file: Path
+    start_values: dict[str, float | int]
+
+
+def resolve_export_design(ref: str | Path | Design) -> Design:
+    """A design object, a design file or shipped name, or the output folder of
+    ``fuzzyride tune`` (its ``best.toml``); gains are synthesized when missing."""
+    if not isinstance(ref, Design) and Path(ref).is_dir():
+        best = Path(ref) / "best.toml"
+        if not best.is_file():
+            raise FMUFileError(f"{ref}: a folder without best.toml (not a tuning output)")
+        ref = best
+    return resolve_design(ref)
+
+
+def export_design(design: str | Path | Design, out_dir: str | Path, *,
+                  fmus: FMUPaths | None = None) -> ExportResult:
+    """Write the controller FMU of ``design``, the plant FMU and the design file into
+    ``out_dir`` (see the module docstring); checks the exported start values."""
+    d = resolve_export_design(design)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    values = d.controller_start_values()
+    controller = build_controller_fmu(out, values)
+    src = (fmus or ensure_fmus()).plant
+    plant = out / "QuarterCarPlant.fmu"
+    if Path(src).resolve() != plant.resolve():
+        shutil.copyfile(src, plant)
+    design_file = d.save(out / "design.toml")
+    found = exported_start_values(controller)
+    wrong = {k: (v, found.get(k)) for k, v in values.items() if found.get(k) != v}
+    if wrong:  # pragma: no cover - a build problem, not a user error
+        raise FMUFileError(f"{controller}: start values differ from the design: {wrong}")
+    return ExportResult(controller=controller, plant=plant, design_file=design_file,
+                        start_values=values)
+
+
+def exported_start_values(path: str | Path) -> dict[str, float | int]:
+    """Start values of the parameters in a controller FMU's modelDescription.xml."""
+    md = read_model_description(str(path), validate=False)
+    out: dict[str, float | int] = {}
+    for v in md.modelVariables:
+        if v.causality == "parameter" and v.start is not None:
+            out[v.name] = int(v.start) if v.type == "Integer" else float(v.start)
+    return out
+
+
+def carries_defaults(path: str | Path) -> bool:
+    """Whether a controller FMU carries a design's defaults (an exported FMU)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return f"resources/{DEFAULTS_FILE}" in z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
