@@ -80,6 +80,7 @@ def cmd_tune(args) -> int:
         result = tune(
             args.rules, population=args.population, generations=args.generations,
             seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+            scheduler_timeout=args.scheduler_timeout,
             checkpoint=checkpoint, resume=args.resume, base=base,
             rho_range=(args.rho_min, args.rho_max), step=args.step, stop_time=args.stop_time,
             fmus=fmus, on_evaluation=on_evaluation, on_generation=on_generation)
@@ -149,6 +150,8 @@ def add_commands(sub) -> None:
                    help="local worker processes; 0 evaluates in this process (default 1)")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="evaluate on the Dask cluster of this scheduler address instead")
+    p.add_argument("--scheduler-timeout", type=float, default=30.0, metavar="S",
+                   help="seconds to wait for the Dask scheduler before giving up (default 30)")
     p.add_argument("--checkpoint", type=Path, default=None, metavar="F",
                    help="checkpoint written after every generation (default OUT/checkpoint.pkl)")
     p.add_argument("--resume", action="store_true",

@@ -346,11 +346,13 @@ class DaskExecutor(Executor):
         self._plugin = None
 
 
-def make_executor(workers: int = 1, scheduler: str | None = None) -> Executor:
-    """The executor of the CLI flags: Dask at ``scheduler`` if given, else ``workers``
-    local processes (0: this process)."""
+def make_executor(workers: int = 1, scheduler: str | None = None,
+                  timeout: float = 30.0) -> Executor:
+    """The executor of the CLI flags: Dask at ``scheduler`` if given (giving up after
+    ``timeout`` seconds when it cannot be reached), else ``workers`` local processes (0:
+    this process)."""
     if scheduler:
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, timeout=timeout)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         raise ValueError(f"workers = {workers!r} must be an integer >= 0")
     return InlineExecutor() if workers == 0 else ProcessExecutor(workers)

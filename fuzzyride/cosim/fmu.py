@@ -14,7 +14,7 @@ from ctypes import byref
 from pathlib import Path
 from typing import Any
 
-from fmpy import extract, read_model_description
+from fmpy import extract, platform, read_model_description, sharedLibraryExtension
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -72,11 +72,12 @@ def load_fmu(path: str | Path) -> tuple[str, Any]:
         return _extracted[key]
     try:
         with zipfile.ZipFile(p) as z:
-            for entry in z.namelist():
+            names = set(z.namelist())
+            for entry in names:
                 parts = Path(entry).parts
                 if Path(entry).is_absolute() or ".." in parts:
                     raise FMUFileError(f"{p}: zip entry {entry!r} points outside the FMU")
-            if "modelDescription.xml" not in z.namelist():
+            if "modelDescription.xml" not in names:
                 raise FMUFileError(f"{p}: not an FMU (no modelDescription.xml)")
         md = read_model_description(str(p), validate=False)
     except FMUFileError:
@@ -89,6 +90,9 @@ def load_fmu(path: str | Path) -> tuple[str, Any]:
         raise FMUFileError(f"{p}: FMI version {md.fmiVersion}, only 2.0 is supported")
     if md.coSimulation is None:
         raise FMUFileError(f"{p}: not a co-simulation FMU")
+    binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    if binary not in names:
+        raise FMUFileError(f"{p}: no binary for this platform ({binary} is missing)")
     folder = extract(str(p))
     _extracted[key] = (folder, md)
     return folder, md

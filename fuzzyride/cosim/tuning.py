@@ -620,6 +620,7 @@ def tune(
     seed: int | None = None,
     workers: int = 1,
     scheduler: str | None = None,
+    scheduler_timeout: float = 30.0,
     executor: Executor | None = None,
     checkpoint: str | Path | None = None,
     resume: bool = False,
@@ -720,7 +721,8 @@ def tune(
 
     own = executor is None and done < generations
     if own:
-        executor = make_executor(workers=workers, scheduler=scheduler)
+        executor = make_executor(workers=workers, scheduler=scheduler,
+                                 timeout=scheduler_timeout)
     t_start = time.perf_counter()
     try:
         if done < generations:

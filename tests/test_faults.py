@@ -1,0 +1,138 @@
+"""Faults and bad input beyond the ordinary: FMI calls out of order, bad steps, inputs
+that make the state diverge, FMU files of another kind, damaged checkpoints, a scheduler
+that cannot be reached. Each must give a clear error, never a crash or a silent NaN."""
+
+import math
+import pickle
+import subprocess
+import sys
+import time
+import zipfile
+
+import pytest
+
+from fuzzyride.cosim.fmu import FMUInstance, load_fmu
+from fuzzyride.errors import FMUError, FMUFileError
+
+
+@pytest.fixture()
+def plant(fmus):
+    inst = FMUInstance(fmus.plant)
+    yield inst
+    inst.free()
+
+
+def _outputs_finite(inst):
+    values = inst.get_real(["z1", "z2", "z3", "z4", "F", "body_acc", "road"])
+    return all(math.isfinite(v) for v in values)
+
+
+def test_do_step_before_initialisation_is_refused(plant):
+    plant.call("setupExperiment", None, 0.0, None)
+    with pytest.raises(FMUError, match="discard") as e:
+        plant.call("doStep", 0.0, 1e-4)
+    assert "before exitInitializationMode" in str(e.value)
+
+
+@pytest.mark.parametrize("step", [0.0, -1e-4, float("nan")])
+def test_zero_negative_or_nan_step_is_refused(plant, step):
+    plant.initialize({"bump_amplitude": 0.05}, 0.0, 1.0)
+    with pytest.raises(FMUError, match="communication step") as e:
+        plant.call("doStep", 0.0, step)
+    assert e.value.fmu == "QuarterCarPlant"
+
+
+def test_nan_input_is_refused_and_outputs_stay_finite(plant):
+    plant.initialize({"bump_amplitude": 0.05}, 0.0, 1.0)
+    plant.call("doStep", 0.0, 1e-4)
+    plant.set_values({"u": float("nan")})
+    with pytest.raises(FMUError, match=r"input u = nan at t=0.0001 s"):
+        plant.call("doStep", 1e-4, 1e-4)
+    assert _outputs_finite(plant)
+
+
+def test_diverging_state_is_refused_and_outputs_stay_finite(plant):
+    plant.initialize({}, 0.0, 1.0)
+    plant.set_values({"u": 1e300})  # absurd valve input: F overflows within a step
+    with pytest.raises(FMUError, match="state diverged"):
+        plant.call("doStep", 0.0, 1e-4)
+    assert _outputs_finite(plant)
+    with pytest.raises(FMUError, match="after an error"):  # and it stays refused
+        plant.call("doStep", 1e-4, 1e-4)
+
+
+def test_controller_refuses_nan_measurement(fmus):
+    with FMUInstance(fmus.controller) as ctrl:
+        ctrl.initialize({"n_rules": 1, "K[1,1]": 1000.0}, 0.0, 1.0)
+        ctrl.set_values({"z1": float("inf")})
+        with pytest.raises(FMUError, match=r"input z1 = inf"):
+            ctrl.call("doStep", 0.0, 1e-4)
+
+
+def _rewrite(src, dst, drop=(), replace=None):
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            if any(item.filename.startswith(d) for d in drop):
+                continue
+            data = zin.read(item.filename)
+            if replace and item.filename == "modelDescription.xml":
+                data = replace(data)
+            zout.writestr(item, data)
+    return dst
+
+
+def test_fmu_of_another_fmi_version_is_refused(fmus, tmp_path):
+    bad = _rewrite(fmus.plant, tmp_path / "v3.fmu",
+                   replace=lambda d: d.replace(b'fmiVersion="2.0"', b'fmiVersion="3.0"'))
+    with pytest.raises(FMUFileError):
+        load_fmu(bad)
+
+
+def test_fmu_without_a_binary_for_this_platform_is_refused(fmus, tmp_path):
+    bad = _rewrite(fmus.plant, tmp_path / "nobin.fmu", drop=("binaries/linux64/",))
+    with pytest.raises(FMUFileError, match="no binary for this platform"):
+        load_fmu(bad)
+
+
+def test_truncated_and_foreign_checkpoints_are_refused(tmp_path, fmus):
+    from fuzzyride.cosim.tuning import TuningError, tune
+
+    run = dict(population=4, generations=1, seed=3, workers=0, fmus=fmus, step=2e-4,
+               stop_time=1.0)
+    good = tmp_path / "good.pkl"
+    tune(2, checkpoint=good, **run)
+    truncated = tmp_path / "truncated.pkl"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(TuningError, match="unreadable checkpoint"):
+        tune(2, checkpoint=truncated, resume=True, **run)
+    foreign = tmp_path / "foreign.pkl"
+    foreign.write_bytes(pickle.dumps({"something": "else"}))
+    with pytest.raises(TuningError, match="not a fuzzyride tuning checkpoint"):
+        tune(2, checkpoint=foreign, resume=True, **run)
+
+
+def test_unreachable_scheduler_fails_within_the_timeout(cli_env, tmp_path):
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzyride.cosim.cli", "tune", "--rules", "2",
+         "--population", "4", "--generations", "1", "--scheduler", "tcp://127.0.0.1:9",
+         "--scheduler-timeout", "3", "--out", str(tmp_path / "t"), "--quiet"],
+        env=cli_env, capture_output=True, text=True, timeout=120)
+    elapsed = time.monotonic() - t0
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot reach the Dask scheduler" in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert elapsed < 60  # 3 s to give up, plus start-up; far below the default 30 s wait
+
+
+def test_a_slave_error_never_takes_the_host_down(fmus):
+    # many refused runs in one process, then a good one: the interpreter is intact
+    from fuzzyride.cosim.master import simulate
+
+    for _ in range(5):
+        with pytest.raises(FMUError):
+            simulate({"Mb": -1.0}, {"n_rules": 1}, fmus=fmus, stop_time=0.01)
+    tr = simulate({"bump_amplitude": 0.01}, passive=True, fmus=fmus, stop_time=0.6)
+    assert abs(tr["z1"]).max() > 0.005  # compression of a 1 cm bump
+
