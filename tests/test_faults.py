@@ -84,7 +84,7 @@ def _rewrite(src, dst, drop=(), replace=None):
 def test_fmu_of_another_fmi_version_is_refused(fmus, tmp_path):
     bad = _rewrite(fmus.plant, tmp_path / "v3.fmu",
                    replace=lambda d: d.replace(b'fmiVersion="2.0"', b'fmiVersion="3.0"'))
-    with pytest.raises(FMUFileError):
+    with pytest.raises(FMUFileError, match="FMI version 3.0, only 2.0 is supported"):
         load_fmu(bad)
 
 

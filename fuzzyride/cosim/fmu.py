@@ -57,6 +57,16 @@ except Exception:  # noqa: BLE001 - the proxy is optional; plain messages still 
 _extracted: dict[tuple[str, int, int], tuple[str, Any]] = {}
 
 
+def _fmi_version(xml: bytes, path: Path) -> str | None:
+    """The fmiVersion attribute of a model description, read without fmpy's parser."""
+    from xml.etree.ElementTree import ParseError, fromstring
+
+    try:
+        return fromstring(xml).get("fmiVersion")
+    except ParseError as exc:
+        raise FMUFileError(f"{path}: unreadable modelDescription.xml ({exc})") from None
+
+
 def load_fmu(path: str | Path) -> tuple[str, Any]:
     """Extract ``path`` (once per process and file version); return (folder, model description).
 
@@ -79,6 +89,9 @@ def load_fmu(path: str | Path) -> tuple[str, Any]:
                     raise FMUFileError(f"{p}: zip entry {entry!r} points outside the FMU")
             if "modelDescription.xml" not in names:
                 raise FMUFileError(f"{p}: not an FMU (no modelDescription.xml)")
+            version = _fmi_version(z.read("modelDescription.xml"), p)
+            if version != "2.0":
+                raise FMUFileError(f"{p}: FMI version {version}, only 2.0 is supported")
         md = read_model_description(str(p), validate=False)
     except FMUFileError:
         raise
