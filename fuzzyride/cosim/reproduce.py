@@ -22,7 +22,12 @@ import numpy as np
 
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters
-from fuzzyride.synthesis.design import Design, load_design, synthesize_rule_gains
+from fuzzyride.synthesis.design import (
+    Design,
+    load_design,
+    shipped_designs,
+    synthesize_rule_gains,
+)
 from fuzzyride.synthesis.stability import common_lyapunov
 
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME
@@ -122,12 +127,15 @@ def reproduce(
     common_q: bool = True,
     linear: bool = True,
     readings: bool = True,
+    tuned: tuple[str, ...] | None = None,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> dict:
     """Run the reproduction into ``out_dir``; return the results (``designs`` by name,
     ``open_loop``, settings), written as results.json and run.json (see :func:`_save`).
 
-    ``progress(label, done, total)`` is called after every co-simulation of a sweep.
+    ``tuned`` names GA-tuned designs to sweep beside the paper's (default: the shipped
+    ``tuned-*`` designs). ``progress(label, done, total)`` is called after every
+    co-simulation of a sweep.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -138,6 +146,9 @@ def reproduce(
     jobs: list[tuple[str, Design]] = [("paper", d) for d in base]
     if linear and base:
         jobs += [("linear", d) for d in linear_baselines(base[0])]
+    if tuned is None:
+        tuned = tuple(n for n in shipped_designs() if n.startswith("tuned-"))
+    jobs += [("tuned", load_design(name)) for name in tuned]
     if common_q:
         jobs += [("common-Q", dataclasses.replace(d, name=f"{d.name}+commonQ", common_q=True))
                  for d in base]
@@ -208,6 +219,10 @@ def _figures(out, base, sweeps, fmus, step, stop_time, plant, passive) -> None:
     others = [s for n, s in sweeps.items() if n.startswith("linear-")]
     plot_sweeps(paper + others, out / "fig12_amplification.png",
                 title="acceleration amplification X(a)")
+    tuned = [s for n, s in sweeps.items() if n.startswith("tuned-")]
+    if tuned:
+        plot_sweeps(paper + tuned, out / "fig12c_tuned.png",
+                    title="X(a): the paper's designs and the GA-tuned ones")
     common = [s for n, s in sweeps.items() if n.endswith("+commonQ")]
     if common:
         plot_sweeps(paper + common, out / "fig12b_common_q.png",
@@ -276,6 +291,7 @@ def report_markdown(results: dict, figures: list[str] = ()) -> str:
     lines += ["## Figures", "",
               "Fig. 5: memberships; Figs. 6-11: time traces at 11 and 5 cm (solid closed "
               "loop, dashed open loop); Fig. 12: X(a) with the linear GH2 controllers; 12b: "
-              "independent rules against a common Lyapunov matrix.", ""]
+              "independent rules against a common Lyapunov matrix; 12c: the GA-tuned "
+              "designs beside the paper's.", ""]
     lines += [f"![{f}]({f})" for f in figures]
     return "\n".join(lines) + "\n"

@@ -7,7 +7,7 @@ from fuzzyride.cosim.reproduce import PAPER_RESULTS, reproduce
 
 def test_reproduce_writes_report_results_and_figures(tmp_path, fmus):
     res = reproduce(tmp_path, designs=("paper-C2fs",), amplitudes=[0.02, 0.05, 0.11],
-                    stop_time=1.2, common_q=False, linear=True, readings=False)
+                    stop_time=1.2, common_q=False, linear=True, readings=False, tuned=())
     data = json.loads((tmp_path / "results.json").read_text())
     assert set(data) == {"passive", "paper-C2fs", "linear-comfort", "linear-travel"}
     c2 = data["paper-C2fs"]
