@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from .cli import CLIError, _add_run_options, _fmus, _positive
+from .cli import CLIError, _add_run_options, _amplitude, _fmus, _positive
 
 
 def _int_at_least(kind: str, low: int, high: int | None = None):
@@ -118,15 +118,22 @@ def cmd_export(args) -> int:
     from fuzzyride.cosim.export import export_design
     from fuzzyride.fmus.build import ensure_fmus
 
-    result = export_design(args.design, args.out, fmus=ensure_fmus(args.fmu_dir))
+    if args.bump_amplitude is not None and not args.ssp:
+        raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp")
+    amplitude = 0.05 if args.bump_amplitude is None else args.bump_amplitude
+    result = export_design(args.design, args.out, fmus=ensure_fmus(args.fmu_dir),
+                           ssp=args.ssp, bump_amplitude=amplitude)
     if args.json:
         print(json.dumps({"controller": str(result.controller), "plant": str(result.plant),
                           "design": str(result.design_file),
+                          "ssp": str(result.ssp) if result.ssp else None,
                           "start_values": result.start_values}))
         return 0
     print(result.controller)
     print(result.plant)
     print(result.design_file)
+    if result.ssp:
+        print(result.ssp)
     return 0
 
 
@@ -177,5 +184,10 @@ def add_commands(sub) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--fmu-dir", type=Path, default=None,
                    help="folder of the library's FMUs (the plant is copied from there)")
+    p.add_argument("--ssp", action="store_true",
+                   help="also write closed_loop.ssp (SSP 1.0: both FMUs, connections, "
+                   "parameter sets, default experiment)")
+    p.add_argument("--bump-amplitude", type=_amplitude, default=None, metavar="A",
+                   help="bump height [m] in the SSP's plant parameter set (default 0.05)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_export)

@@ -8,7 +8,10 @@
   (``controller_defaults.json``), so the FMU stays self-contained; a master that sets no
   start values at all simulates the design;
 * ``QuarterCarPlant.fmu``: the plant FMU (a copy of the library's build);
-* ``design.toml``: the design with its gains.
+* ``design.toml``: the design with its gains;
+* with ``ssp=True``, ``closed_loop.ssp``: both FMUs, every connection, the design's and
+  the plant's parameters as parameter sets and a default experiment
+  (:mod:`fuzzyride.cosim.ssp`), validated against the SSP 1.0 schemas.
 
 The start values in modelDescription.xml are written so that they round-trip (Python's
 repr), so the description, the FMU's defaults and the design agree to the last bit: a tool
@@ -17,6 +20,7 @@ that sets the described start values and one that sets none simulate the same.
 
 from __future__ import annotations
 
+import math
 import shutil
 import zipfile
 from dataclasses import dataclass
@@ -37,6 +41,7 @@ class ExportResult:
     plant: Path
     design_file: Path
     start_values: dict[str, float | int]
+    ssp: Path | None = None
 
 
 def resolve_export_design(ref: str | Path | Design) -> Design:
@@ -51,9 +56,14 @@ def resolve_export_design(ref: str | Path | Design) -> Design:
 
 
 def export_design(design: str | Path | Design, out_dir: str | Path, *,
-                  fmus: FMUPaths | None = None) -> ExportResult:
+                  fmus: FMUPaths | None = None, ssp: bool = False,
+                  bump_amplitude: float = 0.05) -> ExportResult:
     """Write the controller FMU of ``design``, the plant FMU and the design file into
-    ``out_dir`` (see the module docstring); checks the exported start values."""
+    ``out_dir`` (see the module docstring); checks the exported start values. With
+    ``ssp``, also closed_loop.ssp whose plant parameter set has a bump of
+    ``bump_amplitude`` [m]."""
+    if not (math.isfinite(bump_amplitude) and bump_amplitude >= 0.0):
+        raise ValueError(f"bump amplitude {bump_amplitude!r} m must be a finite number >= 0")
     d = resolve_export_design(design)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -68,8 +78,15 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
     wrong = {k: (v, found.get(k)) for k, v in values.items() if found.get(k) != v}
     if wrong:  # pragma: no cover - a build problem, not a user error
         raise FMUFileError(f"{controller}: start values differ from the design: {wrong}")
+    ssp_file = None
+    if ssp:
+        from fuzzyride.cosim.ssp import SSP_FILE, plant_start_values, validate_ssp, write_ssp
+
+        ssp_file = write_ssp(out / SSP_FILE, controller, plant, values,
+                             plant_start_values(bump_amplitude), design_name=d.name)
+        validate_ssp(ssp_file)
     return ExportResult(controller=controller, plant=plant, design_file=design_file,
-                        start_values=values)
+                        start_values=values, ssp=ssp_file)
 
 
 def exported_start_values(path: str | Path) -> dict[str, float | int]:

@@ -1,0 +1,333 @@
+"""The closed loop as an SSP 1.0 file (System Structure and Parameterization).
+
+``write_ssp(out, controller_fmu, plant_fmu, controller_values, plant_values)`` writes
+``closed_loop.ssp``, a zip archive holding
+
+* ``SystemStructure.ssd``: the system ``closed_loop`` with two components, ``plant``
+  (resources/QuarterCarPlant.fmu) and ``controller`` (resources/SuspensionController.fmu),
+  every connection of the closed loop (plant z1 z2 z3 z4 F -> controller inputs, controller
+  u -> plant u), one connector per FMU variable that the connections or the parameter sets
+  use, and a default experiment (0 to 1.5 s; an Open Simulation Platform annotation gives
+  libcosim its fixed step);
+* ``resources/controller.ssv``: the design's parameters (the controller's start values);
+* ``resources/plant.ssv``: the plant's parameters and the bump of the scenario.
+
+The parameter sets are bound to their components by ``source``. Names in a set are the
+component's variable names. Real values are written with Python's repr, so they round-trip.
+
+:func:`validate_ssp` checks the .ssd and the .ssv files against the SSP 1.0 XML schemas
+that fmpy ships (``fmpy/ssp/schema``), with lxml.
+
+Which tools read what (measured, docs/elsewhere.md): libcosim applies the bound parameter
+sets and reads the step from the annotation; fmpy's ``simulate_ssp`` reads the structure
+but applies only the parameter set passed to it (:func:`fmpy_parameter_set` builds that
+from the bound sets) and needs ``stop_time`` and ``step_size`` given.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from fmpy import read_model_description
+
+from fuzzyride.errors import FMUFileError
+
+SSP_FILE = "closed_loop.ssp"
+SSD_NAME = "SystemStructure.ssd"
+PLANT = "plant"
+CONTROLLER = "controller"
+#: (from component, variable) -> (to component, variable): every connection of the loop.
+CONNECTIONS = (
+    *((PLANT, s, CONTROLLER, s) for s in ("z1", "z2", "z3", "z4", "F")),
+    (CONTROLLER, "u", PLANT, "u"),
+)
+#: Outputs declared as connectors though unconnected, so a tool can record them.
+OBSERVED = {PLANT: ("body_acc", "road", "stop_force"),
+            CONTROLLER: ("F_cmd", "dF_cmd", "h", "zc")}
+DEFAULT_START, DEFAULT_STOP, DEFAULT_STEP = 0.0, 1.5, 5e-5  # s
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+_TYPE = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}
+
+
+def _variables(fmu: Path) -> dict:
+    try:
+        md = read_model_description(str(fmu), validate=False)
+    except Exception as exc:  # fmpy raises several types for a bad file
+        raise FMUFileError(f"{fmu}: not a readable FMU ({exc})") from None
+    return {v.name: v for v in md.modelVariables}
+
+
+def _value_text(kind: str, value) -> str:
+    if kind == "Real":
+        return repr(float(value))
+    if kind == "Integer":
+        return str(int(value))
+    return "true" if value else "false"
+
+
+def _parameter_set(name: str, values: dict, variables: dict, fmu: Path) -> str:
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<ssv:ParameterSet xmlns:ssv="{NS["ssv"]}" version="1.0" name={quoteattr(name)}>',
+             "  <ssv:Parameters>"]
+    for key, value in values.items():
+        var = variables.get(key)
+        if var is None or var.causality != "parameter":
+            raise FMUFileError(f"{fmu}: {key!r} is not a parameter of this FMU")
+        kind = _TYPE.get(var.type)
+        if kind is None:
+            raise FMUFileError(f"{fmu}: parameter {key!r} has unsupported type {var.type}")
+        unit = f" unit={quoteattr(var.unit)}" if kind == "Real" and var.unit else ""
+        lines.append(f"    <ssv:Parameter name={quoteattr(key)}>"
+                     f'<ssv:{kind} value="{_value_text(kind, value)}"{unit}/></ssv:Parameter>')
+    lines += ["  </ssv:Parameters>", "</ssv:ParameterSet>", ""]
+    return "\n".join(lines)
+
+
+def _component(name: str, source: str, variables: dict, names: list[str], ssv: str) -> str:
+    out = [f'      <ssd:Component name="{name}" source="{source}" '
+           'type="application/x-fmu-sharedlibrary">', "        <ssd:Connectors>"]
+    for key in names:
+        var = variables[key]
+        kind = {"input": "input", "output": "output"}.get(var.causality, "parameter")
+        out.append(f"          <ssd:Connector name={quoteattr(key)} kind=\"{kind}\">"
+                   f"<ssc:{_TYPE[var.type]}/></ssd:Connector>")
+    out += ["        </ssd:Connectors>",
+            "        <ssd:ParameterBindings>",
+            f'          <ssd:ParameterBinding source="{ssv}"/>',
+            "        </ssd:ParameterBindings>",
+            "      </ssd:Component>"]
+    return "\n".join(out)
+
+
+def system_structure(plant_vars: dict, ctrl_vars: dict, plant_values: dict,
+                     controller_values: dict, *, start_time: float, stop_time: float,
+                     step: float) -> str:
+    """Text of SystemStructure.ssd for the closed loop (see the module docstring)."""
+    used = {PLANT: [], CONTROLLER: []}
+    for a, sa, b, sb in CONNECTIONS:
+        for comp, s in ((a, sa), (b, sb)):
+            if s not in used[comp]:
+                used[comp].append(s)
+    for comp, names in OBSERVED.items():
+        used[comp] += list(names)
+    used[PLANT] += [k for k in plant_values if k not in used[PLANT]]
+    used[CONTROLLER] += [k for k in controller_values if k not in used[CONTROLLER]]
+    for comp, variables in ((PLANT, plant_vars), (CONTROLLER, ctrl_vars)):
+        missing = [s for s in used[comp] if s not in variables]
+        if missing:
+            raise FMUFileError(f"{comp} FMU has no variable {missing[0]!r}")
+    connections = "\n".join(
+        f'      <ssd:Connection startElement="{a}" startConnector="{sa}" '
+        f'endElement="{b}" endConnector="{sb}"/>' for a, sa, b, sb in CONNECTIONS)
+    return "\n".join([
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<ssd:SystemStructureDescription xmlns:ssd="{NS["ssd"]}" xmlns:ssc="{NS["ssc"]}"',
+        f'    xmlns:ssv="{NS["ssv"]}" xmlns:osp="{NS["osp"]}"',
+        '    version="1.0" name="closed_loop" generationTool="fuzzyride">',
+        '  <ssd:System name="closed_loop" description="Quarter car with hydraulic actuator '
+        'under the fuzzy suspension controller">',
+        "    <ssd:Elements>",
+        _component(PLANT, "resources/QuarterCarPlant.fmu", plant_vars, used[PLANT],
+                   "resources/plant.ssv"),
+        _component(CONTROLLER, "resources/SuspensionController.fmu", ctrl_vars,
+                   used[CONTROLLER], "resources/controller.ssv"),
+        "    </ssd:Elements>",
+        "    <ssd:Connections>",
+        connections,
+        "    </ssd:Connections>",
+        "  </ssd:System>",
+        f'  <ssd:DefaultExperiment startTime="{start_time!r}" stopTime="{stop_time!r}">',
+        "    <ssd:Annotations>",
+        '      <ssc:Annotation type="com.opensimulationplatform">',
+        f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step!r}"/>'
+        "</osp:Algorithm>",
+        "      </ssc:Annotation>",
+        "    </ssd:Annotations>",
+        "  </ssd:DefaultExperiment>",
+        "</ssd:SystemStructureDescription>",
+        "",
+    ])
+
+
+def write_ssp(out: str | Path, controller_fmu: str | Path, plant_fmu: str | Path,
+              controller_values: dict, plant_values: dict, *,
+              start_time: float = DEFAULT_START, stop_time: float = DEFAULT_STOP,
+              step: float = DEFAULT_STEP, design_name: str = "design") -> Path:
+    """Write the SSP archive ``out`` (a file path) of the closed loop; return its path.
+
+    ``controller_values`` / ``plant_values``: start values by variable name (the design's
+    parameters; the plant's parameters and bump), written as the parameter sets.
+    Times in s. Raises FMUFileError for an unreadable FMU or a name that is not one of
+    its parameters, ValueError for a bad experiment."""
+    if not (0.0 <= start_time < stop_time and step > 0.0 and step <= stop_time - start_time):
+        raise ValueError(f"SSP default experiment: need 0 <= start {start_time} < stop "
+                         f"{stop_time} s and 0 < step {step} s <= stop - start")
+    controller_fmu, plant_fmu = Path(controller_fmu), Path(plant_fmu)
+    plant_vars, ctrl_vars = _variables(plant_fmu), _variables(controller_fmu)
+    ssd = system_structure(plant_vars, ctrl_vars, plant_values, controller_values,
+                           start_time=start_time, stop_time=stop_time, step=step)
+    ctrl_ssv = _parameter_set(design_name, controller_values, ctrl_vars, controller_fmu)
+    plant_ssv = _parameter_set("plant", plant_values, plant_vars, plant_fmu)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr(SSD_NAME, ssd)
+        z.writestr("resources/controller.ssv", ctrl_ssv)
+        z.writestr("resources/plant.ssv", plant_ssv)
+        z.write(plant_fmu, "resources/QuarterCarPlant.fmu")
+        z.write(controller_fmu, "resources/SuspensionController.fmu")
+    tmp.replace(out)
+    return out
+
+
+def _schema(name: str):
+    from pathlib import Path as _P
+
+    import fmpy
+    from lxml import etree
+
+    return etree.XMLSchema(file=str(_P(fmpy.__file__).parent / "ssp" / "schema" / name))
+
+
+def validate_ssp(path: str | Path) -> list[str]:
+    """Validate the .ssd and every .ssv of an SSP archive against the SSP 1.0 schemas
+    shipped with fmpy. Returns the names checked; raises FMUFileError (one line, the
+    first schema error) if one does not validate."""
+    from lxml import etree
+
+    path = Path(path)
+    checked = []
+    try:
+        z = zipfile.ZipFile(path)
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise FMUFileError(f"{path}: not an SSP archive ({exc})") from None
+    with z:
+        names = z.namelist()
+        if SSD_NAME not in names:
+            raise FMUFileError(f"{path}: no {SSD_NAME} in the archive")
+        todo = [(SSD_NAME, "SystemStructureDescription.xsd")]
+        todo += [(n, "SystemStructureParameterValues.xsd") for n in names if n.endswith(".ssv")]
+        for name, xsd in todo:
+            schema = _schema(xsd)
+            try:
+                doc = etree.fromstring(z.read(name))
+            except etree.XMLSyntaxError as exc:
+                raise FMUFileError(f"{path}:{name}: not XML ({exc})") from None
+            if not schema.validate(doc):
+                err = schema.error_log[0]
+                raise FMUFileError(f"{path}:{name} line {err.line}: {err.message}")
+            checked.append(name)
+    return checked
+
+
+def bound_parameters(path: str | Path) -> dict[str, dict[str, str]]:
+    """The parameter sets bound to each component of an SSP written here:
+    component name -> {variable name: value text}."""
+    from fmpy.ssp.ssd import find_components, read_ssd
+
+    ssd = read_ssd(str(path))
+    out: dict[str, dict[str, str]] = {}
+    for comp in find_components(ssd.system):
+        values = out.setdefault(comp.name, {})
+        for binding in comp.parameterBindings:
+            for pset in binding.parameterValues:
+                for p in pset.parameters:
+                    values[p.name] = p.value
+    return out
+
+
+def fmpy_parameter_set(path: str | Path, overrides: dict[str, float] | None = None):
+    """A ``fmpy.ssp.ssd.ParameterSet`` for ``fmpy.ssp.simulation.simulate_ssp`` that
+    applies the SSP's bound parameter sets (which simulate_ssp does not apply by itself),
+    plus ``overrides`` by 'component.variable' name. Boolean parameters are left out:
+    simulate_ssp would set any Boolean text to true."""
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    params = []
+    for comp, values in bound_parameters(path).items():
+        for name, value in values.items():
+            full = f"{comp}.{name}"
+            if overrides and full in overrides:
+                continue
+            if value in ("true", "false"):
+                continue
+            params.append(Parameter(name=full, value=value))
+    for full, value in (overrides or {}).items():
+        params.append(Parameter(name=full, value=repr(float(value))))
+    return ParameterSet(name="fuzzyride", parameters=params)
+
+
+def plant_start_values(bump_amplitude: float = 0.05) -> dict[str, float]:
+    """The plant's parameter set of the SSP: every plant parameter (the library's values)
+    and the built-in bump of ``bump_amplitude`` [m]."""
+    from fuzzyride.fmus.parameters import PlantParameters, RoadBump
+
+    bump = RoadBump()
+    return {**PlantParameters().as_dict(), "bump_amplitude": float(bump_amplitude),
+            "bump_start": bump.start, "bump_duration": bump.duration}
+
+
+# -- running the SSP in other tools -------------------------------------------------------
+#: Plant outputs whose peaks are compared: |body_acc| [m/s^2], |z1| [m], |F| [N].
+PEAK_SIGNALS = ("body_acc", "z1", "F")
+
+
+def run_fmpy_ssp(path: str | Path, *, stop_time: float, step: float,
+                 overrides: dict[str, float] | None = None) -> dict[str, float]:
+    """Simulate an SSP written here with fmpy's SSP simulator (its own loop: every
+    component steps, then the connections are applied - Jacobi, a one-step delay on
+    each connection) and return the peaks of :data:`PEAK_SIGNALS` by name. The bound
+    parameter sets are applied (see :func:`fmpy_parameter_set`); ``overrides`` by
+    'component.variable'. Times in s."""
+    import numpy as np
+    from fmpy.ssp.simulation import simulate_ssp
+
+    result = simulate_ssp(str(path), stop_time=stop_time, step_size=step,
+                          parameter_set=fmpy_parameter_set(path, overrides))
+    return {s: float(np.max(np.abs(result[f"{PLANT}.{s}"]))) for s in PEAK_SIGNALS}
+
+
+def run_libcosim_ssp(path: str | Path, *, stop_time: float, step: float | None = None,
+                     overrides: dict[str, float] | None = None) -> dict[str, float]:
+    """Load an SSP written here with libcosim (``CosimExecution.from_ssp_file``, which
+    applies the bound parameter sets), override start values ('component.variable' ->
+    value), simulate to ``stop_time`` [s] with libcosim's fixed-step algorithm at
+    ``step`` [s] (default: the SSP's annotation) and return the peaks of the plant's
+    :data:`PEAK_SIGNALS`, recorded by libcosim's time-series observer."""
+    import numpy as np
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    ns = None if step is None else int(round(step * 1e9))
+    ex = CosimExecution.from_ssp_file(str(path), ns)
+    index = {i.name.decode(): i.index for i in ex.slave_infos()}
+    refs = {c: {v.name.decode(): v.reference for v in ex.slave_variables(k)}
+            for c, k in index.items()}
+    for full, value in (overrides or {}).items():
+        comp, name = full.split(".", 1)
+        if not ex.real_initial_value(index[comp], refs[comp][name], float(value)):
+            raise ValueError(f"libcosim refused the start value {full} = {value}")
+    h = step if step is not None else DEFAULT_STEP
+    n = int(round(stop_time / h)) + 2
+    obs = CosimObserver.create_time_series(buffer_size=n)
+    ex.add_observer(obs)
+    p = index[PLANT]
+    for s in PEAK_SIGNALS:
+        obs.start_time_series(p, refs[PLANT][s], CosimVariableType.REAL)
+    if not ex.simulate_until(int(round(stop_time * 1e9))):
+        raise RuntimeError(f"libcosim failed to simulate {path} to {stop_time} s")
+    out = {}
+    for s in PEAK_SIGNALS:
+        _, _, values = obs.time_series_real_samples(p, refs[PLANT][s], 0, n)
+        out[s] = float(np.max(np.abs(values)))
+    return out

@@ -1,0 +1,126 @@
+"""``export --ssp``: closed_loop.ssp validates against the SSP 1.0 schemas, carries every
+connection and the design's parameters, and runs in fmpy's SSP simulator and in libcosim.
+
+Both tools step Jacobi-style (every component steps, then the connections are applied), so
+at the same step they must agree with each other to round-off: measured 1e-13 relative,
+asserted 1e-9. Against our Gauss-Seidel master at the same step 5e-5 s the one-step delay
+and the lost dF_cmd term cost +0.07 % to +1.23 % (5 cm: |acc| +0.66 %, |z1| +0.07 %,
+|F| +0.69 %; 11 cm: +1.18 %, +1.07 %, +1.23 %): asserted within 1.5 %, and above ours
+(the delay adds, it does not scatter). docs/elsewhere.md has the table.
+The bump is moved to t = 0 by the override plant.bump_start and the runs stop at 1.0 s
+(the plant is at rest before the bump: the same peaks as our 0.5-1.5 s window).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+
+import pytest
+from lxml import etree
+
+from fuzzyride.cosim.export import export_design
+from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.cosim.ssp import (
+    CONNECTIONS,
+    NS,
+    bound_parameters,
+    run_fmpy_ssp,
+    run_libcosim_ssp,
+    validate_ssp,
+)
+from fuzzyride.errors import FMUFileError
+from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.synthesis.design import resolve_design
+
+STEP, STOP = 5e-5, 1.0
+JACOBI_TOL = 0.015
+TOOLS_AGREE = 1e-9
+
+
+@pytest.fixture(scope="module")
+def exported(fmus, tmp_path_factory):
+    return export_design("paper-C2fs", tmp_path_factory.mktemp("ssp"), fmus=fmus, ssp=True)
+
+
+@pytest.fixture(scope="module")
+def ours(exported):
+    paths = FMUPaths(plant=exported.plant, controller=exported.controller)
+    with BumpRunner(resolve_design("paper-C2fs"), fmus=paths, step=STEP) as runner:
+        return {a: runner.run(a) for a in (0.05, 0.11)}
+
+
+def test_ssp_validates_and_holds_the_loop(exported):
+    assert exported.ssp is not None and exported.ssp.name == "closed_loop.ssp"
+    assert validate_ssp(exported.ssp) == ["SystemStructure.ssd", "resources/controller.ssv",
+                                          "resources/plant.ssv"]
+    with zipfile.ZipFile(exported.ssp) as z:
+        ssd = etree.fromstring(z.read("SystemStructure.ssd"))
+        names = set(z.namelist())
+    assert {"resources/QuarterCarPlant.fmu", "resources/SuspensionController.fmu"} <= names
+    found = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
+              c.get("endConnector")) for c in ssd.iterfind(".//ssd:Connection", NS)}
+    assert found == set(CONNECTIONS) and len(found) == 6
+    exp = ssd.find("ssd:DefaultExperiment", NS)
+    assert (float(exp.get("startTime")), float(exp.get("stopTime"))) == (0.0, 1.5)
+    bound = bound_parameters(exported.ssp)
+    ctrl = {k: (int(v) if isinstance(exported.start_values[k], int) else float(v))
+            for k, v in bound["controller"].items()}
+    assert ctrl == exported.start_values  # the design, to the last bit
+    assert float(bound["plant"]["bump_amplitude"]) == 0.05
+
+
+def test_validation_names_the_schema_error(exported, tmp_path):
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(exported.ssp) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                data = data.replace(b'kind="input"', b'kind="sideways"', 1)
+            dst.writestr(item, data)
+    with pytest.raises(FMUFileError, match=r"SystemStructure.ssd line \d+: .*sideways"):
+        validate_ssp(bad)
+    with pytest.raises(FMUFileError, match="not an SSP archive"):
+        validate_ssp(exported.plant.with_suffix(".toml"))
+
+
+@pytest.mark.parametrize("amplitude", [0.05, 0.11])
+def test_ssp_runs_in_fmpy_and_libcosim(exported, ours, amplitude):
+    pytest.importorskip("libcosimpy")
+    overrides = {"plant.bump_amplitude": amplitude, "plant.bump_start": 0.0}
+    fm = run_fmpy_ssp(exported.ssp, stop_time=STOP, step=STEP, overrides=overrides)
+    lc = run_libcosim_ssp(exported.ssp, stop_time=STOP, step=STEP, overrides=overrides)
+    mine = ours[amplitude]
+    expected = {"body_acc": mine.peak_body_acc, "z1": mine.peak_travel, "F": mine.peak_force}
+    for s, value in expected.items():
+        assert fm[s] == pytest.approx(lc[s], rel=TOOLS_AGREE), s
+        assert 0.0 < fm[s] / value - 1.0 <= JACOBI_TOL, (s, fm[s], value)
+
+
+def test_libcosim_uses_the_ssp_parameter_set(exported):
+    """No override: libcosim's run is the SSP's own scenario (bump 5 cm at 0.5 s), and the
+    FMUs' start values are those of the parameter sets."""
+    pytest.importorskip("libcosimpy")
+    lc = run_libcosim_ssp(exported.ssp, stop_time=0.6, step=1e-4)
+    shifted = run_libcosim_ssp(exported.ssp, stop_time=0.1, step=1e-4,
+                               overrides={"plant.bump_start": 0.0})
+    assert lc["z1"] > 0.01
+    assert lc == pytest.approx(shifted, rel=1e-6)
+
+
+def test_cli_export_ssp(fmu_dir, tmp_path):
+    out = tmp_path / "exp"
+    cmd = [sys.executable, "-m", "fuzzyride.cosim.cli", "export", "paper-C2fs", "--out",
+           str(out), "--fmu-dir", str(fmu_dir), "--ssp", "--bump-amplitude", "0.08", "--json"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    info = json.loads(done.stdout)
+    assert info["ssp"] == str(out / "closed_loop.ssp")
+    assert float(bound_parameters(info["ssp"])["plant"]["bump_amplitude"]) == 0.08
+    bad = subprocess.run(cmd[:-4] + ["--bump-amplitude", "0.08"], capture_output=True,
+                         text=True, timeout=300)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [
+        "fuzzyride: error: --bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp"]
