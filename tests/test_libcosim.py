@@ -19,6 +19,11 @@ third less cost (libcosimpy starts every execution at t = 0).
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -62,12 +67,15 @@ def libcosim_peaks(plant_fmu, controller_fmu, amplitude, step=LIBCOSIM_STEP, sto
     assert ex.add_observer(obs)
     for s in PEAKS:
         assert obs.start_time_series(p, pv[s], CosimVariableType.REAL)
-    assert ex.simulate_until(int(round(stop * 1e9)))
+    stop_ns = int(round(stop * 1e9))
+    # one step past the end: libcosimpy 0.0.6 drops the last sample it reads back
+    assert ex.simulate_until(stop_ns + int(round(step * 1e9)))
     out = {}
     for s in PEAKS:
-        times, _, values = obs.time_series_real_samples(p, pv[s], 0, n)
-        assert len(values) >= int(round(stop / step)) - 1 and times[-1] > 0.99 * stop * 1e9
-        out[s] = float(np.max(np.abs(values)))
+        times, _, values = obs.time_series_real_samples(p, pv[s], 0, n + 1)
+        kept = np.asarray(values)[np.asarray(times) <= stop_ns]
+        assert kept.size == int(round(stop / step)) + 1, (s, kept.size)
+        out[s] = float(np.max(np.abs(kept)))
     return out
 
 
@@ -83,12 +91,27 @@ def ours(exported):
         return {a: runner.run(a) for a in (0.05, 0.11)}
 
 
+def libcosim_in_own_process(plant_fmu, controller_fmu, amplitude):
+    """:func:`libcosim_peaks` in a process of its own: libcosim unloads the FMU libraries
+    when the execution ends, which pythonfmu's library does not survive if it is loaded
+    again in the same process (fuzzyride/cosim/fmu.py)."""
+    cmd = [sys.executable, __file__, str(plant_fmu), str(controller_fmu), repr(amplitude)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 @pytest.mark.parametrize("amplitude", [0.05, 0.11])
 def test_libcosim_matches_our_master(exported, ours, amplitude):
-    theirs = libcosim_peaks(exported.plant, exported.controller, amplitude)
+    theirs = libcosim_in_own_process(exported.plant, exported.controller, amplitude)
     mine = ours[amplitude]
     expected = {"body_acc": mine.peak_body_acc, "z1": mine.peak_travel, "F": mine.peak_force}
     rel = {s: theirs[s] / expected[s] - 1.0 for s in PEAKS}
     assert all(abs(r) <= TOL for r in rel.values()), (amplitude, rel)
     # the bump did something: not two runs at rest agreeing
     assert expected["z1"] > 0.5 * amplitude and expected["F"] > 500.0
+
+
+if __name__ == "__main__":
+    plant, controller, a = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3])
+    print(json.dumps(libcosim_peaks(plant, controller, a)))

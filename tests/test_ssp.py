@@ -27,8 +27,6 @@ from fuzzyride.cosim.ssp import (
     CONNECTIONS,
     NS,
     bound_parameters,
-    run_fmpy_ssp,
-    run_libcosim_ssp,
     validate_ssp,
 )
 from fuzzyride.errors import FMUFileError
@@ -38,6 +36,18 @@ from fuzzyride.synthesis.design import resolve_design
 STEP, STOP = 5e-5, 1.0
 JACOBI_TOL = 0.015
 TOOLS_AGREE = 1e-9
+
+
+def run_tool(tool, ssp, stop_time, step, **overrides):
+    """Peaks from fmpy's or libcosim's run of the SSP, in a process of its own (both tools
+    unload the FMU libraries at the end, which pythonfmu's library does not survive if it
+    is loaded again in the same process)."""
+    cmd = [sys.executable, "-m", "fuzzyride.cosim.ssp", tool, str(ssp), "--stop-time",
+           repr(stop_time), "--step", repr(step)]
+    cmd += [f"--set={k}={v!r}" for k, v in overrides.items()]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 @pytest.fixture(scope="module")
@@ -90,8 +100,8 @@ def test_validation_names_the_schema_error(exported, tmp_path):
 def test_ssp_runs_in_fmpy_and_libcosim(exported, ours, amplitude):
     pytest.importorskip("libcosimpy")
     overrides = {"plant.bump_amplitude": amplitude, "plant.bump_start": 0.0}
-    fm = run_fmpy_ssp(exported.ssp, stop_time=STOP, step=STEP, overrides=overrides)
-    lc = run_libcosim_ssp(exported.ssp, stop_time=STOP, step=STEP, overrides=overrides)
+    fm = run_tool("fmpy", exported.ssp, STOP, STEP, **overrides)
+    lc = run_tool("libcosim", exported.ssp, STOP, STEP, **overrides)
     mine = ours[amplitude]
     expected = {"body_acc": mine.peak_body_acc, "z1": mine.peak_travel, "F": mine.peak_force}
     for s, value in expected.items():
@@ -103,9 +113,8 @@ def test_libcosim_uses_the_ssp_parameter_set(exported):
     """No override: libcosim's run is the SSP's own scenario (bump 5 cm at 0.5 s), and the
     FMUs' start values are those of the parameter sets."""
     pytest.importorskip("libcosimpy")
-    lc = run_libcosim_ssp(exported.ssp, stop_time=0.6, step=1e-4)
-    shifted = run_libcosim_ssp(exported.ssp, stop_time=0.1, step=1e-4,
-                               overrides={"plant.bump_start": 0.0})
+    lc = run_tool("libcosim", exported.ssp, 1.0, 1e-4)
+    shifted = run_tool("libcosim", exported.ssp, 0.5, 1e-4, **{"plant.bump_start": 0.0})
     assert lc["z1"] > 0.01
     assert lc == pytest.approx(shifted, rel=1e-6)
 

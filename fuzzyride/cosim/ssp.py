@@ -324,10 +324,53 @@ def run_libcosim_ssp(path: str | Path, *, stop_time: float, step: float | None =
     p = index[PLANT]
     for s in PEAK_SIGNALS:
         obs.start_time_series(p, refs[PLANT][s], CosimVariableType.REAL)
-    if not ex.simulate_until(int(round(stop_time * 1e9))):
+    # one step past the end: libcosimpy 0.0.6 drops the last sample it reads back
+    stop_ns = int(round(stop_time * 1e9))
+    if not ex.simulate_until(stop_ns + int(round(h * 1e9))):
         raise RuntimeError(f"libcosim failed to simulate {path} to {stop_time} s")
     out = {}
     for s in PEAK_SIGNALS:
-        _, _, values = obs.time_series_real_samples(p, refs[PLANT][s], 0, n)
-        out[s] = float(np.max(np.abs(values)))
+        times, _, values = obs.time_series_real_samples(p, refs[PLANT][s], 0, n + 1)
+        kept = np.asarray(values)[np.asarray(times) <= stop_ns]
+        if kept.size < n - 2:
+            raise RuntimeError(f"libcosim recorded {kept.size} samples of {s}, not {n - 1}")
+        out[s] = float(np.max(np.abs(kept)))
     return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m fuzzyride.cosim.ssp {fmpy,libcosim} SSP --stop-time T --step H
+    [--set component.variable=value ...]``: the peaks as one JSON object. Each run in a
+    process of its own: both tools unload the FMUs' libraries when they finish, which
+    pythonfmu's library does not survive if loaded again in the same process."""
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(prog="python -m fuzzyride.cosim.ssp")
+    parser.add_argument("tool", choices=["fmpy", "libcosim"])
+    parser.add_argument("ssp", type=Path)
+    parser.add_argument("--stop-time", type=float, default=DEFAULT_STOP)
+    parser.add_argument("--step", type=float, default=DEFAULT_STEP)
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    args = parser.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        try:
+            overrides[name] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or "." not in name:
+            parser.error(f"--set {item!r}: expected component.variable=number")
+    if args.tool == "libcosim":
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+        log_output_level(CosimLogLevel.WARNING)
+    run = run_fmpy_ssp if args.tool == "fmpy" else run_libcosim_ssp
+    print(json.dumps(run(args.ssp, stop_time=args.stop_time, step=args.step,
+                         overrides=overrides)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
