@@ -14,7 +14,8 @@ controller and the plant from t to t + h. The plant has no direct feedthrough, s
 order has no algebraic loop.
 
 Value-reference and value buffers are ctypes arrays built once per run; the loop calls
-the FMI functions directly and writes into a preallocated record.
+the FMI functions' ctypes entry points directly (no Python wrapper per call; it checks
+the status each returns) and writes into a preallocated record.
 """
 
 from __future__ import annotations
@@ -50,6 +51,64 @@ DEFAULT_STOP_TIME = 1.5  # s; bump from 0.5 to 0.75 s, peaks are over well befor
 
 
 @dataclass(frozen=True)
+class EarlyStop:
+    """Stop the stepping once the response has died out (an option; off by default).
+
+    From ``after`` [s] on (the end of the excitation: the bump's end), checked every
+    ``window`` [s]: the run stops when over the last window each of |z1|, |body_acc| and
+    |F| stayed below ``fraction`` of its peak so far. Checked, not proven: on 52 runs (the
+    three paper designs and the passive suspension, 0.5-12 cm) no peak of the full
+    horizon came after such a stop even with fraction 0.5 (docs/cosim.md); the default
+    0.3 keeps a margin. Off by default for that reason.
+    """
+
+    after: float
+    window: float = 0.05
+    fraction: float = 0.3
+    signals: tuple[str, ...] = ("z1", "body_acc", "F")
+
+    def __post_init__(self):
+        if not (math.isfinite(self.after) and math.isfinite(self.window) and self.window > 0
+                and 0.0 < self.fraction < 1.0):
+            raise ValueError(f"early stop needs finite after, window > 0 s and 0 < fraction "
+                             f"< 1, not {self}")
+
+
+class _StopRule:
+    """EarlyStop evaluated on the record of a run (columns ``names`` after time)."""
+
+    def __init__(self, rule: EarlyStop, rec: np.ndarray, h: float, t0: float, names):
+        self.cols = [1 + names.index(s) for s in rule.signals]
+        self.rec = rec
+        self.every = max(1, int(round(rule.window / h)))
+        self.first = max(self.every, int(math.ceil((rule.after - t0) / h - 1e-9)) + self.every)
+        self.fraction = rule.fraction
+
+    def settled(self, k: int) -> bool:
+        done = np.abs(self.rec[: k + 1, self.cols])
+        recent = done[k + 1 - self.every :].max(axis=0)
+        return bool(np.all(recent <= self.fraction * done.max(axis=0)))
+
+
+def _raw(fmu, name: str):
+    """The ctypes function behind fmpy's wrapper ``name``; the caller checks the status
+    it returns. (Falls back to the wrapper, status from its exception, if this fmpy keeps
+    its functions elsewhere.)"""
+    funcs = getattr(fmu, "_functions", None)
+    if isinstance(funcs, dict) and name in funcs:
+        return funcs[name]
+    wrapped = getattr(fmu, name)
+
+    def call(*args):
+        try:
+            return wrapped(*args)
+        except FMICallException as exc:
+            return exc.status
+
+    return call
+
+
+@dataclass(frozen=True)
 class Trace:
     """Recorded signals of one co-simulation.
 
@@ -64,6 +123,7 @@ class Trace:
     stop_contacts: int
     cosim_seconds: float
     step: float
+    stopped_early: bool = False
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[name]
@@ -124,11 +184,13 @@ class ClosedLoop:
         step: float = DEFAULT_STEP,
         start_time: float = 0.0,
         eta_signals: int = 0,
+        early_stop: EarlyStop | None = None,
     ) -> Trace:
         """Co-simulate from ``start_time`` to ``stop_time`` [s] with communication step
         ``step`` [s]. ``plant_values`` / ``controller_values`` are start values by variable
         name. Without a controller FMU the plant's input u stays 0. ``eta_signals`` records
-        the first that many normalised memberships eta[i] too."""
+        the first that many normalised memberships eta[i] too. ``early_stop`` may end the
+        run before ``stop_time`` once the response has died out (see EarlyStop)."""
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"communication step {step!r} s must be a finite number > 0")
         if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
@@ -141,13 +203,14 @@ class ClosedLoop:
         try:
             plant, ctrl = self._instances()
             return self._loop(plant, ctrl, plant_values or {}, controller_values or {},
-                              start_time, step, n, eta_signals)
+                              start_time, step, n, eta_signals, early_stop)
         except BaseException:
             self.close()  # an instance after an error is in an unknown state
             raise
 
     # The explicit loop: everything the master does, in order.
-    def _loop(self, plant, ctrl, plant_values, controller_values, t0, h, n, eta_signals):
+    def _loop(self, plant, ctrl, plant_values, controller_values, t0, h, n, eta_signals,
+              early_stop=None):
         stop_time = t0 + n * h
         plant.initialize(plant_values, t0, stop_time)
         names = list(PLANT_SIGNALS)
@@ -170,40 +233,62 @@ class ClosedLoop:
         rec = np.empty((n + 1, 1 + np_ + nc))
         rec[:, 0] = t0 + h * np.arange(n + 1)
         pc = pf.component
-        p_get, p_set, p_step = pf.fmi2GetReal, pf.fmi2SetReal, pf.fmi2DoStep
+        p_get, p_set, p_step = (_raw(pf, f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
         if cf is not None:
             cc = cf.component
-            c_get, c_set, c_step = cf.fmi2GetReal, cf.fmi2SetReal, cf.fmi2DoStep
+            c_get, c_set, c_step = (_raw(cf, f) for f in ("fmi2GetReal", "fmi2SetReal",
+                                                          "fmi2DoStep"))
+        stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
 
+        # The raw ctypes functions return the FMI status; > 1 (discard, error, fatal) ends
+        # the loop and is raised below, naming the FMU, the function and the time.
         k = 0
-        who = plant
+        who, fname, status = plant, "", 0
+        check_at = stop_rule.first if stop_rule else n + 1
         wall = _time.perf_counter()
-        try:
-            for k in range(n + 1):
-                t = t0 + k * h
-                plant.time = t
-                who = plant
-                p_get(pc, p_vr, np_, p_val)  # y(t)
-                rec[k, 1 : 1 + np_] = p_arr
-                if cf is not None:
-                    ctrl.time = t
-                    who = ctrl
-                    c_set(cc, ci_vr, 5, p_val)  # z1..z4, F are the plant's first 5 outputs
-                    c_get(cc, co_vr, nc, c_val)  # u(t) from y(t), no delay
-                    rec[k, 1 + np_ :] = c_arr
-                    if k == n:
-                        break
-                    who = plant
-                    p_set(pc, u_vr, 1, c_val)  # u is the controller's first output
-                    who = ctrl
-                    c_step(cc, t, h, 1)
-                elif k == n:
+        for k in range(n + 1):
+            t = t0 + k * h
+            status = p_get(pc, p_vr, np_, p_val)  # y(t)
+            if status > 1:
+                who, fname = plant, "fmi2GetReal"
+                break
+            rec[k, 1 : 1 + np_] = p_arr
+            if cf is not None:
+                status = c_set(cc, ci_vr, 5, p_val)  # z1..z4, F: the plant's first 5 outputs
+                if status > 1:
+                    who, fname = ctrl, "fmi2SetReal"
                     break
-                who = plant
-                p_step(pc, t, h, 1)
-        except FMICallException as exc:
-            raise who.error(exc, exc.function) from None
+                status = c_get(cc, co_vr, nc, c_val)  # u(t) from y(t), no delay
+                if status > 1:
+                    who, fname = ctrl, "fmi2GetReal"
+                    break
+                rec[k, 1 + np_ :] = c_arr
+            if k == n:
+                break
+            if k == check_at:
+                if stop_rule.settled(k):
+                    break
+                check_at += stop_rule.every
+            if cf is not None:
+                status = p_set(pc, u_vr, 1, c_val)  # u: the controller's first output
+                if status > 1:
+                    who, fname = plant, "fmi2SetReal"
+                    break
+                status = c_step(cc, t, h, 1)
+                if status > 1:
+                    who, fname = ctrl, "fmi2DoStep"
+                    break
+            status = p_step(pc, t, h, 1)
+            if status > 1:
+                who, fname = plant, "fmi2DoStep"
+                break
         wall = _time.perf_counter() - wall
+        if fname:
+            who.time = t0 + k * h
+            if status == 4:
+                who.fatal = True
+            raise who.error(FMICallException(function=fname, status=status), fname)
+        rec = rec[: k + 1]
         contacts = plant.get_integer(["stop_contacts"])[0]
         for inst in (plant, ctrl):
             if inst is not None:
@@ -211,10 +296,10 @@ class ClosedLoop:
 
         all_names = ["time", *names, *c_names]
         dtype = np.dtype([(s, np.float64) for s in all_names])
-        data = np.ascontiguousarray(rec).view(dtype).reshape(n + 1)
+        data = np.ascontiguousarray(rec).view(dtype).reshape(k + 1)
         units = {s: UNITS.get(s, "1") for s in all_names}
         return Trace(data=data, units=units, stop_contacts=int(contacts), cosim_seconds=wall,
-                     step=h)
+                     step=h, stopped_early=k < n)
 
 
 def simulate(
@@ -242,4 +327,7 @@ def simulate(
                         eta_signals=eta_signals)
 
 
-__all__ = ["ClosedLoop", "FMUError", "Trace", "simulate", "PLANT_SIGNALS", "CONTROLLER_SIGNALS"]
+__all__ = [
+    "ClosedLoop", "EarlyStop", "FMUError", "Trace", "simulate", "PLANT_SIGNALS",
+    "CONTROLLER_SIGNALS",
+]

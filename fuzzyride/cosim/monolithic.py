@@ -92,10 +92,12 @@ def simulate_monolithic(
     rtol: float = 1e-9,
     atol_scale: float = 1e-9,
     method: str = "LSODA",
+    f_cmd: bool = True,
 ) -> MonolithicResult:
     """Integrate the closed loop (``design`` None: passive, F = 0) for a bump of
     ``amplitude`` [m]; sample every ``sample_step`` [s]. Tolerances: ``rtol`` and an
-    absolute tolerance of ``atol_scale`` times each state's natural scale."""
+    absolute tolerance of ``atol_scale`` times each state's natural scale. ``f_cmd``
+    False skips recomputing F_cmd at the samples (NaN then; the peaks do not need it)."""
     p = plant or PlantParameters()
     lm = linear_model(p)
     A, B1, B2 = lm.A, lm.B1[:, 0], lm.B2[:, 0]
@@ -230,6 +232,8 @@ def simulate_monolithic(
     acc = z @ C_acc + D_acc * (F - fs)
     if design is None:
         F_cmd = np.zeros_like(F)
+    elif not f_cmd:
+        F_cmd = np.full_like(F, np.nan)
     else:
         h = np.maximum(np.abs(z[:, 0]), env) if tau > 0.0 else np.abs(z[:, 0])
         F_cmd = np.array([

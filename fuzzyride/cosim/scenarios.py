@@ -23,7 +23,7 @@ from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design
 
-from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, Trace
+from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, EarlyStop, Trace
 
 HIT_TOLERANCE = 1e-4  # relative: limit hit when peak travel >= z1_max (1 - 1e-4)
 A_STAR_TOL = 5e-5  # m
@@ -78,9 +78,12 @@ class BumpRunner:
         step: float = DEFAULT_STEP,
         stop_time: float = DEFAULT_STOP_TIME,
         start_at_bump: bool = True,
+        early_stop: bool = False,
     ):
         self.design = design
         self.start_at_bump = start_at_bump
+        bump = RoadBump()
+        self.early_stop = EarlyStop(after=bump.start + bump.duration) if early_stop else None
         self.fmus = fmus or ensure_fmus()
         self.plant = plant or PlantParameters()
         self.step = step
@@ -98,7 +101,8 @@ class BumpRunner:
             raise ValueError(f"bump amplitude {amplitude!r} m is not finite")
         values = dict(self.plant_values, bump_amplitude=float(amplitude))
         return self.loop.run(values, self.controller_values, stop_time=self.stop_time,
-                             step=self.step, eta_signals=eta_signals, start_time=start_time)
+                             step=self.step, eta_signals=eta_signals, start_time=start_time,
+                             early_stop=self.early_stop)
 
     def run(self, amplitude: float) -> BumpResult:
         """Peaks of one bump. With ``start_at_bump`` (default) the stepping starts when the
@@ -193,12 +197,14 @@ def sweep(
     a_star_tol: float = A_STAR_TOL,
     progress: Callable[[int, int], None] | None = None,
     open_loop: dict[float, BumpResult] | None = None,
+    early_stop: bool = False,
 ) -> SweepResult:
     """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m].
 
     ``open_loop`` may hold passive results by amplitude from an earlier sweep with the same
     plant, step and horizon; they are reused instead of simulated again, and the ones
-    simulated here are added to it."""
+    simulated here are added to it. ``early_stop`` ends each run once the response has
+    died out (master.EarlyStop; off by default)."""
     grid = np.asarray(
         list(amplitudes) if amplitudes is not None else parse_amplitudes(DEFAULT_AMPLITUDES),
         dtype=float,
@@ -219,11 +225,13 @@ def sweep(
         if progress:
             progress(done, total)
 
-    passive = BumpRunner(None, fmus=fmus, plant=plant, step=step, stop_time=stop_time)
+    passive = BumpRunner(None, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
+                         early_stop=early_stop)
     runner = passive
     try:
         if design is not None:
-            runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time)
+            runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
+                                early_stop=early_stop)
         for a in missing:
             cache[a] = passive.run(a)
             tick()

@@ -74,6 +74,35 @@ class SlaveBase(Fmi2Slave):
             nested=False,
         )
 
+    # -- data exchange (the hot path: called at every communication point) --------------
+    # pythonfmu's get_real/set_real look every variable up and check its type on each
+    # call; the getters and setters of the Real variables are fixed once registered, so
+    # they are gathered on first use. A reference that is not a Real takes pythonfmu's
+    # path, which reports it.
+    def _real_accessors(self) -> tuple[dict, dict]:
+        acc = self.__dict__.get("_real_acc")
+        if acc is None:
+            reals = [(vr, v) for vr, v in self.vars.items() if isinstance(v, Real)]
+            acc = ({vr: v.getter for vr, v in reals},
+                   {vr: v.setter for vr, v in reals if v.setter is not None})
+            self._real_acc = acc
+        return acc
+
+    def get_real(self, vrs):
+        getters = self._real_accessors()[0]
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        setters = self._real_accessors()[1]
+        try:
+            for vr, value in zip(vrs, values, strict=True):
+                setters[vr](value)
+        except KeyError:
+            super().set_real(vrs, values)
+
     def to_xml(self, model_options=None):  # noqa: D401 - pythonfmu hook
         root = super().to_xml(model_options or {})
         if self._units:
