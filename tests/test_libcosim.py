@@ -6,10 +6,11 @@ libcosim's fixed-step algorithm is Jacobi: every slave steps from the same value
 the outputs are passed on, so each connection carries a one-step delay, and the
 controller's outputs are read after its doStep with the inputs of the step before, where
 its backward difference dF_cmd/dt reads about zero. At our step 5e-5 s that costs up to
-+1.23 % on the peaks (measured, docs/elsewhere.md); at 1e-5 s in libcosim the peaks are
++1.24 % on the peaks (measured, docs/elsewhere.md); at 1e-5 s in libcosim the peaks are
 within 0.92 % of ours (5 cm: |acc| +0.87 %, |z1| +0.01 %, |F| +0.06 %; 11 cm: +0.42 %,
 +0.92 %, +0.74 %). The rest does not shrink with the step: it is the dF_cmd term the
-Jacobi order loses (with fcmd_derivative = "zero" both masters agree to 0.3 %).
+Jacobi order loses (our master with fcmd_derivative = "zero" is within 0.3 % of
+libcosim at 1e-5 s).
 Tolerance: 1 % relative on |body_acc|, |z1|, |F|.
 
 The bump starts at t = 0 in libcosim (plant parameter bump_start) and the run stops at

@@ -4,8 +4,8 @@ connection and the design's parameters, and runs in fmpy's SSP simulator and in 
 Both tools step Jacobi-style (every component steps, then the connections are applied), so
 at the same step they must agree with each other to round-off: measured 1e-13 relative,
 asserted 1e-9. Against our Gauss-Seidel master at the same step 5e-5 s the one-step delay
-and the lost dF_cmd term cost +0.07 % to +1.23 % (5 cm: |acc| +0.66 %, |z1| +0.07 %,
-|F| +0.69 %; 11 cm: +1.18 %, +1.07 %, +1.23 %): asserted within 1.5 %, and above ours
+and the lost dF_cmd term cost +0.07 % to +1.24 % (5 cm: |acc| +0.66 %, |z1| +0.07 %,
+|F| +0.69 %; 11 cm: +1.18 %, +1.07 %, +1.24 %): asserted within 1.5 %, and above ours
 (the delay adds, it does not scatter). docs/elsewhere.md has the table.
 The bump is moved to t = 0 by the override plant.bump_start and the runs stop at 1.0 s
 (the plant is at rest before the bump: the same peaks as our 0.5-1.5 s window).

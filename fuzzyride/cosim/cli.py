@@ -139,7 +139,7 @@ def cmd_sweep(args) -> int:
 
     try:
         result = sweep(design, grid, fmus=fmus, step=args.step, stop_time=args.stop_time,
-                       progress=progress)
+                       progress=progress, early_stop=args.early_stop)
     finally:
         if bar is not None:
             bar.close()
@@ -234,6 +234,15 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_refs(args) -> int:
+    from fuzzyride.cosim.refs import generate_refs
+    from fuzzyride.fmus.build import ensure_fmus
+
+    for path in generate_refs(args.out, fmus=ensure_fmus(args.fmu_dir)):
+        print(path)
+    return 0
+
+
 # -- parser ------------------------------------------------------------------------------
 def _add_controller_choice(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group(required=True)
@@ -257,6 +266,12 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="use this plant FMU file instead of the built one")
     p.add_argument("--controller-fmu", type=Path, default=None,
                    help="use this controller FMU file instead of the built one")
+
+
+def _add_early_stop(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--early-stop", action="store_true",
+                   help="end each bump run once the response has died out (docs/cosim.md: "
+                   "the peaks it was checked to keep, the time it saves)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -295,6 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--amplitudes", default=DEFAULT_AMPLITUDES, metavar="START:STOP:STEP",
                    help=f"amplitude grid in metres, STOP included (default {DEFAULT_AMPLITUDES})")
     _add_run_options(p)
+    _add_early_stop(p)
     p.add_argument("--plot", type=Path, help="write the X(a) curve to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -317,6 +333,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the common-Lyapunov-matrix variants")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(execute=cmd_reproduce)
+    p = sub.add_parser("refs", help="reference runs of both FMUs in the FMI cross-check "
+                       "layout (<model>_in.csv, _ref.csv, _ref.opt)")
+    p.add_argument("--out", type=Path, default=Path("refs"),
+                   help="output folder, one subfolder per FMU (default ./refs)")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="folder of the library's FMUs, built there when missing or stale")
+    p.set_defaults(execute=cmd_refs)
     from fuzzyride.cosim.cli_tuning import add_commands
     add_commands(sub)
     return parser

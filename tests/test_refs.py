@@ -1,0 +1,47 @@
+"""Reference results (docs/refs/, FMI cross-check layout) are what ``fuzzyride refs``
+produces now: regenerated into a temporary folder by the command and compared column by
+column, max |diff| within 1e-6 of the column's largest value (the runs are deterministic;
+the tolerance leaves room for another platform's last bits)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fuzzyride.cosim.refs import compare, read_csv, write_csv
+
+REFS = Path(__file__).parents[1] / "docs" / "refs"
+MODELS = ("QuarterCarPlant", "SuspensionController")
+
+
+def test_refs_regenerate(cli_env, tmp_path):
+    done = subprocess.run([sys.executable, "-m", "fuzzyride.cosim.cli", "refs", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=300,
+                          env=cli_env)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert len(done.stdout.split()) == 6
+    for model in MODELS:
+        for kind in ("in.csv", "ref.csv"):
+            name = f"{model}/{model}_{kind}"
+            assert compare(REFS / name, tmp_path / name) == [], name
+        opt = f"{model}/{model}_ref.opt"
+        assert (tmp_path / opt).read_text() == (REFS / opt).read_text()
+        assert (REFS / opt).read_text().startswith("StartTime, 0.0\nStopTime, 1.5\nStepSize,")
+    # the runs do something: the plant moves, the controller commands a force
+    plant = read_csv(REFS / "QuarterCarPlant/QuarterCarPlant_ref.csv")
+    ctrl = read_csv(REFS / "SuspensionController/SuspensionController_ref.csv")
+    assert np.max(np.abs(plant["F"])) > 100.0 and np.max(np.abs(plant["z3"])) > 0.005
+    assert np.max(np.abs(ctrl["F_cmd"])) > 100.0
+
+
+def test_compare_finds_a_change(tmp_path):
+    ref = REFS / "QuarterCarPlant/QuarterCarPlant_ref.csv"
+    table = read_csv(ref)
+    table["z1"][700] *= 1.0 + 1e-4
+    changed = tmp_path / "changed.csv"
+    write_csv(changed, table)
+    assert [m.split(":")[0] for m in compare(ref, changed)] == ["z1"]
+    assert compare(ref, ref) == []
