@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from .cli import CLIError, _add_run_options, _amplitude, _fmus, _positive
+from .cli import CLIError, _add_early_stop, _add_run_options, _amplitude, _fmus, _positive
 
 
 def _int_at_least(kind: str, low: int, high: int | None = None):
@@ -83,6 +83,7 @@ def cmd_tune(args) -> int:
             scheduler_timeout=args.scheduler_timeout,
             checkpoint=checkpoint, resume=args.resume, base=base,
             rho_range=(args.rho_min, args.rho_max), step=args.step, stop_time=args.stop_time,
+            early_stop=args.early_stop,
             fmus=fmus, on_evaluation=on_evaluation, on_generation=on_generation)
     finally:
         if state["bar"] is not None:
@@ -174,6 +175,7 @@ def add_commands(sub) -> None:
     p.add_argument("--rho-max", type=_positive("rho"), default=DEFAULT_RHO_RANGE[1],
                    help=f"upper end of the rho search range (default {DEFAULT_RHO_RANGE[1]})")
     _add_run_options(p)
+    _add_early_stop(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_tune)

@@ -207,6 +207,7 @@ class TuningSettings:
         open_loop: passive peak |x_b''| at 5 cm and 11 cm [m/s^2] (same step and horizon)
         plant: plant parameters
         fitness_function: J(X5, X11, Z1, z1_max), a module-level function (picklable)
+        early_stop: end each bump run once the response has died out (master.EarlyStop)
     """
 
     space: SearchSpace
@@ -217,6 +218,7 @@ class TuningSettings:
     stop_time: float = DEFAULT_STOP_TIME
     plant: PlantParameters = field(default_factory=PlantParameters)
     fitness_function: Callable[[float, float, float, float], float] = fitness
+    early_stop: bool = False
 
     @property
     def amplitudes(self) -> tuple[float, float]:
@@ -245,6 +247,8 @@ class TuningSettings:
             "open_loop_peak_body_acc": list(self.open_loop),
             "plant": self.plant.as_dict(),
             "fitness_function": f"{f.__module__}.{f.__qualname__}",
+            # only when on, so checkpoints of runs without it stay readable
+            **({"early_stop": True} if self.early_stop else {}),
         }
 
 
@@ -345,7 +349,7 @@ class CandidateEvaluator:
         s = self.settings
         if self._runner is None:
             self._runner = BumpRunner(design, fmus=self.fmus, plant=s.plant, step=s.step,
-                                      stop_time=s.stop_time)
+                                      stop_time=s.stop_time, early_stop=s.early_stop)
         else:  # same FMU instances (reset between runs), the candidate's start values
             self._runner.design = design
             self._runner.controller_values = design.controller_start_values()
@@ -634,6 +638,7 @@ def tune(
     name: str | None = None,
     on_evaluation: Callable[[int, int, Evaluation], None] | None = None,
     on_generation: Callable[[GenerationRecord], None] | None = None,
+    early_stop: bool = False,
 ) -> TuningResult:
     """GA tuning of an m-rule design (SPEC §8); returns the best design with its gains.
 
@@ -653,6 +658,7 @@ def tune(
         base: design whose readings every candidate keeps (None: the defaults)
         rho_range: search range (rho_min, rho_max) of the rho_i, log scale
         step, stop_time: communication step and horizon of the bump runs [s]
+        early_stop: end each bump run once the response has died out (master.EarlyStop)
         fmus: the FMUs (default: built into the library's FMU folder)
         plant: plant parameters (default: the paper's)
         fitness_function: J(X5, X11, Z1, z1_max), a module-level function
@@ -700,7 +706,7 @@ def tune(
         peaks = tuple(state["settings"].open_loop)
     settings = TuningSettings(space=space, open_loop=peaks, base=base, name=name, step=step,
                               stop_time=stop_time, plant=plant,
-                              fitness_function=fitness_function)
+                              fitness_function=fitness_function, early_stop=early_stop)
     config = _run_config(settings, population, seed)
     if state is not None:
         _check_same_run(state["config"], config, ckpt)
