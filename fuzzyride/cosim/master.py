@@ -185,12 +185,15 @@ class ClosedLoop:
         start_time: float = 0.0,
         eta_signals: int = 0,
         early_stop: EarlyStop | None = None,
+        record_controller: bool = True,
     ) -> Trace:
         """Co-simulate from ``start_time`` to ``stop_time`` [s] with communication step
         ``step`` [s]. ``plant_values`` / ``controller_values`` are start values by variable
         name. Without a controller FMU the plant's input u stays 0. ``eta_signals`` records
         the first that many normalised memberships eta[i] too. ``early_stop`` may end the
-        run before ``stop_time`` once the response has died out (see EarlyStop)."""
+        run before ``stop_time`` once the response has died out (see EarlyStop).
+        ``record_controller`` False reads only u from the controller (the metric runs
+        need no more), one FMI value instead of five per step."""
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"communication step {step!r} s must be a finite number > 0")
         if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
@@ -203,21 +206,23 @@ class ClosedLoop:
         try:
             plant, ctrl = self._instances()
             return self._loop(plant, ctrl, plant_values or {}, controller_values or {},
-                              start_time, step, n, eta_signals, early_stop)
+                              start_time, step, n, eta_signals, early_stop,
+                              record_controller)
         except BaseException:
             self.close()  # an instance after an error is in an unknown state
             raise
 
     # The explicit loop: everything the master does, in order.
     def _loop(self, plant, ctrl, plant_values, controller_values, t0, h, n, eta_signals,
-              early_stop=None):
+              early_stop=None, record_controller=True):
         stop_time = t0 + n * h
         plant.initialize(plant_values, t0, stop_time)
         names = list(PLANT_SIGNALS)
         c_names: list[str] = []
         if ctrl is not None:
             ctrl.initialize(controller_values, t0, stop_time)
-            c_names = list(CONTROLLER_SIGNALS) + [f"eta[{i + 1}]" for i in range(eta_signals)]
+            c_names = (list(CONTROLLER_SIGNALS) + [f"eta[{i + 1}]" for i in range(eta_signals)]
+                       if record_controller else ["u"])
         np_, nc = len(names), len(c_names)
 
         pf, cf = plant.fmu, ctrl.fmu if ctrl is not None else None

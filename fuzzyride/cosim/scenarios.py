@@ -95,14 +95,16 @@ class BumpRunner:
                              if v != getattr(defaults, k)}
         self.plant_values["passive"] = design is None
 
-    def trace(self, amplitude: float, eta_signals: int = 0, start_time: float = 0.0) -> Trace:
-        """Co-simulate one bump of ``amplitude`` [m] from ``start_time`` [s]; the full trace."""
+    def trace(self, amplitude: float, eta_signals: int = 0, start_time: float = 0.0,
+              record_controller: bool = True) -> Trace:
+        """Co-simulate one bump of ``amplitude`` [m] from ``start_time`` [s]; the full trace
+        (of the controller only u unless ``record_controller``)."""
         if not math.isfinite(amplitude):
             raise ValueError(f"bump amplitude {amplitude!r} m is not finite")
         values = dict(self.plant_values, bump_amplitude=float(amplitude))
         return self.loop.run(values, self.controller_values, stop_time=self.stop_time,
                              step=self.step, eta_signals=eta_signals, start_time=start_time,
-                             early_stop=self.early_stop)
+                             early_stop=self.early_stop, record_controller=record_controller)
 
     def run(self, amplitude: float) -> BumpResult:
         """Peaks of one bump. With ``start_at_bump`` (default) the stepping starts when the
@@ -110,8 +112,8 @@ class BumpRunner:
         commands nothing, so plant and controller are exactly at rest and the peaks are
         those of the full horizon (tests/cosim/test_closed_loop.py)."""
         start = BUMP_START if self.start_at_bump and self.stop_time > BUMP_START else 0.0
-        return bump_metrics(self.trace(amplitude, start_time=start), amplitude,
-                            self.plant.z1_max)
+        return bump_metrics(self.trace(amplitude, start_time=start, record_controller=False),
+                            amplitude, self.plant.z1_max)
 
     def close(self) -> None:
         self.loop.close()
