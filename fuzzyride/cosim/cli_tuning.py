@@ -32,6 +32,17 @@ def _int_at_least(kind: str, low: int, high: int | None = None):
     return parse
 
 
+def _small_bumps(text: str) -> tuple[float, ...]:
+    out = []
+    for part in text.split(","):
+        x = _amplitude(part.strip())
+        if not 0.0 < x < 0.11:
+            raise argparse.ArgumentTypeError(f"small bump {part.strip()!r} must be > 0 and "
+                                             f"< 0.11 m")
+        out.append(x)
+    return tuple(out)
+
+
 def cmd_tune(args) -> int:
     from fuzzyride.cosim.tuning import load_checkpoint, save_tuning, tune
     from fuzzyride.synthesis.design import load_design
@@ -83,7 +94,7 @@ def cmd_tune(args) -> int:
             scheduler_timeout=args.scheduler_timeout,
             checkpoint=checkpoint, resume=args.resume, base=base,
             rho_range=(args.rho_min, args.rho_max), step=args.step, stop_time=args.stop_time,
-            early_stop=args.early_stop,
+            early_stop=args.early_stop, small_bumps=args.small_bumps,
             fmus=fmus, on_evaluation=on_evaluation, on_generation=on_generation)
     finally:
         if state["bar"] is not None:
@@ -174,6 +185,9 @@ def add_commands(sub) -> None:
                    help=f"lower end of the rho search range (default {DEFAULT_RHO_RANGE[0]})")
     p.add_argument("--rho-max", type=_positive("rho"), default=DEFAULT_RHO_RANGE[1],
                    help=f"upper end of the rho search range (default {DEFAULT_RHO_RANGE[1]})")
+    p.add_argument("--small-bumps", type=_small_bumps, default=(), metavar="A[,A...]",
+                   help="also simulate these bump amplitudes [m]; J1 takes the largest X over "
+                   "them and 5 cm, closer to X(0,5) (default: none, the paper's J)")
     _add_run_options(p)
     _add_early_stop(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -208,6 +208,9 @@ class TuningSettings:
         plant: plant parameters
         fitness_function: J(X5, X11, Z1, z1_max), a module-level function (picklable)
         early_stop: end each bump run once the response has died out (master.EarlyStop)
+        small_bumps: extra bump amplitudes [m]; J1 then takes the largest X over them and
+            5 cm instead of X(5 cm) alone (closer to X(0,5)); () is the paper's J
+        open_loop_small: passive peak |x_b''| at each small bump [m/s^2]
     """
 
     space: SearchSpace
@@ -219,6 +222,15 @@ class TuningSettings:
     plant: PlantParameters = field(default_factory=PlantParameters)
     fitness_function: Callable[[float, float, float, float], float] = fitness
     early_stop: bool = False
+    small_bumps: tuple[float, ...] = ()
+    open_loop_small: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        if len(self.open_loop_small) != len(self.small_bumps):
+            raise ValueError("open_loop_small needs one passive peak per small bump")
+        for a in self.small_bumps:
+            if not (math.isfinite(a) and 0.0 < a < LARGE_BUMP):
+                raise ValueError(f"small bump {a!r} m must be > 0 and < {LARGE_BUMP} m")
 
     @property
     def amplitudes(self) -> tuple[float, float]:
@@ -249,6 +261,7 @@ class TuningSettings:
             "fitness_function": f"{f.__module__}.{f.__qualname__}",
             # only when on, so checkpoints of runs without it stay readable
             **({"early_stop": True} if self.early_stop else {}),
+            **({"small_bumps": list(self.small_bumps)} if self.small_bumps else {}),
         }
 
 
@@ -264,10 +277,12 @@ def open_loop_peaks(
     step: float = DEFAULT_STEP,
     stop_time: float = DEFAULT_STOP_TIME,
     plant: PlantParameters | None = None,
-) -> tuple[float, float]:
-    """Passive peak |x_b''| [m/s^2] at the 5 cm and 11 cm bumps (computed once per run)."""
+    amplitudes: Sequence[float] = (SMALL_BUMP, LARGE_BUMP),
+) -> tuple[float, ...]:
+    """Passive peak |x_b''| [m/s^2] at the bumps (default 5 cm and 11 cm; computed once
+    per run)."""
     with BumpRunner(None, fmus=fmus, plant=plant, step=step, stop_time=stop_time) as r:
-        return (r.run(SMALL_BUMP).peak_body_acc, r.run(LARGE_BUMP).peak_body_acc)
+        return tuple(r.run(a).peak_body_acc for a in amplitudes)
 
 
 # ------------------------------------------------------------------------- evaluation
@@ -289,6 +304,7 @@ class Evaluation:
     limit_hit_11: bool = False
     terms: tuple[float, float, float] | None = None
     gains: tuple[tuple[float, ...], ...] | None = None
+    X_small: tuple[float, ...] = ()  # X at the settings' small_bumps
     message: str = ""
     seconds: float = field(default=0.0, compare=False)  # wall time, not part of the result
 
@@ -375,18 +391,21 @@ class CandidateEvaluator:
         try:
             runner = self._bump_runner(design)
             r5, r11 = (runner.run(a) for a in s.amplitudes)
+            X_small = tuple(runner.run(a).peak_body_acc / o
+                            for a, o in zip(s.small_bumps, s.open_loop_small, strict=True))
         except FMUError as exc:
             self.close()  # instances in an error state: fresh ones next time
             return penalty(x, "failed", str(exc), time.perf_counter() - t0)
         X5 = r5.peak_body_acc / s.open_loop[0]
         X11 = r11.peak_body_acc / s.open_loop[1]
         Z1 = r11.peak_travel
+        X_j1 = max((X5, *X_small))  # X5 alone unless small bumps are asked for
         common = dict(X5=X5, X11=X11, Z1=Z1, peak_body_acc_5=r5.peak_body_acc,
                       peak_body_acc_11=r11.peak_body_acc, peak_travel_5=r5.peak_travel,
-                      limit_hit_11=r11.limit_hit, gains=tuple(gains))
+                      limit_hit_11=r11.limit_hit, gains=tuple(gains), X_small=X_small)
         try:
-            J = float(s.fitness_function(X5, X11, Z1, s.plant.z1_max))
-            terms = fitness_terms(X5, X11, Z1, s.plant.z1_max)
+            J = float(s.fitness_function(X_j1, X11, Z1, s.plant.z1_max))
+            terms = fitness_terms(X_j1, X11, Z1, s.plant.z1_max)
         except (ValueError, ArithmeticError) as exc:
             return dataclasses.replace(penalty(x, "failed", f"fitness: {exc}"), **common,
                                        seconds=time.perf_counter() - t0)
@@ -479,6 +498,9 @@ class TuningResult:
             "cost": b.cost,
             "J1_J2_J3": list(b.terms) if b.terms else None,
             "X_5cm": b.X5,
+            **({"X_small_bumps": dict(zip(map(str, self.settings.small_bumps),
+                                          b.X_small, strict=True))}
+               if self.settings.small_bumps and b.X_small else {}),
             "X_11cm": b.X11,
             "Z1_11cm": b.Z1,
             "limit_hit_11cm": b.limit_hit_11,
@@ -639,6 +661,7 @@ def tune(
     on_evaluation: Callable[[int, int, Evaluation], None] | None = None,
     on_generation: Callable[[GenerationRecord], None] | None = None,
     early_stop: bool = False,
+    small_bumps: Sequence[float] = (),
 ) -> TuningResult:
     """GA tuning of an m-rule design (SPEC §8); returns the best design with its gains.
 
@@ -659,6 +682,8 @@ def tune(
         rho_range: search range (rho_min, rho_max) of the rho_i, log scale
         step, stop_time: communication step and horizon of the bump runs [s]
         early_stop: end each bump run once the response has died out (master.EarlyStop)
+        small_bumps: extra bump amplitudes [m] whose X joins X(5 cm) in J1 (the largest
+            counts); () is the paper's J
         fmus: the FMUs (default: built into the library's FMU folder)
         plant: plant parameters (default: the paper's)
         fitness_function: J(X5, X11, Z1, z1_max), a module-level function
@@ -700,13 +725,21 @@ def tune(
     name = name or f"ga-m{rules}-seed{seed}"
     fmus = fmus or ensure_fmus()
 
+    small_bumps = tuple(float(a) for a in small_bumps)
     if state is None:
         peaks = open_loop_peaks(fmus, step=step, stop_time=stop_time, plant=plant)
+        small_peaks = open_loop_peaks(fmus, step=step, stop_time=stop_time, plant=plant,
+                                      amplitudes=small_bumps) if small_bumps else ()
     else:
         peaks = tuple(state["settings"].open_loop)
+        small_peaks = tuple(getattr(state["settings"], "open_loop_small", ()))
+        if len(small_peaks) != len(small_bumps):
+            raise TuningError(f"{ckpt}: the checkpoint is of another run: small bumps "
+                              f"differ")
     settings = TuningSettings(space=space, open_loop=peaks, base=base, name=name, step=step,
                               stop_time=stop_time, plant=plant,
-                              fitness_function=fitness_function, early_stop=early_stop)
+                              fitness_function=fitness_function, early_stop=early_stop,
+                              small_bumps=small_bumps, open_loop_small=small_peaks)
     config = _run_config(settings, population, seed)
     if state is not None:
         _check_same_run(state["config"], config, ckpt)

@@ -170,6 +170,33 @@ def test_evaluation_matches_a_bump_runner_of_the_design(fmus, peaks):
     assert first.cost == pytest.approx(1 / first.J, rel=1e-12)
 
 
+def test_small_bumps_join_x5_in_j1(fmus, peaks):
+    """With small bumps, J1 is judged on the largest X over them and 5 cm; the X of each
+    equals a bump runner's closed/passive ratio at that amplitude."""
+    small = (0.005,)
+    ol_small = open_loop_peaks(fmus, amplitudes=small, **SHORT)
+    s = TuningSettings(space=SearchSpace(2), open_loop=peaks, small_bumps=small,
+                       open_loop_small=ol_small, **SHORT)
+    ev = CandidateEvaluator(s, fmus)
+    x = s.space.encode((0.044539,), (0.075609,), (1.0, 0.0), (34.7462, 37.3661))
+    e = ev.evaluate(x)
+    ev.close()
+    with BumpRunner(s.design(x, gains=e.gains), fmus=fmus, **SHORT) as r:
+        X_small = r.run(0.005).peak_body_acc / ol_small[0]
+    assert e.status == "ok" and e.X_small == (X_small,)
+    assert e.J == fitness(max(e.X5, X_small), e.X11, e.Z1, Z)
+    assert s.describe()["small_bumps"] == [0.005]
+    assert "small_bumps" not in TuningSettings(space=SearchSpace(2), open_loop=peaks).describe()
+
+
+@pytest.mark.parametrize("kw", [dict(small_bumps=(0.2,), open_loop_small=(1.0,)),
+                                dict(small_bumps=(0.01,), open_loop_small=()),
+                                dict(small_bumps=(math.nan,), open_loop_small=(1.0,))])
+def test_bad_small_bumps_are_refused(kw):
+    with pytest.raises(ValueError, match="small bump|open_loop_small"):
+        TuningSettings(space=SearchSpace(2), open_loop=(1.0, 1.0), **kw)
+
+
 # ------------------------------------------------------------------------ GA driver
 @pytest.fixture(scope="module")
 def baseline(fmus, tmp_path_factory):
@@ -287,6 +314,7 @@ def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, t
     (["--rules", "2", "--population", "1"], "population"),
     (["--rules", "2", "--resume"], "no checkpoint"),
     (["--rules", "2", "--rho-min", "10", "--rho-max", "5"], "rho-min"),
+    (["--rules", "2", "--small-bumps", "0.005,0.2"], "small bump"),
 ])
 def test_tune_cli_refuses_bad_input(args, message, cli_env, tmp_path):
     cmd, kw = _cli(["tune", *args, "--out", str(tmp_path / "o"), "--quiet"], cli_env)
