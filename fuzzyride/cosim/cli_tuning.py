@@ -50,6 +50,7 @@ def cmd_tune(args) -> int:
     if args.rho_min >= args.rho_max:
         raise CLIError(f"--rho-min {args.rho_min} must be below --rho-max {args.rho_max}")
     base = load_design(args.base) if args.base else None
+    initial = [load_design(ref.strip()) for ref in args.initial.split(",")] if args.initial else []
     checkpoint = args.checkpoint or args.out / "checkpoint.pkl"
     fmus = _fmus(args)
     state = {"gen": 0, "best": None, "evals": 0, "bar": None}
@@ -94,7 +95,7 @@ def cmd_tune(args) -> int:
             scheduler_timeout=args.scheduler_timeout,
             checkpoint=checkpoint, resume=args.resume, base=base,
             rho_range=(args.rho_min, args.rho_max), step=args.step, stop_time=args.stop_time,
-            early_stop=args.early_stop, small_bumps=args.small_bumps,
+            early_stop=args.early_stop, small_bumps=args.small_bumps, initial=initial,
             fmus=fmus, on_evaluation=on_evaluation, on_generation=on_generation)
     finally:
         if state["bar"] is not None:
@@ -185,6 +186,9 @@ def add_commands(sub) -> None:
                    help=f"lower end of the rho search range (default {DEFAULT_RHO_RANGE[0]})")
     p.add_argument("--rho-max", type=_positive("rho"), default=DEFAULT_RHO_RANGE[1],
                    help=f"upper end of the rho search range (default {DEFAULT_RHO_RANGE[1]})")
+    p.add_argument("--initial", metavar="D[,D...]", default=None,
+                   help="designs (files or shipped names, with lam and rho; this many rules or "
+                   "fewer, embedded exactly) put in the first generation: a warm start")
     p.add_argument("--small-bumps", type=_small_bumps, default=(), metavar="A[,A...]",
                    help="also simulate these bump amplitudes [m]; J1 takes the largest X over "
                    "them and 5 cm, closer to X(0,5) (default: none, the paper's J)")

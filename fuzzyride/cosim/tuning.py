@@ -540,9 +540,11 @@ def tournament_compare(pop, P, random_state=None, **kwargs):
     return comp_by_cv_and_fitness(pop, P, random_state=random_state, **kwargs)
 
 
-def make_algorithm(space: SearchSpace, population: int, seed: int):
+def make_algorithm(space: SearchSpace, population: int, seed: int, initial=()):
     """pymoo GA (random sampling, binary tournament, SBX, polynomial mutation), set up on
-    the problem of ``space`` with its own seeded Generator; termination is the driver's."""
+    the problem of ``space`` with its own seeded Generator; termination is the driver's.
+    ``initial``: individuals (rows of x) that replace the first random ones of the first
+    generation."""
     from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.config import Config
     from pymoo.core.termination import NoTermination
@@ -554,7 +556,7 @@ def make_algorithm(space: SearchSpace, population: int, seed: int):
     Config.warnings["not_compiled"] = False
     algorithm = GA(
         pop_size=population,
-        sampling=FloatRandomSampling(),
+        sampling=FloatRandomSampling() if not len(initial) else _seeded(initial),
         selection=TournamentSelection(func_comp=tournament_compare),
         crossover=SBX(prob=0.9, eta=15),
         mutation=PM(eta=20),
@@ -564,6 +566,40 @@ def make_algorithm(space: SearchSpace, population: int, seed: int):
     # the driver counts generations itself (so a resumed run may extend ``generations``)
     algorithm.setup(make_problem(space), termination=NoTermination(), verbose=False)
     return algorithm
+
+
+def _seeded(initial):
+    from ._sampling import SeededSampling
+
+    return SeededSampling(initial)
+
+
+def embed_design(design: Design, space: SearchSpace) -> np.ndarray:
+    """x of ``design`` in the m-rule ``space`` (m >= the design's rules). A design with
+    fewer rules is embedded exactly: its last rule is repeated, and the transitions between
+    the copies (which blend identical gains, so change nothing) are spread evenly between
+    its last abscissa and z1_max."""
+    m, k = space.rules, design.rules
+    if design.lam is None or design.rho is None:
+        raise ValueError(f"{design.name}: an initial design needs lam and rho")
+    if k > m:
+        raise ValueError(f"{design.name} has {k} rules, more than the {m} searched")
+    lo, hi = space.rho_min, space.rho_max
+    if not all(lo <= r <= hi for r in design.rho):
+        raise ValueError(f"{design.name}: rho {list(design.rho)} outside the search range "
+                         f"[{lo}, {hi}]")
+    c, d = list(design.c), list(design.d)
+    lam, rho = list(design.lam), list(design.rho)
+    extra = m - k
+    if extra:
+        start = d[-1] if d else 0.0
+        pts = [start + (space.z1_max - start) * j / (2 * extra + 1)
+               for j in range(1, 2 * extra + 1)]
+        c += pts[0::2]
+        d += pts[1::2]
+        lam += [lam[-1]] * extra
+        rho += [rho[-1]] * extra
+    return space.encode(c, d, lam, rho)
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -586,8 +622,11 @@ def _atomic_write(path: Path, data: bytes) -> None:
         os.close(fd)
 
 
-def _run_config(settings: TuningSettings, population: int, seed: int) -> dict:
-    return {"settings": settings.describe(), "population": population, "seed": seed}
+def _run_config(settings: TuningSettings, population: int, seed: int, initial=()) -> dict:
+    cfg = {"settings": settings.describe(), "population": population, "seed": seed}
+    if len(initial):  # only when given, so checkpoints of runs without stay readable
+        cfg["initial"] = {str(i): list(map(float, x)) for i, x in enumerate(initial)}
+    return cfg
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:
@@ -662,6 +701,7 @@ def tune(
     on_generation: Callable[[GenerationRecord], None] | None = None,
     early_stop: bool = False,
     small_bumps: Sequence[float] = (),
+    initial: Sequence[Design] = (),
 ) -> TuningResult:
     """GA tuning of an m-rule design (SPEC §8); returns the best design with its gains.
 
@@ -684,6 +724,8 @@ def tune(
         early_stop: end each bump run once the response has died out (master.EarlyStop)
         small_bumps: extra bump amplitudes [m] whose X joins X(5 cm) in J1 (the largest
             counts); () is the paper's J
+        initial: designs (with lam and rho, m rules or fewer: see embed_design) put in the
+            first generation in place of random candidates (a warm start)
         fmus: the FMUs (default: built into the library's FMU folder)
         plant: plant parameters (default: the paper's)
         fitness_function: J(X5, X11, Z1, z1_max), a module-level function
@@ -740,7 +782,10 @@ def tune(
                               stop_time=stop_time, plant=plant,
                               fitness_function=fitness_function, early_stop=early_stop,
                               small_bumps=small_bumps, open_loop_small=small_peaks)
-    config = _run_config(settings, population, seed)
+    initial_x = [embed_design(d, space) for d in initial]
+    if len(initial_x) > population:
+        raise TuningError(f"{len(initial_x)} initial designs for a population of {population}")
+    config = _run_config(settings, population, seed, initial_x)
     if state is not None:
         _check_same_run(state["config"], config, ckpt)
         done = len(state["history"])
@@ -755,7 +800,7 @@ def tune(
         elapsed: float = state["wall_seconds"]
     else:
         done = 0
-        algorithm = make_algorithm(space, population, seed)
+        algorithm = make_algorithm(space, population, seed, initial_x)
         history, best, cache, n_evals, elapsed = [], None, {}, 0, 0.0
 
     own = executor is None and done < generations

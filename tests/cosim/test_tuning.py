@@ -23,6 +23,7 @@ from fuzzyride.cosim.tuning import (
     SearchSpace,
     TuningError,
     TuningSettings,
+    embed_design,
     fitness,
     fitness_terms,
     load_checkpoint,
@@ -197,6 +198,39 @@ def test_bad_small_bumps_are_refused(kw):
         TuningSettings(space=SearchSpace(2), open_loop=(1.0, 1.0), **kw)
 
 
+def test_a_design_with_fewer_rules_is_embedded_exactly(fmus, peaks):
+    """paper-C2fs in the 3-rule space: its last rule repeated, the new transition between
+    the copies; the same gains rows and the same bump results (to rounding)."""
+    d = load_design("paper-C2fs")
+    s2 = TuningSettings(space=SearchSpace(2), open_loop=peaks, **SHORT)
+    s3 = TuningSettings(space=SearchSpace(3), open_loop=peaks, **SHORT)
+    x3 = embed_design(d, s3.space)
+    d3 = s3.design(x3)
+    assert d3.lam == (1.0, 0.0, 0.0) and d3.rho[1] == pytest.approx(d3.rho[2], rel=1e-12)
+    assert d3.d[0] < d3.c[1] < d3.d[1] < Z and check_abscissas(d3.c, d3.d, Z) is None
+    e2 = CandidateEvaluator(s2, fmus)
+    e3 = CandidateEvaluator(s3, fmus)
+    a, b = e2.evaluate(embed_design(d, s2.space)), e3.evaluate(x3)
+    e2.close()
+    e3.close()
+    assert b.gains[1] == b.gains[2]
+    np.testing.assert_allclose(b.gains[:2], a.gains, rtol=1e-9)
+    for key in ("X5", "X11", "Z1"):
+        assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-6), key
+    with pytest.raises(ValueError, match="more than"):
+        embed_design(load_design("paper-C3fs"), SearchSpace(2))
+
+
+def test_initial_designs_are_in_the_first_generation(baseline, fmus):
+    d = load_design("paper-C2fs")
+    result = tune(2, workers=0, fmus=fmus, initial=[d], **{**RUN, "generations": 1})
+    seeded = CandidateEvaluator(result.settings, fmus)
+    ev = seeded.evaluate(embed_design(d, result.settings.space))
+    seeded.close()
+    assert result.best.cost <= ev.cost  # the seed was evaluated in generation 1
+    assert result.metrics()["settings"] == baseline[0].metrics()["settings"]
+
+
 # ------------------------------------------------------------------------ GA driver
 @pytest.fixture(scope="module")
 def baseline(fmus, tmp_path_factory):
@@ -315,6 +349,7 @@ def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, t
     (["--rules", "2", "--resume"], "no checkpoint"),
     (["--rules", "2", "--rho-min", "10", "--rho-max", "5"], "rho-min"),
     (["--rules", "2", "--small-bumps", "0.005,0.2"], "small bump"),
+    (["--rules", "2", "--initial", "paper-C3fs"], "more than"),
 ])
 def test_tune_cli_refuses_bad_input(args, message, cli_env, tmp_path):
     cmd, kw = _cli(["tune", *args, "--out", str(tmp_path / "o"), "--quiet"], cli_env)
