@@ -26,7 +26,10 @@ from __future__ import annotations
 
 import hashlib
 import multiprocessing
+import os
 import shutil
+import threading
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -97,9 +100,21 @@ class InlineExecutor(Executor):
 _worker_context: tuple[TuningSettings, FMUPaths] | None = None
 
 
-def _init_process_worker(settings: TuningSettings, fmus: FMUPaths) -> None:
+def _init_process_worker(settings: TuningSettings, fmus: FMUPaths,
+                         parent: int | None = None) -> None:
     global _worker_context
     _worker_context = (settings, fmus)
+    if parent is not None:
+        threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True,
+                         name="fuzzyride-parent-watch").start()
+
+
+def _exit_with_parent(parent: int, every: float = 0.5) -> None:
+    """A worker whose parent died (killed, even by SIGKILL, so no shutdown reached it)
+    would live on as an orphan: end it once it has been re-parented."""
+    while os.getppid() == parent:
+        time.sleep(every)
+    os._exit(0)
 
 
 def _process_task(x: tuple[float, ...]) -> Evaluation:
@@ -136,7 +151,7 @@ class ProcessExecutor(Executor):
         settings, fmus = self._check_started()
         return ProcessPoolExecutor(
             max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_init_process_worker, initargs=(settings, fmus))
+            initializer=_init_process_worker, initargs=(settings, fmus, os.getpid()))
 
     def worker_pids(self) -> list[int]:
         """Process ids of the live workers (for tests and monitoring)."""

@@ -342,6 +342,34 @@ def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, t
     assert load_design(out / "best.toml").to_dict() == result.design.to_dict()
 
 
+def test_workers_of_a_killed_run_do_not_outlive_it(cli_env, tmp_path):
+    """SIGKILL of ``fuzzyride tune --workers 2``: no shutdown reaches the worker
+    processes, which end by themselves once re-parented (no orphans left running)."""
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "run"
+    args = ["tune", "--rules", "2", "--population", "8", "--generations", "20", "--seed", "3",
+            "--workers", "2", "--stop-time", "1.0", "--step", "2e-4", "--out", str(out),
+            "--quiet"]
+    cmd, kw = _cli(args, cli_env)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
+    try:
+        deadline = time.monotonic() + 120
+        workers = []
+        while len(workers) < 2:  # the two spawned workers (beside spawn's own helper)
+            assert proc.poll() is None and time.monotonic() < deadline
+            kids = psutil.Process(proc.pid).children(recursive=True)
+            workers = [k for k in kids if "spawn_main" in " ".join(k.cmdline())]
+            time.sleep(0.1)
+        time.sleep(1.0)  # evaluating now
+        proc.kill()
+    finally:
+        proc.wait(timeout=60)
+    gone, alive = psutil.wait_procs(workers, timeout=15)
+    for p in alive:
+        p.kill()
+    assert not alive, [p.pid for p in alive]
+
+
 @pytest.mark.parametrize("args, message", [
     (["--rules", "1"], "rules"),
     (["--rules", "2", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed"),
