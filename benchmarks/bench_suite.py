@@ -1,0 +1,451 @@
+"""Co-simulation benchmark suite: our master against what a user would write instead;
+a benchmark, not a test.
+
+    python benchmarks/bench_suite.py [--out benchmarks/results/suite.json] [--quick]
+
+On one 5 cm bump with a paper design (default paper-C2fs), side by side in one run:
+
+(a) a monolithic scipy simulation of the same equations (fuzzyride.cosim.monolithic:
+    solve_ivp, LSODA), at the loosest tolerance of a scan whose three peaks are within
+    0.1 % of the fine-step reference;
+(b) a plain fmpy loop over the same two FMUs: fmpy's FMU2Slave with getReal/setReal by
+    lists of value references and doStep at every communication point, results appended
+    to a list - what fmpy's own examples show;
+(c) our master (fuzzyride.cosim.master.ClosedLoop): over the same horizon and step, and
+    with the horizon savings (from the bump on, the early stop), also at 1e-4 s.
+
+(b) and (c) step the same FMUs over the same horizon with the same step (5e-5 s) and
+both record all eight plant outputs and the controller's u, F_cmd, dF_cmd, h, zc. Each is
+timed ``--repeats`` times; the median counts. The fine-step reference is our master at
+1e-5 s. Printed and written as JSON: wall times, the ratios (c)/(a) and (b)/(c),
+microseconds per communication step split into model work (the same plain functions the
+FMUs run, called in a Python loop without the FMI boundary) and the rest (FMI traffic:
+ctypes, pythonfmu's C++ layer, the slaves' adapters), peak errors of (b) and (c) against
+the reference, seconds per GH2 solve, seconds per GA evaluation, and how the time grows
+with the horizon, the number of rules, the number of evaluations and of workers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fuzzyride.cosim.master import (
+    CONTROLLER_INPUTS,
+    CONTROLLER_SIGNALS,
+    PLANT_SIGNALS,
+    ClosedLoop,
+    EarlyStop,
+)
+from fuzzyride.cosim.monolithic import simulate_monolithic
+from fuzzyride.cosim.scenarios import BUMP_START
+from fuzzyride.fmus import quarter_car as qc
+from fuzzyride.fmus.build import ensure_fmus
+from fuzzyride.fmus.control_law import ControllerConfig, ControllerCore
+from fuzzyride.fmus.parameters import PlantParameters, RoadBump
+from fuzzyride.synthesis.design import resolve_design, synthesize_design
+
+PEAKS = ("body_acc", "z1", "F")
+STEP = 5e-5
+REF_STEP = 1e-5
+COARSE = 1e-4  # s: the larger step, used only where its error is measured
+STOP = 1.5
+RTOLS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+MONO_TARGET = 1e-3  # (a) within 0.1 % of the reference on all three peaks
+
+
+def peaks_of(get) -> dict:
+    return {s: float(np.max(np.abs(get(s)))) for s in PEAKS}
+
+
+def rel_errors(p: dict, ref: dict) -> dict:
+    return {s: (p[s] - ref[s]) / ref[s] for s in PEAKS}
+
+
+def median_time(fn, repeats: int):
+    times, out = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), out, times
+
+
+# -- (b): the plain fmpy loop a user would write -------------------------------------------
+class PlainFMU:
+    """fmpy's FMU2Slave, set up the way fmpy's examples do."""
+
+    def __init__(self, path: Path, name: str):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(str(path))
+        self.dir = extract(str(path))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate()
+
+    def start(self, values: dict, t0: float) -> None:
+        f = self.fmu
+        f.reset()
+        f.setupExperiment(startTime=t0)
+        f.enterInitializationMode()
+        for name, value in values.items():
+            v = self.vars[name]
+            if v.type == "Real":
+                f.setReal([v.valueReference], [float(value)])
+            elif v.type == "Integer":
+                f.setInteger([v.valueReference], [int(value)])
+            elif v.type == "Boolean":
+                f.setBoolean([v.valueReference], [bool(value)])
+        f.exitInitializationMode()
+
+    def vr(self, names) -> list[int]:
+        return [self.vars[n].valueReference for n in names]
+
+    def free(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def plain_loop(plant: PlainFMU, ctrl: PlainFMU, plant_values, ctrl_values, t0, stop, h):
+    plant.start(plant_values, t0)
+    ctrl.start(ctrl_values, t0)
+    p_out = plant.vr(PLANT_SIGNALS)
+    c_in = ctrl.vr(CONTROLLER_INPUTS)
+    c_out = ctrl.vr(CONTROLLER_SIGNALS)
+    u_vr = plant.vr(["u"])
+    P, C = plant.fmu, ctrl.fmu
+    rows = []
+    n = int(round((stop - t0) / h))
+    wall = time.perf_counter()
+    for k in range(n + 1):
+        t = t0 + k * h
+        y = P.getReal(p_out)
+        C.setReal(c_in, y[:5])
+        u = C.getReal(c_out)
+        rows.append([t] + y + u)
+        if k == n:
+            break
+        P.setReal(u_vr, u[:1])
+        C.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        P.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    wall = time.perf_counter() - wall
+    data = np.array(rows)
+    names = ["time", *PLANT_SIGNALS, *CONTROLLER_SIGNALS]
+    return wall, {s: data[:, names.index(s)] for s in names}
+
+
+# -- model work alone: the FMUs' plain functions in a Python loop ---------------------------
+def model_work(design, amplitude, t0, stop, h) -> tuple[float, dict]:
+    """The same physics and control law the FMUs run, stepped in one Python loop with no
+    FMI boundary: the model's share of a communication step."""
+    p = PlantParameters()
+    c = qc.PlantConstants(p, False)
+    bump = RoadBump(amplitude=amplitude)
+    bump_t = (amplitude, bump.start, bump.duration)
+    core = ControllerCore(ControllerConfig(
+        gains=design.gains, c=design.c, d=design.d, inner=design.inner, plant=p,
+        envelope_tau=design.envelope_tau,
+        fcmd_derivative=0 if design.fcmd_derivative == "difference" else 1))
+    x = (0.0, 0.0, 0.0, 0.0, 0.0)
+    n = int(round((stop - t0) / h))
+    acc = np.empty(n + 1)
+    z1 = np.empty(n + 1)
+    F = np.empty(n + 1)
+    wall = time.perf_counter()
+    for k in range(n + 1):
+        t = t0 + k * h
+        acc[k] = qc.body_acceleration(x[0], x[1], x[4], c)
+        z1[k] = x[0]
+        F[k] = x[4]
+        u = core.evaluate(*x)
+        if k == n:
+            break
+        core.advance(h)
+        x = qc.integrate(x, t, h, u, 0.0, bump_t, c, 1e-4)
+    wall = time.perf_counter() - wall
+    return wall, {"body_acc": acc, "z1": z1, "F": F}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path,
+                    default=Path(__file__).parent / "results" / "suite.json")
+    ap.add_argument("--design", default="paper-C2fs")
+    ap.add_argument("--amplitude", type=float, default=0.05)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true",
+                    help="a smoke run: one repeat, short scaling studies")
+    args = ap.parse_args(argv)
+    reps = 1 if args.quick else args.repeats
+    load_before = os.getloadavg()
+    fmus = ensure_fmus()
+    design = synthesize_design(resolve_design(args.design))
+    a = args.amplitude
+    pv = {"bump_amplitude": a, "passive": False}
+    cv = design.controller_start_values()
+    res: dict = {"benchmark": "co-simulation suite", "design": design.name, "amplitude_m": a,
+                 "step_s": STEP, "horizon_s": [0.0, STOP], "repeats": reps}
+
+    # reference: our master at a fine step
+    with ClosedLoop(fmus.plant, fmus.controller) as loop:
+        ref_tr = loop.run(pv, cv, stop_time=STOP, step=REF_STEP)
+    ref = peaks_of(lambda s: ref_tr[s])
+    res["reference"] = {"what": f"our master at {REF_STEP:g} s", "peaks": ref}
+    print(f"reference (master, h = {REF_STEP:g} s): " +
+          ", ".join(f"{s} {v:.6g}" for s, v in ref.items()))
+
+    # (a) monolithic: loosest tolerance within 0.1 %
+    scan = []
+    chosen = None
+    for rtol in RTOLS:
+        m = simulate_monolithic(design, a, stop_time=STOP, sample_step=STEP, rtol=rtol,
+                                atol_scale=rtol, f_cmd=False)
+        pk = {"body_acc": m.peak_body_acc, "z1": m.peak_travel, "F": m.peak_force}
+        err = rel_errors(pk, ref)
+        ok = max(abs(e) for e in err.values()) <= MONO_TARGET
+        scan.append({"rtol": rtol, "rel_err": err, "within_0.1%": ok})
+        if ok and chosen is None:
+            chosen = rtol
+    if chosen is None:
+        chosen = RTOLS[-1]
+    t_a, m, times_a = median_time(
+        lambda: simulate_monolithic(design, a, stop_time=STOP, sample_step=STEP, rtol=chosen,
+                                    atol_scale=chosen, f_cmd=False), reps)
+    pk_a = {"body_acc": m.peak_body_acc, "z1": m.peak_travel, "F": m.peak_force}
+    res["a_monolithic"] = {"rtol": chosen, "atol_scale": chosen, "method": "LSODA",
+                           "wall_s": t_a, "times_s": times_a,
+                           "rel_err": rel_errors(pk_a, ref), "tolerance_scan": scan}
+    print(f"(a) monolithic solve_ivp LSODA rtol {chosen:g}: {t_a:.3f} s")
+
+    n_steps = int(round(STOP / STEP))
+    # (b) plain fmpy loop
+    P, C = PlainFMU(fmus.plant, "plant"), PlainFMU(fmus.controller, "controller")
+    try:
+        runs = [plain_loop(P, C, pv, cv, 0.0, STOP, STEP) for _ in range(reps)]
+    finally:
+        P.free()
+        C.free()
+    t_b = statistics.median(r[0] for r in runs)
+    pk_b = peaks_of(lambda s: runs[-1][1][s])
+    res["b_plain_fmpy"] = {"loop_s": t_b, "times_s": [r[0] for r in runs],
+                           "us_per_step": t_b / n_steps * 1e6, "rel_err": rel_errors(pk_b, ref)}
+    print(f"(b) plain fmpy loop: {t_b:.3f} s ({t_b / n_steps * 1e6:.1f} us/step)")
+
+    # (c) our master: full horizon, and the way the metrics run it (from the bump on)
+    with ClosedLoop(fmus.plant, fmus.controller) as loop:
+        loop.run(pv, cv, stop_time=0.01, step=STEP)  # instances made, as in a sweep
+        t_c, tr, times_c = median_time(lambda: loop.run(pv, cv, stop_time=STOP, step=STEP),
+                                       reps)
+        loop_c = statistics.median(
+            [loop.run(pv, cv, stop_time=STOP, step=STEP).cosim_seconds for _ in range(reps)])
+        t_c_bump, tr_bump, _ = median_time(
+            lambda: loop.run(pv, cv, stop_time=STOP, step=STEP, start_time=BUMP_START), reps)
+        bump = RoadBump()
+        early = EarlyStop(after=bump.start + bump.duration)
+        t_c_save, tr_save, _ = median_time(
+            lambda: loop.run(pv, cv, stop_time=STOP, step=STEP, start_time=BUMP_START,
+                             early_stop=early), reps)
+        # a 1e-4 s step where its error is measured: fine at this bump (below F1; the step
+        # study shows 6-12 % at 11 cm, where the default stays 5e-5 s)
+        t_c_coarse, tr_coarse, _ = median_time(
+            lambda: loop.run(pv, cv, stop_time=STOP, step=COARSE, start_time=BUMP_START,
+                             early_stop=early), reps)
+    pk_c = peaks_of(lambda s: tr[s])
+    pk_c_bump = peaks_of(lambda s: tr_bump[s])
+    pk_c_coarse = peaks_of(lambda s: tr_coarse[s])
+    pk_c_save = peaks_of(lambda s: tr_save[s])
+    t_end = float(tr_save["time"][-1])
+
+    def max_rel(p, q):
+        return max(abs(p[s] - q[s]) / q[s] for s in PEAKS)
+
+    res["c_master"] = {
+        "run_s": t_c, "times_s": times_c, "loop_s": loop_c,
+        "us_per_step": loop_c / n_steps * 1e6, "rel_err": rel_errors(pk_c, ref),
+        "from_bump": {"run_s": t_c_bump, "steps": len(tr_bump["time"]) - 1,
+                      "peaks_max_rel_diff_to_full": max_rel(pk_c_bump, pk_c)},
+        "from_bump_early_stop": {"run_s": t_c_save, "stopped_at_s": t_end,
+                                 "steps": len(tr_save["time"]) - 1,
+                                 "peaks_max_rel_diff_to_full": max_rel(pk_c_save, pk_c)},
+    }
+    print(f"(c) our master: run {t_c:.3f} s, loop {loop_c:.3f} s "
+          f"({loop_c / n_steps * 1e6:.1f} us/step); from the bump on {t_c_bump:.3f} s, and "
+          f"with the early stop (at {t_end:.3f} s) {t_c_save:.3f} s; peaks differ from the "
+          f"full run by {max_rel(pk_c_bump, pk_c):.1e} / {max_rel(pk_c_save, pk_c):.1e}")
+    res["c_master"]["step_1e-4_from_bump_early_stop"] = {
+        "run_s": t_c_coarse, "stopped_at_s": float(tr_coarse["time"][-1]),
+        "rel_err": rel_errors(pk_c_coarse, ref)}
+    print(f"(c) at {COARSE:g} s from the bump on with the early stop: {t_c_coarse:.3f} s, "
+          "peak errors vs reference " + ", ".join(
+              f"{k} {v * 100:+.3f} %" for k, v in rel_errors(pk_c_coarse, ref).items()))
+    # (a) over the same window as the saving run, for a like-for-like per-run ratio
+    t_a_win, _, _ = median_time(
+        lambda: simulate_monolithic(design, a, stop_time=t_end, sample_step=STEP, rtol=chosen,
+                                    atol_scale=chosen, f_cmd=False), reps)
+    res["a_monolithic"]["same_window_as_c_early_stop_s"] = t_a_win
+
+    t_m, _ = min((model_work(design, a, 0.0, STOP, STEP) for _ in range(reps)),
+                 key=lambda r: r[0])
+    model_us = t_m / n_steps * 1e6
+    res["per_step_us"] = {
+        "model_work": model_us,
+        "c_master_fmi_traffic": loop_c / n_steps * 1e6 - model_us,
+        "b_plain_fmi_traffic": t_b / n_steps * 1e6 - model_us,
+    }
+    res["ratios"] = {
+        "same_horizon": {"c_over_a": t_c / t_a, "b_over_c": t_b / loop_c},
+        "c_with_horizon_savings": {
+            "c_over_a_full": t_c_save / t_a, "c_over_a_same_window": t_c_save / t_a_win,
+            "b_over_c": t_b / t_c_save},
+        "c_step_1e-4_with_horizon_savings": {
+            "c_over_a_full": t_c_coarse / t_a, "b_over_c": t_b / t_c_coarse},
+        "targets": {"c_over_a_max": 3.0, "b_over_c_min": 4.0},
+    }
+    print(f"per step: model work {model_us:.1f} us, FMI traffic (c) "
+          f"{res['per_step_us']['c_master_fmi_traffic']:.1f} us, (b) "
+          f"{res['per_step_us']['b_plain_fmi_traffic']:.1f} us")
+    print(f"ratios, same horizon and step: (c)/(a) = {t_c / t_a:.2f} (target <= 3), "
+          f"(b)/(c) = {t_b / loop_c:.2f} (target >= 4)")
+    print(f"ratios, (c) from the bump on with the early stop: (c)/(a) = {t_c_save / t_a:.2f} "
+          f"((a) over the same window: {t_c_save / t_a_win:.2f}), (b)/(c) = "
+          f"{t_b / t_c_save:.2f}")
+    print(f"ratios, (c) at {COARSE:g} s from the bump on with the early stop: (c)/(a) = "
+          f"{t_c_coarse / t_a:.2f}, (b)/(c) = {t_b / t_c_coarse:.2f}")
+    for label, key in (("(a)", "a_monolithic"), ("(b)", "b_plain_fmpy"), ("(c)", "c_master")):
+        e = res[key]["rel_err"]
+        print(f"  {label} peak errors vs reference: " +
+              ", ".join(f"{s} {v * 100:+.3f} %" for s, v in e.items()))
+
+    # GH2 solves
+    from fuzzyride.synthesis.gh2 import GH2Synthesizer
+
+    rng = np.random.default_rng(0)
+    pairs = [(float(rng.uniform(0, 1)), float(10 ** rng.uniform(1, 3)))
+             for _ in range(10 if args.quick else 40)]
+    t = time.perf_counter()
+    synth = GH2Synthesizer()
+    synth.solve(*pairs[0])
+    first = time.perf_counter() - t
+    gh2 = []
+    for lam, rho in pairs:
+        t = time.perf_counter()
+        try:
+            synth.solve(lam, rho)
+        except Exception:  # noqa: BLE001 - an infeasible pair still costs its time
+            pass
+        gh2.append(time.perf_counter() - t)
+    res["gh2_solve_s"] = {"first": first, "repeated_median": statistics.median(gh2)}
+    print(f"GH2 solve: first {first * 1e3:.1f} ms, repeated median "
+          f"{statistics.median(gh2) * 1e3:.1f} ms")
+
+    # GA evaluations, in process
+    from fuzzyride.cosim.tuning import (
+        CandidateEvaluator,
+        SearchSpace,
+        TuningSettings,
+        open_loop_peaks,
+    )
+
+    space = SearchSpace(2)
+    settings = TuningSettings(space=space, open_loop=open_loop_peaks(fmus))
+    xs = [space.encode(design.c, design.d, design.lam, design.rho)] * (2 if args.quick else 4)
+    ev = CandidateEvaluator(settings, fmus)
+    try:
+        ev.evaluate(xs[0])
+        t = time.perf_counter()
+        for x in xs:
+            ev.evaluate(x)
+        per_eval = (time.perf_counter() - t) / len(xs)
+    finally:
+        ev.close()
+    res["ga_evaluation_s"] = per_eval
+    print(f"GA evaluation (GH2 x2, 5 and 11 cm bumps from the bump on, J): {per_eval:.3f} s")
+
+    # growth with the horizon
+    horizons = (0.75, 1.5, 3.0) if args.quick else (0.75, 1.5, 3.0, 6.0)
+    grow = []
+    with ClosedLoop(fmus.plant, fmus.controller) as loop:
+        loop.run(pv, cv, stop_time=0.01, step=STEP)
+        for T in horizons:
+            s = statistics.median(loop.run(pv, cv, stop_time=T, step=STEP).cosim_seconds
+                                  for _ in range(reps))
+            grow.append({"horizon_s": T, "loop_s": s, "us_per_step": s / (T / STEP) * 1e6})
+    slope, icpt = np.polyfit([g["horizon_s"] for g in grow], [g["loop_s"] for g in grow], 1)
+    res["growth_horizon"] = {"runs": grow, "fit_s_per_simulated_s": float(slope),
+                             "fit_intercept_s": float(icpt)}
+    print("horizon: " + ", ".join(f"{g['horizon_s']:g} s -> {g['loop_s']:.3f} s "
+                                   f"({g['us_per_step']:.1f} us/step)" for g in grow))
+
+    # growth with the number of rules
+    rules = []
+    for m in (1, 2, 4, 8):
+        if m == 1:
+            dm = _one_rule(design)
+        else:  # the middle of the m-rule search space: spread abscissas, rho 31.6
+            sp = SearchSpace(m)
+            dm = synthesize_design(TuningSettings(space=sp, open_loop=(1.0, 1.0)).design(
+                np.full(sp.n_var, 0.5)))
+        with ClosedLoop(fmus.plant, fmus.controller) as loop:
+            values = dm.controller_start_values()
+            loop.run(pv, values, stop_time=0.01, step=STEP)
+            s = statistics.median(loop.run(pv, values, stop_time=STOP, step=STEP).cosim_seconds
+                                  for _ in range(reps))
+        rules.append({"rules": m, "loop_s": s, "us_per_step": s / n_steps * 1e6})
+    res["growth_rules"] = rules
+    print("rules: " + ", ".join(f"m={r['rules']} {r['us_per_step']:.1f} us/step" for r in rules))
+
+    # evaluations and workers
+    from fuzzyride.cosim.executors import ProcessExecutor
+
+    n_ev = 4 if args.quick else 8
+    cand = [space.encode(design.c, design.d, design.lam, design.rho)] * (2 * n_ev)
+    workers = []
+    for w in (1, 2):
+        with ProcessExecutor(w) as ex:
+            ex.start(settings, fmus)
+            ex.map(cand[:w])  # warm-up: worker start, FMU extraction, LMI compilation
+            for count in (n_ev, 2 * n_ev):
+                t = time.perf_counter()
+                ex.map(cand[:count])
+                wall = time.perf_counter() - t
+                workers.append({"workers": w, "evaluations": count, "wall_s": wall,
+                                "evals_per_s": count / wall})
+    res["growth_workers"] = workers
+    eps = {w: max(r["evals_per_s"] for r in workers if r["workers"] == w) for w in (1, 2)}
+    res["speedup_2_over_1_workers"] = eps[2] / eps[1]
+    print("workers: " + ", ".join(f"{r['workers']} worker(s), {r['evaluations']} evals: "
+                                   f"{r['wall_s']:.2f} s ({r['evals_per_s']:.2f}/s)"
+                                   for r in workers)
+          + f"; 2 over 1: {eps[2] / eps[1]:.2f}")
+
+    res["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count(),
+                      "platform": platform.platform(),
+                      "loadavg_1_5_15_before": list(load_before),
+                      "loadavg_1_5_15_after": list(os.getloadavg())}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(res, indent=2) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _one_rule(design):
+    """A linear (one-rule) controller with the first rule's gains of ``design``."""
+    from dataclasses import replace
+
+    return replace(design, name="one-rule", c=(), d=(), lam=design.lam[:1],
+                   rho=design.rho[:1], gains=design.gains[:1])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
