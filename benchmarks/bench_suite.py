@@ -45,7 +45,7 @@ from fuzzyride.cosim.master import (
     EarlyStop,
 )
 from fuzzyride.cosim.monolithic import simulate_monolithic
-from fuzzyride.cosim.scenarios import BUMP_START
+from fuzzyride.cosim.scenarios import BUMP_END, BUMP_START
 from fuzzyride.fmus import quarter_car as qc
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.control_law import ControllerConfig, ControllerCore
@@ -156,7 +156,7 @@ def model_work(design, amplitude, t0, stop, h) -> tuple[float, dict]:
     core = ControllerCore(ControllerConfig(
         gains=design.gains, c=design.c, d=design.d, inner=design.inner, plant=p,
         envelope_tau=design.envelope_tau,
-        fcmd_derivative=0 if design.fcmd_derivative == "difference" else 1))
+        fcmd_derivative=design.controller_start_values()["fcmd_derivative"]))
     x = (0.0, 0.0, 0.0, 0.0, 0.0)
     n = int(round((stop - t0) / h))
     acc = np.empty(n + 1)
@@ -251,8 +251,7 @@ def main(argv=None) -> int:
             [loop.run(pv, cv, stop_time=STOP, step=STEP).cosim_seconds for _ in range(reps)])
         t_c_bump, tr_bump, _ = median_time(
             lambda: loop.run(pv, cv, stop_time=STOP, step=STEP, start_time=BUMP_START), reps)
-        bump = RoadBump()
-        early = EarlyStop(after=bump.start + bump.duration)
+        early = EarlyStop(after=BUMP_END)
         t_c_save, tr_save, _ = median_time(
             lambda: loop.run(pv, cv, stop_time=STOP, step=STEP, start_time=BUMP_START,
                              early_stop=early), reps)

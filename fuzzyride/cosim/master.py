@@ -83,11 +83,17 @@ class _StopRule:
         self.every = max(1, int(round(rule.window / h)))
         self.first = max(self.every, int(math.ceil((rule.after - t0) / h - 1e-9)) + self.every)
         self.fraction = rule.fraction
+        self.peak = np.zeros(len(self.cols))  # peaks of the rows up to the last check
+        self.seen = 0  # rows folded into ``peak``
 
     def settled(self, k: int) -> bool:
-        done = np.abs(self.rec[: k + 1, self.cols])
-        recent = done[k + 1 - self.every :].max(axis=0)
-        return bool(np.all(recent <= self.fraction * done.max(axis=0)))
+        """At row k: the rows since the last check join the running peaks; True when the
+        last ``every`` rows all stay below ``fraction`` of them."""
+        new = np.abs(self.rec[self.seen : k + 1, self.cols])
+        self.peak = np.maximum(self.peak, new.max(axis=0))
+        self.seen = k + 1
+        recent = new[-self.every :].max(axis=0)
+        return bool(np.all(recent <= self.fraction * self.peak))
 
 
 def _raw(fmu, name: str):

@@ -29,6 +29,7 @@ HIT_TOLERANCE = 1e-4  # relative: limit hit when peak travel >= z1_max (1 - 1e-4
 A_STAR_TOL = 5e-5  # m
 SMALL_BUMP_LIMIT = 0.05  # m: the "a <= 5 cm" of X(0,5)
 BUMP_START = RoadBump().start  # s: the plant FMU's default bump_start
+BUMP_END = BUMP_START + RoadBump().duration  # s: where the early stop may begin
 
 
 @dataclass(frozen=True)
@@ -82,8 +83,7 @@ class BumpRunner:
     ):
         self.design = design
         self.start_at_bump = start_at_bump
-        bump = RoadBump()
-        self.early_stop = EarlyStop(after=bump.start + bump.duration) if early_stop else None
+        self.early_stop = EarlyStop(after=BUMP_END) if early_stop else None
         self.fmus = fmus or ensure_fmus()
         self.plant = plant or PlantParameters()
         self.step = step

@@ -768,10 +768,10 @@ def tune(
     fmus = fmus or ensure_fmus()
 
     small_bumps = tuple(float(a) for a in small_bumps)
-    if state is None:
-        peaks = open_loop_peaks(fmus, step=step, stop_time=stop_time, plant=plant)
-        small_peaks = open_loop_peaks(fmus, step=step, stop_time=stop_time, plant=plant,
-                                      amplitudes=small_bumps) if small_bumps else ()
+    if state is None:  # one passive runner for the 5 cm, 11 cm and small bumps
+        all_peaks = open_loop_peaks(fmus, step=step, stop_time=stop_time, plant=plant,
+                                    amplitudes=(SMALL_BUMP, LARGE_BUMP, *small_bumps))
+        peaks, small_peaks = all_peaks[:2], all_peaks[2:]
     else:
         peaks = tuple(state["settings"].open_loop)
         small_peaks = tuple(getattr(state["settings"], "open_loop_small", ()))

@@ -309,15 +309,20 @@ def _cli(args, env, **kw):
     return [sys.executable, "-m", "fuzzyride.cosim.cli", *args], dict(env=env, **kw)
 
 
+def _tune_args(out, population, generations, seed, workers):
+    """A small ``fuzzyride tune`` run on the tests' short simulations."""
+    return ["tune", "--rules", "2", "--population", str(population), "--generations",
+            str(generations), "--seed", str(seed), "--workers", str(workers), "--stop-time",
+            str(SHORT["stop_time"]), "--step", str(SHORT["step"]), "--out", str(out), "--quiet"]
+
+
 def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, tmp_path):
     """SIGKILL during generation 2 of ``fuzzyride tune``, then ``--resume``: the same best
     design as the uninterrupted run with the same seed."""
     result, _ = baseline
     out = tmp_path / "run"
     ckpt = out / "checkpoint.pkl"
-    args = ["tune", "--rules", "2", "--population", "4", "--generations", "3", "--seed", "11",
-            "--workers", "0", "--stop-time", "1.0", "--step", "2e-4", "--out", str(out),
-            "--quiet"]
+    args = _tune_args(out, population=4, generations=3, seed=11, workers=0)
     cmd, kw = _cli(args, cli_env)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
     try:
@@ -347,9 +352,7 @@ def test_workers_of_a_killed_run_do_not_outlive_it(cli_env, tmp_path):
     processes, which end by themselves once re-parented (no orphans left running)."""
     psutil = pytest.importorskip("psutil")
     out = tmp_path / "run"
-    args = ["tune", "--rules", "2", "--population", "8", "--generations", "20", "--seed", "3",
-            "--workers", "2", "--stop-time", "1.0", "--step", "2e-4", "--out", str(out),
-            "--quiet"]
+    args = _tune_args(out, population=8, generations=20, seed=3, workers=2)
     cmd, kw = _cli(args, cli_env)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
     try:
