@@ -21,14 +21,15 @@ import tempfile
 from pathlib import Path
 
 from fuzzyride.cosim.export import export_design
+from fuzzyride.cosim.master import DEFAULT_STEP
 from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.cosim.ssp import PEAK_SIGNALS as PEAKS
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.synthesis.design import resolve_design
 
 AMPLITUDES = (0.05, 0.11)
-PEAKS = ("body_acc", "z1", "F")
 #: (label, tool, step [s])
-RUNS = (("fmpy-SSP", "fmpy", 5e-5), ("libcosim", "libcosim", 5e-5),
+RUNS = (("fmpy-SSP", "fmpy", DEFAULT_STEP), ("libcosim", "libcosim", DEFAULT_STEP),
         ("libcosim", "libcosim", 1e-5))
 
 
@@ -43,7 +44,7 @@ def foreign(tool: str, ssp: Path, amplitude: float, step: float) -> dict[str, fl
 def crosscheck(design_ref: str = "paper-C2fs") -> dict:
     design = resolve_design(design_ref)
     zero = dataclasses.replace(design, fcmd_derivative="zero")
-    out = {"design": design.name, "our_step": 5e-5, "rows": []}
+    out = {"design": design.name, "our_step": DEFAULT_STEP, "rows": []}
     with tempfile.TemporaryDirectory(prefix="fuzzyride_crosscheck_") as tmp:
         ex = export_design(design, tmp, ssp=True)
         paths = FMUPaths(plant=ex.plant, controller=ex.controller)
@@ -54,11 +55,11 @@ def crosscheck(design_ref: str = "paper-C2fs") -> dict:
             ref = {"body_acc": ours[x].peak_body_acc, "z1": ours[x].peak_travel,
                    "F": ours[x].peak_force}
             z = ours_zero[x]
-            runs = [{"master": "ours (fmpy, Gauss-Seidel)", "step": 5e-5, **ref}]
+            runs = [{"master": "ours (fmpy, Gauss-Seidel)", "step": DEFAULT_STEP, **ref}]
             for label, tool, h in RUNS:
                 runs.append({"master": f"{label} (Jacobi)", "step": h,
                              **foreign(tool, ex.ssp, x, h)})
-            runs.append({"master": "ours, fcmd_derivative = zero", "step": 5e-5,
+            runs.append({"master": "ours, fcmd_derivative = zero", "step": DEFAULT_STEP,
                          "body_acc": z.peak_body_acc, "z1": z.peak_travel, "F": z.peak_force})
             for r in runs:
                 r["diff_percent"] = {s: 100.0 * (r[s] / ref[s] - 1.0) for s in PEAKS}
