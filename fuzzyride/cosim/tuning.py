@@ -768,16 +768,15 @@ def tune(
     fmus = fmus or ensure_fmus()
 
     small_bumps = tuple(float(a) for a in small_bumps)
-    if state is None:  # one passive runner for the 5 cm, 11 cm and small bumps
+    saved = state["settings"] if state is not None else None
+    if saved is not None and tuple(getattr(saved, "small_bumps", ())) == small_bumps:
+        peaks = tuple(saved.open_loop)  # the checkpoint's values are used
+        small_peaks = tuple(getattr(saved, "open_loop_small", ()))
+    else:  # one passive runner for the 5 cm, 11 cm and small bumps (another run's
+        # checkpoint is refused below, by the run-config check)
         all_peaks = open_loop_peaks(fmus, step=step, stop_time=stop_time, plant=plant,
                                     amplitudes=(SMALL_BUMP, LARGE_BUMP, *small_bumps))
         peaks, small_peaks = all_peaks[:2], all_peaks[2:]
-    else:
-        peaks = tuple(state["settings"].open_loop)
-        small_peaks = tuple(getattr(state["settings"], "open_loop_small", ()))
-        if len(small_peaks) != len(small_bumps):
-            raise TuningError(f"{ckpt}: the checkpoint is of another run: small bumps "
-                              f"differ")
     settings = TuningSettings(space=space, open_loop=peaks, base=base, name=name, step=step,
                               stop_time=stop_time, plant=plant,
                               fitness_function=fitness_function, early_stop=early_stop,

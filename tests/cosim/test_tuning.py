@@ -266,6 +266,12 @@ def test_checkpoint_guards(baseline, fmus, tmp_path):
              **{**RUN, "population": 6})
     with pytest.raises(TuningError, match="seed"):
         tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True, **{**RUN, "seed": 12})
+    with pytest.raises(TuningError, match="small_bumps"):
+        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True, small_bumps=(0.01,),
+             **RUN)
+    with pytest.raises(TuningError, match="initial"):
+        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True,
+             initial=[load_design("paper-C2fs")], **RUN)
     with pytest.raises(TuningError, match="no checkpoint"):
         tune(2, workers=0, fmus=fmus, checkpoint=tmp_path / "none.pkl", resume=True, **RUN)
     (tmp_path / "junk.pkl").write_bytes(b"not a pickle")
