@@ -33,14 +33,8 @@ def _int_at_least(kind: str, low: int, high: int | None = None):
 
 
 def _small_bumps(text: str) -> tuple[float, ...]:
-    out = []
-    for part in text.split(","):
-        x = _amplitude(part.strip())
-        if not 0.0 < x < 0.11:
-            raise argparse.ArgumentTypeError(f"small bump {part.strip()!r} must be > 0 and "
-                                             f"< 0.11 m")
-        out.append(x)
-    return tuple(out)
+    """Comma-separated amplitudes [m]; their range is checked by the tuning itself."""
+    return tuple(_amplitude(part.strip()) for part in text.split(","))
 
 
 def cmd_tune(args) -> int:

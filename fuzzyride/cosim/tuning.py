@@ -192,6 +192,13 @@ class SearchSpace:
         return dataclasses.asdict(self)
 
 
+def check_small_bumps(bumps: Sequence[float]) -> None:
+    """Raise ValueError unless every small bump is a finite amplitude in (0, 11 cm) [m]."""
+    for a in bumps:
+        if not (math.isfinite(a) and 0.0 < a < LARGE_BUMP):
+            raise ValueError(f"small bump {a!r} m must be > 0 and < {LARGE_BUMP} m")
+
+
 # --------------------------------------------------------------------------- settings
 @dataclass(frozen=True)
 class TuningSettings:
@@ -228,9 +235,7 @@ class TuningSettings:
     def __post_init__(self):
         if len(self.open_loop_small) != len(self.small_bumps):
             raise ValueError("open_loop_small needs one passive peak per small bump")
-        for a in self.small_bumps:
-            if not (math.isfinite(a) and 0.0 < a < LARGE_BUMP):
-                raise ValueError(f"small bump {a!r} m must be > 0 and < {LARGE_BUMP} m")
+        check_small_bumps(self.small_bumps)
 
     @property
     def amplitudes(self) -> tuple[float, float]:
@@ -768,6 +773,7 @@ def tune(
     fmus = fmus or ensure_fmus()
 
     small_bumps = tuple(float(a) for a in small_bumps)
+    check_small_bumps(small_bumps)  # before any simulation
     saved = state["settings"] if state is not None else None
     if saved is not None and tuple(getattr(saved, "small_bumps", ())) == small_bumps:
         peaks = tuple(saved.open_loop)  # the checkpoint's values are used
