@@ -69,6 +69,23 @@ def test_controller_refuses_nan_measurement(fmus):
             ctrl.call("doStep", 0.0, 1e-4)
 
 
+def test_finite_inputs_whose_sum_overflows_are_not_taken_for_nan(fmus):
+    """The slaves test their inputs' sum first; a sum that overflows must lead to the full
+    per-input check, which finds them finite (the run then fails later, for its reason)."""
+    with FMUInstance(fmus.plant) as plant:
+        plant.initialize({}, 0.0, 1.0)
+        plant.set_values({"u": 1e308, "road_in": 1e308})
+        with pytest.raises(FMUError, match="state diverged") as e:
+            plant.call("doStep", 0.0, 1e-4)
+        assert "input" not in str(e.value)
+    with FMUInstance(fmus.controller) as ctrl:
+        ctrl.initialize({"n_rules": 1, "K[1,1]": 1000.0}, 0.0, 1.0)
+        ctrl.set_values({"z1": 1e308, "z2": 1e308})
+        with pytest.raises(FMUError, match=r"u = (nan|inf|-inf) at t=0.0 s") as e:
+            ctrl.call("doStep", 0.0, 1e-4)
+        assert "input" not in str(e.value)
+
+
 def _rewrite(src, dst, drop=(), replace=None):
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
         for item in zin.infolist():

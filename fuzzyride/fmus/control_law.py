@@ -89,6 +89,12 @@ class ControllerCore:
         self.gains = [tuple(float(k) for k in row) for row in cfg.gains]
         self.c = list(cfg.c)
         self.d = list(cfg.d)
+        # Below the first transition and above the last the memberships are exactly one-hot
+        # (every smoothstep is 0, or every one is 1, for ordered abscissas), so there
+        # normalized_memberships need not run.
+        m = len(self.gains)
+        self._first_rule = (self.c[0] if self.c else math.inf, [1.0] + [0.0] * (m - 1))
+        self._last_rule = (self.d[-1] if self.d else math.inf, [0.0] * (m - 1) + [1.0])
         self.lam_t, self.lam_c, self.k_c, self.F1 = il.lam_t, il.lam_c, il.k_c, il.F1
         self.alpha_Ap2 = p.alpha * p.A_p * p.A_p
         self.beta = p.beta
@@ -120,7 +126,12 @@ class ControllerCore:
     def evaluate(self, z1: float, z2: float, z3: float, z4: float, F: float) -> float:
         """Compute h, eta, F_cmd, dF_cmd/dt and u from the present inputs; return u."""
         h = self.schedule(z1)
-        eta = normalized_memberships(h, self.c, self.d)
+        if h <= self._first_rule[0]:
+            eta = self._first_rule[1].copy()
+        elif h >= self._last_rule[0]:
+            eta = self._last_rule[1].copy()
+        else:
+            eta = normalized_memberships(h, self.c, self.d)
         F_cmd = 0.0
         for w, (k1, k2, k3, k4) in zip(eta, self.gains, strict=True):
             if w != 0.0:

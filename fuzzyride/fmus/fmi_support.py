@@ -76,32 +76,58 @@ class SlaveBase(Fmi2Slave):
 
     # -- data exchange (the hot path: called at every communication point) --------------
     # pythonfmu's get_real/set_real look every variable up and check its type on each
-    # call; the getters and setters of the Real variables are fixed once registered, so
-    # they are gathered on first use. A reference that is not a Real takes pythonfmu's
+    # call. A master asks for the same references at every step, so each list of
+    # references gets its reader or writer built once (keyed by the tuple of references).
+    # A slave that keeps outputs in a list (``_vector``, its references in
+    # ``_vector_index``: reference -> position) is read straight from it; other Reals
+    # through their getters and setters. A reference that is not a Real takes pythonfmu's
     # path, which reports it.
-    def _real_accessors(self) -> tuple[dict, dict]:
-        acc = self.__dict__.get("_real_acc")
-        if acc is None:
-            reals = [(vr, v) for vr, v in self.vars.items() if isinstance(v, Real)]
-            acc = ({vr: v.getter for vr, v in reals},
-                   {vr: v.setter for vr, v in reals if v.setter is not None})
-            self._real_acc = acc
-        return acc
+    _vector: list | None = None
+    _vector_index: dict | None = None
 
     def get_real(self, vrs):
-        getters = self._real_accessors()[0]
-        try:
-            return [float(getters[vr]()) for vr in vrs]
-        except KeyError:
-            return super().get_real(vrs)
+        readers = self.__dict__.setdefault("_readers", {})
+        key = tuple(vrs)
+        read = readers.get(key)
+        if read is None:
+            read = self._make_reader(key)
+            if read is None:
+                return super().get_real(vrs)
+            readers[key] = read
+        return read()
 
     def set_real(self, vrs, values):
-        setters = self._real_accessors()[1]
-        try:
-            for vr, value in zip(vrs, values, strict=True):
-                setters[vr](value)
-        except KeyError:
-            super().set_real(vrs, values)
+        writers = self.__dict__.setdefault("_writers", {})
+        key = tuple(vrs)
+        write = writers.get(key)
+        if write is None:
+            write = self._make_writer(key)
+            if write is None:
+                return super().set_real(vrs, values)
+            writers[key] = write
+        write(values)
+
+    def _make_reader(self, key: tuple) -> Callable[[], list] | None:
+        index, vec = self._vector_index, self._vector
+        if index is not None and all(vr in index for vr in key):
+            positions = tuple(index[vr] for vr in key)
+            return lambda: [vec[i] for i in positions]
+        if not all(isinstance(self.vars.get(vr), Real) for vr in key):
+            return None
+        getters = tuple(self.vars[vr].getter for vr in key)
+        return lambda: [float(g()) for g in getters]
+
+    def _make_writer(self, key: tuple) -> Callable[[list], None] | None:
+        if not all(isinstance(self.vars.get(vr), Real) and self.vars[vr].setter is not None
+                   for vr in key):
+            return None
+        setters = tuple(self.vars[vr].setter for vr in key)
+
+        def write(values):
+            for s, v in zip(setters, values, strict=True):
+                s(v)
+
+        return write
 
     def to_xml(self, model_options=None):  # noqa: D401 - pythonfmu hook
         root = super().to_xml(model_options or {})

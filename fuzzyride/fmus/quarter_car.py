@@ -67,9 +67,12 @@ def valve_flow(F: float, u: float, Ps: float, inv_Ap: float) -> float:
     return math.sqrt(dp) if dp >= 0.0 else -math.sqrt(-dp)
 
 
-def body_acceleration(z1: float, z2: float, F: float, c: PlantConstants) -> float:
-    """Body acceleration x_b'' [m/s^2] = (-Ka z1 - Ca z2 + F - F_stop) / Mb."""
-    fs = stop_force(z1, z2, c.zmax, c.ks, c.cs)
+def body_acceleration(z1: float, z2: float, F: float, c: PlantConstants,
+                      fs: float | None = None) -> float:
+    """Body acceleration x_b'' [m/s^2] = (-Ka z1 - Ca z2 + F - F_stop) / Mb (``fs``: the
+    stop force F_stop if already known)."""
+    if fs is None:
+        fs = stop_force(z1, z2, c.zmax, c.ks, c.cs)
     return (-c.Ka * z1 - c.Ca * z2 + F - fs) * c.inv_Mb
 
 
@@ -77,7 +80,8 @@ def derivatives(
     z1: float, z2: float, z3: float, z4: float, F: float, u: float, r: float, c: PlantConstants
 ) -> tuple[float, float, float, float, float]:
     """Time derivatives of the five states for valve input u and road r."""
-    fs = stop_force(z1, z2, c.zmax, c.ks, c.cs)
+    zmax = c.zmax
+    fs = stop_force(z1, z2, zmax, c.ks, c.cs) if z1 > zmax or z1 < -zmax else 0.0
     f_susp = -c.Ka * z1 - c.Ca * z2 + F - fs  # force on the body, reaction on the wheel
     acc_b = f_susp * c.inv_Mb
     acc_w = (-f_susp - c.Kt * (z3 - r)) * c.inv_Mw
@@ -104,9 +108,12 @@ def rk4_step(
     """
     a, t0, T = bump
     z1, z2, z3, z4, F = x
-    r0 = road_extra + bump_road(t, a, t0, T)
-    rm = road_extra + bump_road(t + 0.5 * h, a, t0, T)
-    r1 = road_extra + bump_road(t + h, a, t0, T)
+    if t - t0 > T or (t + h) - t0 < 0.0:  # the whole step off the bump: bump_road is 0
+        r0 = rm = r1 = road_extra + 0.0
+    else:
+        r0 = road_extra + bump_road(t, a, t0, T)
+        rm = road_extra + bump_road(t + 0.5 * h, a, t0, T)
+        r1 = road_extra + bump_road(t + h, a, t0, T)
     h2 = 0.5 * h
     k1 = derivatives(z1, z2, z3, z4, F, u, r0, c)
     k2 = derivatives(
@@ -130,6 +137,11 @@ def rk4_step(
     )
 
 
+def substeps(h: float, max_substep: float) -> int:
+    """Number of equal RK4 substeps no longer than ``max_substep`` in a step h [s]."""
+    return max(1, math.ceil(h / max_substep - 1e-9))
+
+
 def integrate(
     x: tuple[float, float, float, float, float],
     t: float,
@@ -142,7 +154,7 @@ def integrate(
 ) -> tuple[float, float, float, float, float]:
     """Advance the state over a communication step h [s] with RK4 substeps no longer
     than ``max_substep`` [s]."""
-    n = max(1, math.ceil(h / max_substep - 1e-9))
+    n = substeps(h, max_substep)
     dt = h / n
     for i in range(n):
         x = rk4_step(x, t + i * dt, dt, u, road_extra, bump, c)

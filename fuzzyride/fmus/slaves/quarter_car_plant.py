@@ -42,6 +42,9 @@ _qc = _core("quarter_car")
 Fmi2Slave = _support.SlaveBase
 
 PAR = Fmi2Causality.parameter
+_INF = math.inf
+#: The Real outputs, in the order the slave keeps them.
+OUTPUTS = ("z1", "z2", "z3", "z4", "F", "body_acc", "road", "stop_force")
 INP = Fmi2Causality.input
 OUT = Fmi2Causality.output
 
@@ -82,8 +85,9 @@ class QuarterCarPlant(Fmi2Slave):
         self.u = 0.0
         self.road_in = 0.0
         self.x = (0.0, 0.0, 0.0, 0.0, 0.0)
-        self.body_acc = 0.0
-        self.road = 0.0
+        # the outputs, in OUTPUTS order, refreshed once per step (_update_outputs)
+        self._vector = [0.0] * len(OUTPUTS)
+        self._substeps = (None, 1, 0.0)  # (communication step, substeps, substep)
         self.stop_contacts = 0
         self.in_contact = False
         self.c = None
@@ -118,16 +122,12 @@ class QuarterCarPlant(Fmi2Slave):
                 ("F", "Actuator force on the body (reaction on the wheel)", "N"),
             ]
         ):
-            self.real(name, OUT, desc, unit, getter=lambda i=i: self.x[i])
-        self.real("body_acc", OUT, "Body acceleration x_b''", "m/s2")
-        self.real("road", OUT, "Total road displacement r", "m")
-        self.real(
-            "stop_force", OUT, "Force of the bump stop (0 inside the rattle space)", "N",
-            getter=lambda: _qc.stop_force(
-                self.x[0], self.x[1], self.par["z1_max"], self.par["stop_stiffness"],
-                self.par["stop_damping"],
-            ),
-        )
+            self.real(name, OUT, desc, unit, getter=self._output(name))
+        self.real("body_acc", OUT, "Body acceleration x_b''", "m/s2",
+                  getter=self._output("body_acc"))
+        self.real("road", OUT, "Total road displacement r", "m", getter=self._output("road"))
+        self.real("stop_force", OUT, "Force of the bump stop (0 inside the rattle space)", "N",
+                  getter=self._output("stop_force"))
         self.register_variable(
             Integer(
                 "stop_contacts", causality=OUT, variability=Fmi2Variability.discrete,
@@ -135,6 +135,13 @@ class QuarterCarPlant(Fmi2Slave):
                 description="Number of times the travel has reached the rattle-space limit",
             )
         )
+
+        by_name = {v.name: vr for vr, v in self.vars.items()}
+        self._vector_index = {by_name[name]: i for i, name in enumerate(OUTPUTS)}
+
+    def _output(self, name: str):
+        i = OUTPUTS.index(name)
+        return lambda: self._vector[i]
 
     # -- life cycle ---------------------------------------------------------------------
     def _validate(self) -> str | None:
@@ -169,6 +176,7 @@ class QuarterCarPlant(Fmi2Slave):
         p = _params.PlantParameters(**self.par)
         self.c = _qc.PlantConstants(p, bool(self.passive))
         self._bump = (self.bump_amplitude, self.bump_start, self.bump_duration)
+        self._substeps = (None, 1, 0.0)
         self._t = getattr(self, "_start_time", 0.0)
         self._update_outputs(self._t)
 
@@ -176,36 +184,57 @@ class QuarterCarPlant(Fmi2Slave):
         self._start_time = start_time
 
     def _update_outputs(self, t: float) -> None:
-        z1, z2, _, _, F = self.x
-        self.body_acc = _qc.body_acceleration(z1, z2, F, self.c)
-        self.road = self.road_in + _params.bump_road(t, *self._bump)
-        contact = abs(z1) >= self.c.zmax
+        c = self.c
+        z1, z2, z3, z4, F = self.x
+        fs = _qc.stop_force(z1, z2, c.zmax, c.ks, c.cs) if abs(z1) > c.zmax else 0.0
+        self._vector[:] = (
+            z1, z2, z3, z4, F,
+            _qc.body_acceleration(z1, z2, F, c, fs),
+            self.road_in + _params.bump_road(t, *self._bump),
+            fs,
+        )
+        contact = abs(z1) >= c.zmax
         if contact and not self.in_contact:
             self.stop_contacts += 1
         self.in_contact = contact
 
+    def _step_refusal(self, current_time, step_size) -> str | None:
+        """Why a doStep cannot be taken, or None."""
+        if self._error:
+            return f"doStep at t={current_time} s after an error: {self._error}"
+        if self.c is None:
+            return f"doStep at t={current_time} s before exitInitializationMode"
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            return f"communication step {step_size!r} s at t={current_time} s must be > 0"
+        for name in ("u", "road_in"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                return f"input {name} = {value!r} at t={current_time} s"
+        return None
+
     def do_step(self, current_time, step_size):
         try:
-            if self._error:
-                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
-            if self.c is None:
-                return self.fail_step(
-                    f"doStep at t={current_time} s before exitInitializationMode"
-                )
-            if not (math.isfinite(step_size) and step_size > 0.0):
-                return self.fail_step(
-                    f"communication step {step_size!r} s at t={current_time} s must be > 0"
-                )
-            for name in ("u", "road_in"):
-                value = getattr(self, name)
-                if not math.isfinite(value):
-                    return self.fail_step(f"input {name} = {value!r} at t={current_time} s")
-            x = _qc.integrate(
-                self.x, current_time, step_size, self.u, self.road_in, self._bump, self.c,
-                self.max_substep,
-            )
+            # one test for the usual case (a sum of finite numbers is NaN or inf only if
+            # one is, or it overflows); the full checks, with their reasons, otherwise
+            if not (self.c is not None and not self._error and 0.0 < step_size < _INF
+                    and math.isfinite(self.u + self.road_in)):
+                reason = self._step_refusal(current_time, step_size)
+                if reason:
+                    return self.fail_step(reason)
+            if step_size != self._substeps[0]:
+                n = _qc.substeps(step_size, self.max_substep)
+                self._substeps = (step_size, n, step_size / n)
+            _, n, dt = self._substeps
+            if n == 1:
+                x = _qc.rk4_step(self.x, current_time, step_size, self.u, self.road_in,
+                                 self._bump, self.c)
+            else:
+                x = self.x
+                for i in range(n):
+                    x = _qc.rk4_step(x, current_time + i * dt, dt, self.u, self.road_in,
+                                     self._bump, self.c)
             t_end = current_time + step_size
-            if not _qc.check_state(x):
+            if not (math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4]) or _qc.check_state(x)):
                 return self.fail_step(
                     f"state diverged to {x} at t={t_end} s (u = {self.u!r})"
                 )

@@ -45,6 +45,10 @@ INP = Fmi2Causality.input
 OUT = Fmi2Causality.output
 M = _params.MAX_RULES
 INPUTS = ("z1", "z2", "z3", "z4", "F")
+#: The Real outputs, in the order the slave keeps them (eta[i] of unused rules stay 0).
+OUTPUTS = ("u", "F_cmd", "dF_cmd", "h", "zc", *(f"eta[{i + 1}]" for i in range(M)))
+_ZC = OUTPUTS.index("zc")
+_INF = math.inf
 #: Start values replacing the defaults below, if the FMU carries this resource (an exported
 #: design, fuzzyride.fmus.build.build_controller_fmu).
 DEFAULTS_FILE = "controller_defaults.json"
@@ -77,6 +81,8 @@ class SuspensionController(Fmi2Slave):
         self.inputs = [0.0] * 5
         self.core = None
         self._dirty = True
+        # the outputs, in OUTPUTS order, refreshed when the inputs or the state have changed
+        self._vector = [0.0] * len(OUTPUTS)
 
         self.register_variable(
             Integer(
@@ -128,20 +134,23 @@ class SuspensionController(Fmi2Slave):
                 getter=lambda k=k: self.inputs[k],
                 setter=lambda v, k=k: self._set_input(k, v),
             )
-        self.real("u", OUT, "Servo-valve input", "1", getter=lambda: self._out("u"))
+        self.real("u", OUT, "Servo-valve input", "1", getter=self._output("u"))
         self.real("F_cmd", OUT, "Force command of the fuzzy PDC", "N",
-                  getter=lambda: self._out("F_cmd"))
+                  getter=self._output("F_cmd"))
         self.real("dF_cmd", OUT, "Rate of the force command used by the inner loop", "N/s",
-                  getter=lambda: self._out("dF_cmd"))
+                  getter=self._output("dF_cmd"))
         self.real("h", OUT, "Scheduling variable (suspension travel amplitude)", "m",
-                  getter=lambda: self._out("h"))
+                  getter=self._output("h"))
         self.real("zc", OUT, "Anti-saturation state z_c of the inner loop", "N",
-                  getter=lambda: self.core.zc if self.core else 0.0)
+                  getter=self._output("zc"))
         for i in range(M):
             self.real(
                 f"eta[{i + 1}]", OUT, f"Normalised membership of rule {i + 1} (0 if unused)", "1",
-                getter=lambda i=i: self._eta(i),
+                getter=self._output(f"eta[{i + 1}]"),
             )
+        by_name = {v.name: vr for vr, v in self.vars.items()}
+        self._vector_index = {by_name[name]: i for i, name in enumerate(OUTPUTS)}
+        self._input_index = {by_name[name]: k for k, name in enumerate(INPUTS)}
         self._apply_defaults()
 
     def _apply_defaults(self) -> None:
@@ -160,23 +169,47 @@ class SuspensionController(Fmi2Slave):
         self.inputs[k] = value
         self._dirty = True
 
+    def _make_writer(self, key):
+        index = self._input_index
+        if not all(vr in index for vr in key):
+            return super()._make_writer(key)
+        positions, inputs = tuple(index[vr] for vr in key), self.inputs
+
+        def write(values):
+            for k, v in zip(positions, values, strict=True):
+                inputs[k] = v
+            self._dirty = True
+
+        return write
+
+    def get_real(self, vrs):
+        if self._dirty:
+            self._evaluate()
+        return super().get_real(vrs)
+
     def _evaluate(self) -> None:
-        if self._dirty and self.core is not None and not self._error:
-            if all(math.isfinite(v) for v in self.inputs):
-                self.core.evaluate(*self.inputs)
+        """Evaluate the control law for the present inputs, if they or the state have
+        changed since the last evaluation, and refresh the outputs."""
+        core = self.core
+        if self._dirty and core is not None and not self._error:
+            v = self.inputs
+            if math.isfinite(v[0] + v[1] + v[2] + v[3] + v[4]) or all(
+                    math.isfinite(x) for x in v):
+                core.evaluate(*v)
             self._dirty = False
+            out = self._vector
+            out[0], out[1], out[2], out[3], out[4] = (core.u, core.F_cmd, core.dF_cmd,
+                                                      core.h, core.zc)
+            out[5 : 5 + len(core.eta)] = core.eta
 
-    def _out(self, name: str) -> float:
-        if self.core is None:
-            return 0.0
-        self._evaluate()
-        return getattr(self.core, name)
+    def _output(self, name: str):
+        i = OUTPUTS.index(name)
 
-    def _eta(self, i: int) -> float:
-        if self.core is None or i >= len(self.core.eta):
-            return 0.0
-        self._evaluate()
-        return self.core.eta[i]
+        def get() -> float:
+            self._evaluate()
+            return self._vector[i]
+
+        return get
 
     # -- life cycle ---------------------------------------------------------------------
     def _validate(self) -> str | None:
@@ -238,27 +271,35 @@ class SuspensionController(Fmi2Slave):
         self.core = _law.ControllerCore(cfg)
         self._dirty = True
 
+    def _step_refusal(self, current_time, step_size) -> str | None:
+        """Why a doStep cannot be taken, or None."""
+        if self._error:
+            return f"doStep at t={current_time} s after an error: {self._error}"
+        if self.core is None:
+            return f"doStep at t={current_time} s before exitInitializationMode"
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            return f"communication step {step_size!r} s at t={current_time} s must be > 0"
+        for k, name in enumerate(INPUTS):
+            if not math.isfinite(self.inputs[k]):
+                return f"input {name} = {self.inputs[k]!r} at t={current_time} s"
+        return None
+
     def do_step(self, current_time, step_size):
         try:
-            if self._error:
-                return self.fail_step(f"doStep at t={current_time} s after an error: {self._error}")
-            if self.core is None:
-                return self.fail_step(
-                    f"doStep at t={current_time} s before exitInitializationMode"
-                )
-            if not (math.isfinite(step_size) and step_size > 0.0):
-                return self.fail_step(
-                    f"communication step {step_size!r} s at t={current_time} s must be > 0"
-                )
-            for k, name in enumerate(INPUTS):
-                if not math.isfinite(self.inputs[k]):
-                    return self.fail_step(
-                        f"input {name} = {self.inputs[k]!r} at t={current_time} s"
-                    )
-            self._evaluate()
-            if not math.isfinite(self.core.u):
-                return self.fail_step(f"u = {self.core.u!r} at t={current_time} s")
-            self.core.advance(step_size)
+            # one test for the usual case (a sum of finite numbers is NaN or inf only if
+            # one is, or it overflows); the full checks, with their reasons, otherwise
+            v, core = self.inputs, self.core
+            if not (core is not None and not self._error and 0.0 < step_size < _INF
+                    and math.isfinite(v[0] + v[1] + v[2] + v[3] + v[4])):
+                reason = self._step_refusal(current_time, step_size)
+                if reason:
+                    return self.fail_step(reason)
+            if self._dirty:
+                self._evaluate()
+            if not math.isfinite(core.u):
+                return self.fail_step(f"u = {core.u!r} at t={current_time} s")
+            core.advance(step_size)
+            self._vector[_ZC] = core.zc
             self._dirty = True
             return True
         except Exception as exc:  # a slave must never raise into the host
