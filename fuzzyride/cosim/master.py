@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from ctypes import c_double, c_uint
+from ctypes import CDLL, c_double, c_int, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -112,6 +112,26 @@ def _raw(fmu, name: str):
             return exc.status
 
     return call
+
+
+_LOOP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+
+
+def _loop_functions(fmu) -> tuple:
+    """fmi2GetReal, fmi2SetReal and fmi2DoStep of ``fmu`` for the stepping loop, and
+    whether they are bare: looked up again in the FMU's loaded library without
+    prototypes, so a call converts no argument (the loop passes ready ctypes objects:
+    c_void_p component, c_size_t counts, c_double times) and returns the FMI status.
+    Otherwise (no library handle reachable) fmpy's prototyped functions, through _raw."""
+    dll = getattr(fmu, "dll", None)
+    handle = getattr(dll, "_handle", None)
+    if isinstance(handle, int):
+        lib = CDLL(getattr(dll, "_name", None), handle=handle)
+        funcs = tuple(getattr(lib, name) for name in _LOOP_FUNCTIONS)
+        for f in funcs:
+            f.restype, f.argtypes = c_int, None
+        return funcs, True
+    return tuple(_raw(fmu, name) for name in _LOOP_FUNCTIONS), False
 
 
 @dataclass(frozen=True)
@@ -243,12 +263,16 @@ class ClosedLoop:
             c_arr = np.ctypeslib.as_array(c_val)
         rec = np.empty((n + 1, 1 + np_ + nc))
         rec[:, 0] = t0 + h * np.arange(n + 1)
-        pc = pf.component
-        p_get, p_set, p_step = (_raw(pf, f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
+        (p_get, p_set, p_step), bare = _loop_functions(pf)
+        # the arguments that do not change, as the functions take them
+        pc, np_c, one, five, nc_c, tt, hh = (
+            (c_void_p(pf.component), c_size_t(np_), c_size_t(1), c_size_t(5), c_size_t(nc),
+             c_double(t0), c_double(h)) if bare else (pf.component, np_, 1, 5, nc, t0, h))
         if cf is not None:
-            cc = cf.component
-            c_get, c_set, c_step = (_raw(cf, f) for f in ("fmi2GetReal", "fmi2SetReal",
-                                                          "fmi2DoStep"))
+            (c_get, c_set, c_step), c_bare = _loop_functions(cf)
+            if c_bare != bare:  # pragma: no cover - both FMUs are loaded the same way
+                (c_get, c_set, c_step) = (_raw(cf, f) for f in _LOOP_FUNCTIONS)
+            cc = c_void_p(cf.component) if bare else cf.component
         stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
 
         # The raw ctypes functions return the FMI status; > 1 (discard, error, fatal) ends
@@ -259,17 +283,21 @@ class ClosedLoop:
         wall = _time.perf_counter()
         for k in range(n + 1):
             t = t0 + k * h
-            status = p_get(pc, p_vr, np_, p_val)  # y(t)
+            if bare:
+                tt.value = t
+            else:
+                tt = t
+            status = p_get(pc, p_vr, np_c, p_val)  # y(t)
             if status > 1:
                 who, fname = plant, "fmi2GetReal"
                 break
             rec[k, 1 : 1 + np_] = p_arr
             if cf is not None:
-                status = c_set(cc, ci_vr, 5, p_val)  # z1..z4, F: the plant's first 5 outputs
+                status = c_set(cc, ci_vr, five, p_val)  # z1..z4, F: the plant's first 5 outputs
                 if status > 1:
                     who, fname = ctrl, "fmi2SetReal"
                     break
-                status = c_get(cc, co_vr, nc, c_val)  # u(t) from y(t), no delay
+                status = c_get(cc, co_vr, nc_c, c_val)  # u(t) from y(t), no delay
                 if status > 1:
                     who, fname = ctrl, "fmi2GetReal"
                     break
@@ -281,15 +309,15 @@ class ClosedLoop:
                     break
                 check_at += stop_rule.every
             if cf is not None:
-                status = p_set(pc, u_vr, 1, c_val)  # u: the controller's first output
+                status = p_set(pc, u_vr, one, c_val)  # u: the controller's first output
                 if status > 1:
                     who, fname = plant, "fmi2SetReal"
                     break
-                status = c_step(cc, t, h, 1)
+                status = c_step(cc, tt, hh, 1)
                 if status > 1:
                     who, fname = ctrl, "fmi2DoStep"
                     break
-            status = p_step(pc, t, h, 1)
+            status = p_step(pc, tt, hh, 1)
             if status > 1:
                 who, fname = plant, "fmi2DoStep"
                 break

@@ -118,6 +118,28 @@ def test_one_loop_reused_across_runs_gives_identical_results(fmus):
     assert np.max(np.abs(b["z1"])) > np.max(np.abs(a["z1"]))
 
 
+def test_bare_and_prototyped_fmi_calls_give_the_same_trace(fmus, monkeypatch):
+    """The loop calls the FMI functions without ctypes prototypes where it can; fmpy's
+    prototyped functions (its fallback) must give the very same trace."""
+    from fuzzyride.cosim import master
+
+    values = load_design(EXAMPLE).controller_start_values()
+    run = dict(stop_time=0.8, start_time=0.5, eta_signals=2)
+    with ClosedLoop(fmus.plant, fmus.controller) as loop:
+        bare = loop.run({"bump_amplitude": 0.11}, values, **run)
+        seen = []
+
+        def prototyped(fmu):
+            seen.append(fmu)
+            return tuple(master._raw(fmu, f) for f in master._LOOP_FUNCTIONS), False
+
+        monkeypatch.setattr(master, "_loop_functions", prototyped)
+        proto = loop.run({"bump_amplitude": 0.11}, values, **run)
+    assert len(seen) == 2
+    assert bare.stop_contacts == proto.stop_contacts > 0
+    np.testing.assert_array_equal(bare.data, proto.data)
+
+
 def test_sweep_gives_x_curve_a_star_and_x05(fmus):
     design = load_design(EXAMPLE)
     res = sweep(design, [0.02, 0.05, 0.08, 0.11], fmus=fmus, stop_time=1.2)
