@@ -15,14 +15,17 @@ On one 5 cm bump with a paper design (default paper-C2fs), side by side in one r
     with the horizon savings (from the bump on, the early stop), also at 1e-4 s.
 
 (b) and (c) step the same FMUs over the same horizon with the same step (5e-5 s) and
-both record all eight plant outputs and the controller's u, F_cmd, dF_cmd, h, zc. Each is
-timed ``--repeats`` times; the median counts. The fine-step reference is our master at
-1e-5 s. Printed and written as JSON: wall times, the ratios (c)/(a) and (b)/(c),
-microseconds per communication step split into model work (the same plain functions the
-FMUs run, called in a Python loop without the FMI boundary) and the rest (FMI traffic:
-ctypes, pythonfmu's C++ layer, the slaves' adapters), peak errors of (b) and (c) against
-the reference, seconds per GH2 solve, seconds per GA evaluation, and how the time grows
-with the horizon, the number of rules, the number of evaluations and of workers.
+both record all eight plant outputs and the controller's u, F_cmd, dF_cmd, h, zc. They run
+in ``--repeats`` rounds, each round running (a), (b) and every variant of (c) one after
+the other; times are medians over the rounds and each ratio is the median of the ratios
+within a round (this machine is shared: a slow spell then hits both sides alike). The
+fine-step reference is our master at 1e-5 s. Printed and written as JSON: wall times, the
+ratios (c)/(a) and (b)/(c), microseconds per communication step split into model work
+(the same plain functions the FMUs run, called in a Python loop without the FMI boundary)
+and the rest (FMI traffic: ctypes, pythonfmu's C++ layer, the slaves' adapters), peak
+errors of (b) and (c) against the reference, seconds per GH2 solve, seconds per GA
+evaluation, and how the time grows with the horizon, the number of rules, the number of
+evaluations and of workers (1 and 2 workers used in turns, the median of the rounds).
 """
 
 from __future__ import annotations
@@ -67,15 +70,6 @@ def peaks_of(get) -> dict:
 
 def rel_errors(p: dict, ref: dict) -> dict:
     return {s: (p[s] - ref[s]) / ref[s] for s in PEAKS}
-
-
-def median_time(fn, repeats: int):
-    times, out = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out, times
 
 
 # -- (b): the plain fmpy loop a user would write -------------------------------------------
@@ -183,7 +177,8 @@ def main(argv=None) -> int:
                     default=Path(__file__).parent / "results" / "suite.json")
     ap.add_argument("--design", default="paper-C2fs")
     ap.add_argument("--amplitude", type=float, default=0.05)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5,
+                    help="rounds of (a), (b) and (c); medians are reported")
     ap.add_argument("--quick", action="store_true",
                     help="a smoke run: one repeat, short scaling studies")
     args = ap.parse_args(argv)
@@ -219,108 +214,135 @@ def main(argv=None) -> int:
             chosen = rtol
     if chosen is None:
         chosen = RTOLS[-1]
-    t_a, m, times_a = median_time(
-        lambda: simulate_monolithic(design, a, stop_time=STOP, sample_step=STEP, rtol=chosen,
-                                    atol_scale=chosen, f_cmd=False), reps)
-    pk_a = {"body_acc": m.peak_body_acc, "z1": m.peak_travel, "F": m.peak_force}
-    res["a_monolithic"] = {"rtol": chosen, "atol_scale": chosen, "method": "LSODA",
-                           "wall_s": t_a, "times_s": times_a,
-                           "rel_err": rel_errors(pk_a, ref), "tolerance_scan": scan}
-    print(f"(a) monolithic solve_ivp LSODA rtol {chosen:g}: {t_a:.3f} s")
-
     n_steps = int(round(STOP / STEP))
-    # (b) plain fmpy loop
+
+    def mono(stop):
+        return simulate_monolithic(design, a, stop_time=stop, sample_step=STEP, rtol=chosen,
+                                   atol_scale=chosen, f_cmd=False)
+
+    # (a), (b) and every variant of (c) run once per round, one after the other, so that
+    # a slow spell of this shared machine hits all of them alike; each ratio is taken
+    # within a round and the median over the rounds is reported.
     P, C = PlainFMU(fmus.plant, "plant"), PlainFMU(fmus.controller, "controller")
+    loop = ClosedLoop(fmus.plant, fmus.controller)
+    early = EarlyStop(after=BUMP_END)
     try:
-        runs = [plain_loop(P, C, pv, cv, 0.0, STOP, STEP) for _ in range(reps)]
+        loop.run(pv, cv, stop_time=0.01, step=STEP)  # instances made, as in a sweep
+        t_end = float(loop.run(pv, cv, stop_time=STOP, step=STEP, start_time=BUMP_START,
+                               early_stop=early)["time"][-1])
+        variants = {
+            "a": lambda: mono(STOP),
+            "a_window": lambda: mono(t_end),  # (a) over the early-stop run's window
+            "b": lambda: plain_loop(P, C, pv, cv, 0.0, STOP, STEP),
+            "c": lambda: loop.run(pv, cv, stop_time=STOP, step=STEP),
+            "c_bump": lambda: loop.run(pv, cv, stop_time=STOP, step=STEP,
+                                       start_time=BUMP_START),
+            "c_save": lambda: loop.run(pv, cv, stop_time=STOP, step=STEP,
+                                       start_time=BUMP_START, early_stop=early),
+            # a 1e-4 s step where its error is measured: fine at this bump (below F1; the
+            # step study shows 6-12 % at 11 cm, where the default stays 5e-5 s)
+            "c_coarse": lambda: loop.run(pv, cv, stop_time=STOP, step=COARSE,
+                                         start_time=BUMP_START, early_stop=early),
+        }
+        wall = {k: [] for k in variants}
+        loop_b, loop_c, out = [], [], {}
+        for _ in range(reps):
+            for k, fn in variants.items():
+                t = time.perf_counter()
+                out[k] = fn()
+                wall[k].append(time.perf_counter() - t)
+            loop_b.append(out["b"][0])
+            loop_c.append(out["c"].cosim_seconds)
     finally:
+        loop.close()
         P.free()
         C.free()
-    t_b = statistics.median(r[0] for r in runs)
-    pk_b = peaks_of(lambda s: runs[-1][1][s])
-    res["b_plain_fmpy"] = {"loop_s": t_b, "times_s": [r[0] for r in runs],
+
+    def med(k):
+        return statistics.median(wall[k])
+
+    def ratio(num, den):
+        """Median over the rounds of num/den (lists of per-round times)."""
+        return statistics.median(x / y for x, y in zip(num, den, strict=True))
+
+    t_a, t_b, t_c = med("a"), statistics.median(loop_b), med("c")
+    loop_c_med = statistics.median(loop_c)
+    m = out["a"]
+    pk_a = {"body_acc": m.peak_body_acc, "z1": m.peak_travel, "F": m.peak_force}
+    res["a_monolithic"] = {"rtol": chosen, "atol_scale": chosen, "method": "LSODA",
+                           "wall_s": t_a, "times_s": wall["a"],
+                           "rel_err": rel_errors(pk_a, ref), "tolerance_scan": scan,
+                           "same_window_as_c_early_stop_s": med("a_window")}
+    print(f"(a) monolithic solve_ivp LSODA rtol {chosen:g}: {t_a:.3f} s")
+    pk_b = peaks_of(lambda s: out["b"][1][s])
+    res["b_plain_fmpy"] = {"loop_s": t_b, "times_s": loop_b,
                            "us_per_step": t_b / n_steps * 1e6, "rel_err": rel_errors(pk_b, ref)}
     print(f"(b) plain fmpy loop: {t_b:.3f} s ({t_b / n_steps * 1e6:.1f} us/step)")
 
-    # (c) our master: full horizon, and the way the metrics run it (from the bump on)
-    with ClosedLoop(fmus.plant, fmus.controller) as loop:
-        loop.run(pv, cv, stop_time=0.01, step=STEP)  # instances made, as in a sweep
-        t_c, tr, times_c = median_time(lambda: loop.run(pv, cv, stop_time=STOP, step=STEP),
-                                       reps)
-        loop_c = statistics.median(
-            [loop.run(pv, cv, stop_time=STOP, step=STEP).cosim_seconds for _ in range(reps)])
-        t_c_bump, tr_bump, _ = median_time(
-            lambda: loop.run(pv, cv, stop_time=STOP, step=STEP, start_time=BUMP_START), reps)
-        early = EarlyStop(after=BUMP_END)
-        t_c_save, tr_save, _ = median_time(
-            lambda: loop.run(pv, cv, stop_time=STOP, step=STEP, start_time=BUMP_START,
-                             early_stop=early), reps)
-        # a 1e-4 s step where its error is measured: fine at this bump (below F1; the step
-        # study shows 6-12 % at 11 cm, where the default stays 5e-5 s)
-        t_c_coarse, tr_coarse, _ = median_time(
-            lambda: loop.run(pv, cv, stop_time=STOP, step=COARSE, start_time=BUMP_START,
-                             early_stop=early), reps)
+    tr, tr_bump, tr_save, tr_coarse = (out[k] for k in ("c", "c_bump", "c_save", "c_coarse"))
+    t_c_bump, t_c_save, t_c_coarse = med("c_bump"), med("c_save"), med("c_coarse")
     pk_c = peaks_of(lambda s: tr[s])
     pk_c_bump = peaks_of(lambda s: tr_bump[s])
     pk_c_coarse = peaks_of(lambda s: tr_coarse[s])
     pk_c_save = peaks_of(lambda s: tr_save[s])
-    t_end = float(tr_save["time"][-1])
 
     def max_rel(p, q):
         return max(abs(p[s] - q[s]) / q[s] for s in PEAKS)
 
     res["c_master"] = {
-        "run_s": t_c, "times_s": times_c, "loop_s": loop_c,
-        "us_per_step": loop_c / n_steps * 1e6, "rel_err": rel_errors(pk_c, ref),
+        "run_s": t_c, "times_s": wall["c"], "loop_s": loop_c_med,
+        "us_per_step": loop_c_med / n_steps * 1e6, "rel_err": rel_errors(pk_c, ref),
         "from_bump": {"run_s": t_c_bump, "steps": len(tr_bump["time"]) - 1,
                       "peaks_max_rel_diff_to_full": max_rel(pk_c_bump, pk_c)},
         "from_bump_early_stop": {"run_s": t_c_save, "stopped_at_s": t_end,
                                  "steps": len(tr_save["time"]) - 1,
                                  "peaks_max_rel_diff_to_full": max_rel(pk_c_save, pk_c)},
     }
-    print(f"(c) our master: run {t_c:.3f} s, loop {loop_c:.3f} s "
-          f"({loop_c / n_steps * 1e6:.1f} us/step); from the bump on {t_c_bump:.3f} s, and "
-          f"with the early stop (at {t_end:.3f} s) {t_c_save:.3f} s; peaks differ from the "
-          f"full run by {max_rel(pk_c_bump, pk_c):.1e} / {max_rel(pk_c_save, pk_c):.1e}")
+    print(f"(c) our master: run {t_c:.3f} s, loop {loop_c_med:.3f} s "
+          f"({loop_c_med / n_steps * 1e6:.1f} us/step); from the bump on {t_c_bump:.3f} s, "
+          f"and with the early stop (at {t_end:.3f} s) {t_c_save:.3f} s; peaks differ from "
+          f"the full run by {max_rel(pk_c_bump, pk_c):.1e} / {max_rel(pk_c_save, pk_c):.1e}")
     res["c_master"]["step_1e-4_from_bump_early_stop"] = {
         "run_s": t_c_coarse, "stopped_at_s": float(tr_coarse["time"][-1]),
         "rel_err": rel_errors(pk_c_coarse, ref)}
     print(f"(c) at {COARSE:g} s from the bump on with the early stop: {t_c_coarse:.3f} s, "
           "peak errors vs reference " + ", ".join(
               f"{k} {v * 100:+.3f} %" for k, v in rel_errors(pk_c_coarse, ref).items()))
-    # (a) over the same window as the saving run, for a like-for-like per-run ratio
-    t_a_win, _, _ = median_time(
-        lambda: simulate_monolithic(design, a, stop_time=t_end, sample_step=STEP, rtol=chosen,
-                                    atol_scale=chosen, f_cmd=False), reps)
-    res["a_monolithic"]["same_window_as_c_early_stop_s"] = t_a_win
 
     t_m, _ = min((model_work(design, a, 0.0, STOP, STEP) for _ in range(reps)),
                  key=lambda r: r[0])
     model_us = t_m / n_steps * 1e6
     res["per_step_us"] = {
         "model_work": model_us,
-        "c_master_fmi_traffic": loop_c / n_steps * 1e6 - model_us,
+        "c_master_fmi_traffic": loop_c_med / n_steps * 1e6 - model_us,
         "b_plain_fmi_traffic": t_b / n_steps * 1e6 - model_us,
     }
-    res["ratios"] = {
-        "same_horizon": {"c_over_a": t_c / t_a, "b_over_c": t_b / loop_c},
+    r = {
+        "same_horizon": {"c_over_a": ratio(wall["c"], wall["a"]),
+                         "b_over_c": ratio(loop_b, loop_c)},
         "c_with_horizon_savings": {
-            "c_over_a_full": t_c_save / t_a, "c_over_a_same_window": t_c_save / t_a_win,
-            "b_over_c": t_b / t_c_save},
+            "c_over_a_full": ratio(wall["c_save"], wall["a"]),
+            "c_over_a_same_window": ratio(wall["c_save"], wall["a_window"]),
+            "b_over_c": ratio(loop_b, wall["c_save"])},
         "c_step_1e-4_with_horizon_savings": {
-            "c_over_a_full": t_c_coarse / t_a, "b_over_c": t_b / t_c_coarse},
+            "c_over_a_full": ratio(wall["c_coarse"], wall["a"]),
+            "b_over_c": ratio(loop_b, wall["c_coarse"])},
         "targets": {"c_over_a_max": 3.0, "b_over_c_min": 4.0},
+        "how": "median over the rounds of the ratio within each round",
     }
+    res["ratios"] = r
     print(f"per step: model work {model_us:.1f} us, FMI traffic (c) "
           f"{res['per_step_us']['c_master_fmi_traffic']:.1f} us, (b) "
           f"{res['per_step_us']['b_plain_fmi_traffic']:.1f} us")
-    print(f"ratios, same horizon and step: (c)/(a) = {t_c / t_a:.2f} (target <= 3), "
-          f"(b)/(c) = {t_b / loop_c:.2f} (target >= 4)")
-    print(f"ratios, (c) from the bump on with the early stop: (c)/(a) = {t_c_save / t_a:.2f} "
-          f"((a) over the same window: {t_c_save / t_a_win:.2f}), (b)/(c) = "
-          f"{t_b / t_c_save:.2f}")
+    sh, sv, sc = (r[k] for k in ("same_horizon", "c_with_horizon_savings",
+                                 "c_step_1e-4_with_horizon_savings"))
+    print(f"ratios (median of {reps} rounds), same horizon and step: (c)/(a) = "
+          f"{sh['c_over_a']:.2f} (target <= 3), (b)/(c) = {sh['b_over_c']:.2f} (target >= 4)")
+    print(f"ratios, (c) from the bump on with the early stop: (c)/(a) = "
+          f"{sv['c_over_a_full']:.2f} ((a) over the same window: "
+          f"{sv['c_over_a_same_window']:.2f}), (b)/(c) = {sv['b_over_c']:.2f}")
     print(f"ratios, (c) at {COARSE:g} s from the bump on with the early stop: (c)/(a) = "
-          f"{t_c_coarse / t_a:.2f}, (b)/(c) = {t_b / t_c_coarse:.2f}")
+          f"{sc['c_over_a_full']:.2f}, (b)/(c) = {sc['b_over_c']:.2f}")
     for label, key in (("(a)", "a_monolithic"), ("(b)", "b_plain_fmpy"), ("(c)", "c_master")):
         e = res[key]["rel_err"]
         print(f"  {label} peak errors vs reference: " +
@@ -409,24 +431,34 @@ def main(argv=None) -> int:
 
     n_ev = 4 if args.quick else 8
     cand = [space.encode(design.c, design.d, design.lam, design.rho)] * (2 * n_ev)
-    workers = []
-    for w in (1, 2):
-        with ProcessExecutor(w) as ex:
+    rounds = 1 if args.quick else 3
+    workers, ratios = [], []
+    # both pools kept up and used in turns, so that each round compares 1 and 2 workers
+    # over the same minute of this shared machine
+    with ProcessExecutor(1) as ex1, ProcessExecutor(2) as ex2:
+        pools = {1: ex1, 2: ex2}
+        for w, ex in pools.items():
             ex.start(settings, fmus)
             ex.map(cand[:w])  # warm-up: worker start, FMU extraction, LMI compilation
+        for rnd in range(rounds):
+            eps = {}
             for count in (n_ev, 2 * n_ev):
-                t = time.perf_counter()
-                ex.map(cand[:count])
-                wall = time.perf_counter() - t
-                workers.append({"workers": w, "evaluations": count, "wall_s": wall,
-                                "evals_per_s": count / wall})
+                for w, ex in pools.items():
+                    t = time.perf_counter()
+                    ex.map(cand[:count])
+                    wall = time.perf_counter() - t
+                    workers.append({"round": rnd, "workers": w, "evaluations": count,
+                                    "wall_s": wall, "evals_per_s": count / wall})
+                    eps.setdefault(w, []).append(count / wall)
+            ratios.append(max(eps[2]) / max(eps[1]))
     res["growth_workers"] = workers
-    eps = {w: max(r["evals_per_s"] for r in workers if r["workers"] == w) for w in (1, 2)}
-    res["speedup_2_over_1_workers"] = eps[2] / eps[1]
+    res["speedup_2_over_1_workers"] = statistics.median(ratios)
+    res["speedup_2_over_1_workers_by_round"] = ratios
     print("workers: " + ", ".join(f"{r['workers']} worker(s), {r['evaluations']} evals: "
                                    f"{r['wall_s']:.2f} s ({r['evals_per_s']:.2f}/s)"
                                    for r in workers)
-          + f"; 2 over 1: {eps[2] / eps[1]:.2f}")
+          + f"; 2 over 1 by round: {', '.join(f'{x:.2f}' for x in ratios)}, median "
+          f"{statistics.median(ratios):.2f}")
 
     res["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count(),
                       "platform": platform.platform(),

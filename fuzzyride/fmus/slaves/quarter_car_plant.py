@@ -113,14 +113,12 @@ class QuarterCarPlant(Fmi2Slave):
         )
         self.real("u", INP, "Servo-valve input", "1")
         self.real("road_in", INP, "Road displacement added to the built-in bump", "m")
-        for i, (name, desc, unit) in enumerate(
-            [
-                ("z1", "Suspension travel x_b - x_w", "m"),
-                ("z2", "Suspension travel rate", "m/s"),
-                ("z3", "Wheel displacement x_w", "m"),
-                ("z4", "Wheel velocity", "m/s"),
-                ("F", "Actuator force on the body (reaction on the wheel)", "N"),
-            ]
+        for name, desc, unit in (
+            ("z1", "Suspension travel x_b - x_w", "m"),
+            ("z2", "Suspension travel rate", "m/s"),
+            ("z3", "Wheel displacement x_w", "m"),
+            ("z4", "Wheel velocity", "m/s"),
+            ("F", "Actuator force on the body (reaction on the wheel)", "N"),
         ):
             self.real(name, OUT, desc, unit, getter=self._output(name))
         self.real("body_acc", OUT, "Body acceleration x_b''", "m/s2",
