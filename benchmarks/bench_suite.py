@@ -171,6 +171,32 @@ def model_work(design, amplitude, t0, stop, h) -> tuple[float, dict]:
     return wall, {"body_acc": acc, "z1": z1, "F": F}
 
 
+# -- the floor: one FMI call that does no work ------------------------------------------------
+def fmi_call_floor(fmus, calls: int = 20000, repeats: int = 3) -> float:
+    """Seconds per fmi2GetReal of one parameter of the controller FMU (its getter returns
+    a stored float), called the way our loop calls: what any FMI call through pythonfmu
+    costs before the model does anything."""
+    from ctypes import c_double, c_size_t, c_uint, c_void_p
+
+    from fuzzyride.cosim.fmu import FMUInstance
+    from fuzzyride.cosim.master import _loop_functions
+
+    with FMUInstance(fmus.controller) as inst:
+        inst.initialize({"n_rules": 1}, 0.0, 1.0)
+        (get, _, _), bare = _loop_functions(inst.fmu)
+        comp = c_void_p(inst.fmu.component) if bare else inst.fmu.component
+        vr, val, one = (c_uint * 1)(inst.vr("lam_t")), (c_double * 1)(), (
+            c_size_t(1) if bare else 1)
+        best = float("inf")
+        for _ in range(repeats):
+            t = time.perf_counter()
+            for _ in range(calls):
+                get(comp, vr, one, val)
+            best = min(best, (time.perf_counter() - t) / calls)
+        assert val[0] == 1260.0
+    return best
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path,
@@ -312,6 +338,15 @@ def main(argv=None) -> int:
     t_m, _ = min((model_work(design, a, 0.0, STOP, STEP) for _ in range(reps)),
                  key=lambda r: r[0])
     model_us = t_m / n_steps * 1e6
+    floor = fmi_call_floor(fmus)
+    res["fmi_call_floor"] = {
+        "us_per_call": floor * 1e6, "calls_per_step": 6,
+        "six_calls_full_horizon_s": 6 * floor * n_steps,
+        "six_calls_full_horizon_over_a": 6 * floor * n_steps / t_a,
+        "what": "fmi2GetReal of one parameter, min of 3 x 20000 calls: the cost of any "
+                "pythonfmu call before the model works; a co-simulation step makes six"}
+    print(f"FMI call floor: {floor * 1e6:.2f} us per call; six per step over the full "
+          f"horizon: {6 * floor * n_steps:.3f} s = {6 * floor * n_steps / t_a:.2f} x (a)")
     res["per_step_us"] = {
         "model_work": model_us,
         "c_master_fmi_traffic": loop_c_med / n_steps * 1e6 - model_us,
@@ -393,36 +428,40 @@ def main(argv=None) -> int:
     res["ga_evaluation_s"] = per_eval
     print(f"GA evaluation (GH2 x2, 5 and 11 cm bumps from the bump on, J): {per_eval:.3f} s")
 
-    # growth with the horizon
+    # growth with the horizon and with the number of rules: each in rounds over all its
+    # cases, medians over the rounds (as above, so that a slow spell hits every case)
     horizons = (0.75, 1.5, 3.0) if args.quick else (0.75, 1.5, 3.0, 6.0)
-    grow = []
+    per_t = {T: [] for T in horizons}
     with ClosedLoop(fmus.plant, fmus.controller) as loop:
         loop.run(pv, cv, stop_time=0.01, step=STEP)
-        for T in horizons:
-            s = statistics.median(loop.run(pv, cv, stop_time=T, step=STEP).cosim_seconds
-                                  for _ in range(reps))
-            grow.append({"horizon_s": T, "loop_s": s, "us_per_step": s / (T / STEP) * 1e6})
+        for _ in range(reps):
+            for T in horizons:
+                per_t[T].append(loop.run(pv, cv, stop_time=T, step=STEP).cosim_seconds)
+    grow = [{"horizon_s": T, "loop_s": statistics.median(v),
+             "us_per_step": statistics.median(v) / (T / STEP) * 1e6} for T, v in per_t.items()]
     slope, icpt = np.polyfit([g["horizon_s"] for g in grow], [g["loop_s"] for g in grow], 1)
     res["growth_horizon"] = {"runs": grow, "fit_s_per_simulated_s": float(slope),
                              "fit_intercept_s": float(icpt)}
     print("horizon: " + ", ".join(f"{g['horizon_s']:g} s -> {g['loop_s']:.3f} s "
                                    f"({g['us_per_step']:.1f} us/step)" for g in grow))
 
-    # growth with the number of rules
-    rules = []
+    rule_designs = {}
     for m in (1, 2, 4, 8):
         if m == 1:
-            dm = _one_rule(design)
+            rule_designs[m] = _one_rule(design)
         else:  # the middle of the m-rule search space: spread abscissas, rho 31.6
             sp = SearchSpace(m)
-            dm = synthesize_design(TuningSettings(space=sp, open_loop=(1.0, 1.0)).design(
-                np.full(sp.n_var, 0.5)))
-        with ClosedLoop(fmus.plant, fmus.controller) as loop:
-            values = dm.controller_start_values()
-            loop.run(pv, values, stop_time=0.01, step=STEP)
-            s = statistics.median(loop.run(pv, values, stop_time=STOP, step=STEP).cosim_seconds
-                                  for _ in range(reps))
-        rules.append({"rules": m, "loop_s": s, "us_per_step": s / n_steps * 1e6})
+            rule_designs[m] = synthesize_design(
+                TuningSettings(space=sp, open_loop=(1.0, 1.0)).design(np.full(sp.n_var, 0.5)))
+    per_m = {m: [] for m in rule_designs}
+    with ClosedLoop(fmus.plant, fmus.controller) as loop:
+        loop.run(pv, cv, stop_time=0.01, step=STEP)
+        for _ in range(reps):
+            for m, dm in rule_designs.items():
+                values = dm.controller_start_values()
+                per_m[m].append(loop.run(pv, values, stop_time=STOP, step=STEP).cosim_seconds)
+    rules = [{"rules": m, "loop_s": statistics.median(v),
+              "us_per_step": statistics.median(v) / n_steps * 1e6} for m, v in per_m.items()]
     res["growth_rules"] = rules
     print("rules: " + ", ".join(f"m={r['rules']} {r['us_per_step']:.1f} us/step" for r in rules))
 
