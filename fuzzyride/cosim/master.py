@@ -117,15 +117,16 @@ def _raw(fmu, name: str):
 _LOOP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
 
 
-def _loop_functions(fmu) -> tuple:
+def _loop_functions(fmu, bare: bool = True) -> tuple:
     """fmi2GetReal, fmi2SetReal and fmi2DoStep of ``fmu`` for the stepping loop, and
     whether they are bare: looked up again in the FMU's loaded library without
     prototypes, so a call converts no argument (the loop passes ready ctypes objects:
     c_void_p component, c_size_t counts, c_double times) and returns the FMI status.
-    Otherwise (no library handle reachable) fmpy's prototyped functions, through _raw."""
+    Otherwise (``bare`` False, or no library handle reachable) fmpy's prototyped
+    functions, through _raw."""
     dll = getattr(fmu, "dll", None)
     handle = getattr(dll, "_handle", None)
-    if isinstance(handle, int):
+    if bare and isinstance(handle, int):
         lib = CDLL(getattr(dll, "_name", None), handle=handle)
         funcs = tuple(getattr(lib, name) for name in _LOOP_FUNCTIONS)
         for f in funcs:
@@ -264,15 +265,15 @@ class ClosedLoop:
         rec = np.empty((n + 1, 1 + np_ + nc))
         rec[:, 0] = t0 + h * np.arange(n + 1)
         (p_get, p_set, p_step), bare = _loop_functions(pf)
+        if cf is not None:
+            (c_get, c_set, c_step), c_bare = _loop_functions(cf, bare)
+            if bare and not c_bare:  # one way for both: the arguments are shared
+                (p_get, p_set, p_step), bare = _loop_functions(pf, False)
+            cc = c_void_p(cf.component) if bare else cf.component
         # the arguments that do not change, as the functions take them
         pc, np_c, one, five, nc_c, tt, hh = (
             (c_void_p(pf.component), c_size_t(np_), c_size_t(1), c_size_t(5), c_size_t(nc),
              c_double(t0), c_double(h)) if bare else (pf.component, np_, 1, 5, nc, t0, h))
-        if cf is not None:
-            (c_get, c_set, c_step), c_bare = _loop_functions(cf)
-            if c_bare != bare:  # pragma: no cover - both FMUs are loaded the same way
-                (c_get, c_set, c_step) = (_raw(cf, f) for f in _LOOP_FUNCTIONS)
-            cc = c_void_p(cf.component) if bare else cf.component
         stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
 
         # The raw ctypes functions return the FMI status; > 1 (discard, error, fatal) ends

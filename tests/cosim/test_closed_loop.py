@@ -129,15 +129,25 @@ def test_bare_and_prototyped_fmi_calls_give_the_same_trace(fmus, monkeypatch):
         bare = loop.run({"bump_amplitude": 0.11}, values, **run)
         seen = []
 
-        def prototyped(fmu):
+        def prototyped(fmu, bare=True):
             seen.append(fmu)
             return tuple(master._raw(fmu, f) for f in master._LOOP_FUNCTIONS), False
 
+        original = master._loop_functions
         monkeypatch.setattr(master, "_loop_functions", prototyped)
         proto = loop.run({"bump_amplitude": 0.11}, values, **run)
-    assert len(seen) == 2
-    assert bare.stop_contacts == proto.stop_contacts > 0
+        assert len(seen) == 2
+
+        def controller_prototyped(fmu, bare=True):  # then the plant's must be, too
+            return (prototyped(fmu) if fmu is loop._ctrl.fmu or not bare
+                    else original(fmu, bare))
+
+        monkeypatch.setattr(master, "_loop_functions", controller_prototyped)
+        mixed = loop.run({"bump_amplitude": 0.11}, values, **run)
+    assert len(seen) == 4
+    assert bare.stop_contacts == proto.stop_contacts == mixed.stop_contacts > 0
     np.testing.assert_array_equal(bare.data, proto.data)
+    np.testing.assert_array_equal(bare.data, mixed.data)
 
 
 def test_sweep_gives_x_curve_a_star_and_x05(fmus):
