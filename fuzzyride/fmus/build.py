@@ -2,7 +2,9 @@
 
 Each FMU carries its slave script plus a copy of the shared modules of this package
 (parameters, quarter_car, membership, control_law, fmi_support) under the package name
-``fuzzyride_fmus_<hash>``, where the hash covers every file that goes in. So an FMU is
+``fuzzyride_fmus_<hash>``, where the hash covers every file that goes in, and its slave
+script is named with the same hash (``quarter_car_plant_<hash>.py``: pythonfmu imports the
+script by its name, and Python keeps one module per name in a process). So an FMU is
 self-contained, two FMUs of one build share one copy in a process, and FMUs of different
 builds never pick up each other's code. The same hash tells whether an FMU on disk is
 stale (``ensure_fmus``).
@@ -45,8 +47,10 @@ class FMUPaths:
 
 
 def source_hash() -> str:
-    """Hash of everything that goes into the FMUs (sources and pythonfmu's version)."""
+    """Hash of everything that goes into the FMUs (sources, pythonfmu's version, and this
+    module, which lays them out)."""
     h = hashlib.sha256(pythonfmu.__version__.encode())
+    h.update(Path(__file__).read_bytes())
     for name in CORE_MODULES:
         h.update(name.encode())
         h.update((HERE / name).read_bytes())
@@ -83,7 +87,7 @@ def _build_one(model: str, out_dir: Path, core: str, defaults: dict | None = Non
         if defaults is not None:
             (stage / DEFAULTS_FILE).write_text(json.dumps(defaults, indent=2) + "\n")
             extra.append(stage / DEFAULTS_FILE)
-        staged_script = stage / script.name
+        staged_script = stage / f"{script.stem}_{core.rsplit('_', 1)[-1]}.py"
         shutil.copy2(script, staged_script)
         dest = out_dir / f"{model}.fmu"
         saved_path = list(sys.path)
@@ -97,7 +101,8 @@ def _build_one(model: str, out_dir: Path, core: str, defaults: dict | None = Non
         finally:
             # pythonfmu leaves the script's folder on sys.path and the module imported
             sys.path[:] = saved_path
-            for mod in [m for m in sys.modules if m == script.stem or m.split(".")[0] == core]:
+            for mod in [m for m in sys.modules
+                        if m == staged_script.stem or m.split(".")[0] == core]:
                 del sys.modules[mod]
         return dest
 
