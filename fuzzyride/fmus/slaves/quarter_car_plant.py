@@ -87,7 +87,7 @@ class QuarterCarPlant(Fmi2Slave):
         self.x = (0.0, 0.0, 0.0, 0.0, 0.0)
         # the outputs, in OUTPUTS order, refreshed once per step (_update_outputs)
         self._vector = [0.0] * len(OUTPUTS)
-        self._substeps = (None, 1, 0.0)  # (communication step, substeps, substep)
+        self._substeps = (None, 1)  # (communication step, its number of RK4 substeps)
         self.stop_contacts = 0
         self.in_contact = False
         self.c = None
@@ -174,7 +174,7 @@ class QuarterCarPlant(Fmi2Slave):
         p = _params.PlantParameters(**self.par)
         self.c = _qc.PlantConstants(p, bool(self.passive))
         self._bump = (self.bump_amplitude, self.bump_start, self.bump_duration)
-        self._substeps = (None, 1, 0.0)
+        self._substeps = (None, 1)
         self._t = getattr(self, "_start_time", 0.0)
         self._update_outputs(self._t)
 
@@ -220,17 +220,13 @@ class QuarterCarPlant(Fmi2Slave):
                 if reason:
                     return self.fail_step(reason)
             if step_size != self._substeps[0]:
-                n = _qc.substeps(step_size, self.max_substep)
-                self._substeps = (step_size, n, step_size / n)
-            _, n, dt = self._substeps
-            if n == 1:
+                self._substeps = (step_size, _qc.substeps(step_size, self.max_substep))
+            if self._substeps[1] == 1:  # the usual case: one RK4 step per communication step
                 x = _qc.rk4_step(self.x, current_time, step_size, self.u, self.road_in,
                                  self._bump, self.c)
             else:
-                x = self.x
-                for i in range(n):
-                    x = _qc.rk4_step(x, current_time + i * dt, dt, self.u, self.road_in,
-                                     self._bump, self.c)
+                x = _qc.integrate(self.x, current_time, step_size, self.u, self.road_in,
+                                  self._bump, self.c, self.max_substep)
             t_end = current_time + step_size
             if not (math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4]) or _qc.check_state(x)):
                 return self.fail_step(
