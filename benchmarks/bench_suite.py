@@ -183,10 +183,9 @@ def fmi_call_floor(fmus, calls: int = 20000, repeats: int = 3) -> float:
 
     with FMUInstance(fmus.controller) as inst:
         inst.initialize({"n_rules": 1}, 0.0, 1.0)
-        (get, _, _), bare = _loop_functions(inst.fmu)
-        comp = c_void_p(inst.fmu.component) if bare else inst.fmu.component
-        vr, val, one = (c_uint * 1)(inst.vr("lam_t")), (c_double * 1)(), (
-            c_size_t(1) if bare else 1)
+        get = _loop_functions(inst.fmu)[0]
+        comp, one = c_void_p(inst.fmu.component), c_size_t(1)
+        vr, val = (c_uint * 1)(inst.vr("lam_t")), (c_double * 1)()
         best = float("inf")
         for _ in range(repeats):
             t = time.perf_counter()

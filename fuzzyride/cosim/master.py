@@ -117,22 +117,21 @@ def _raw(fmu, name: str):
 _LOOP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
 
 
-def _loop_functions(fmu, bare: bool = True) -> tuple:
-    """fmi2GetReal, fmi2SetReal and fmi2DoStep of ``fmu`` for the stepping loop, and
-    whether they are bare: looked up again in the FMU's loaded library without
+def _loop_functions(fmu) -> tuple:
+    """fmi2GetReal, fmi2SetReal and fmi2DoStep of ``fmu`` for the stepping loop, each
+    returning the FMI status: looked up again in the FMU's loaded library without ctypes
     prototypes, so a call converts no argument (the loop passes ready ctypes objects:
-    c_void_p component, c_size_t counts, c_double times) and returns the FMI status.
-    Otherwise (``bare`` False, or no library handle reachable) fmpy's prototyped
-    functions, through _raw."""
+    c_void_p component, c_size_t counts, c_double times). Without a reachable library
+    handle, fmpy's prototyped functions (through _raw), which take the same objects."""
     dll = getattr(fmu, "dll", None)
     handle = getattr(dll, "_handle", None)
-    if bare and isinstance(handle, int):
-        lib = CDLL(getattr(dll, "_name", None), handle=handle)
-        funcs = tuple(getattr(lib, name) for name in _LOOP_FUNCTIONS)
-        for f in funcs:
-            f.restype, f.argtypes = c_int, None
-        return funcs, True
-    return tuple(_raw(fmu, name) for name in _LOOP_FUNCTIONS), False
+    if not isinstance(handle, int):
+        return tuple(_raw(fmu, name) for name in _LOOP_FUNCTIONS)
+    lib = CDLL(getattr(dll, "_name", None), handle=handle)
+    funcs = tuple(getattr(lib, name) for name in _LOOP_FUNCTIONS)
+    for f in funcs:
+        f.restype, f.argtypes = c_int, None
+    return funcs
 
 
 @dataclass(frozen=True)
@@ -264,16 +263,14 @@ class ClosedLoop:
             c_arr = np.ctypeslib.as_array(c_val)
         rec = np.empty((n + 1, 1 + np_ + nc))
         rec[:, 0] = t0 + h * np.arange(n + 1)
-        (p_get, p_set, p_step), bare = _loop_functions(pf)
+        p_get, p_set, p_step = _loop_functions(pf)
         if cf is not None:
-            (c_get, c_set, c_step), c_bare = _loop_functions(cf, bare)
-            if bare and not c_bare:  # one way for both: the arguments are shared
-                (p_get, p_set, p_step), bare = _loop_functions(pf, False)
-            cc = c_void_p(cf.component) if bare else cf.component
-        # the arguments that do not change, as the functions take them
-        pc, np_c, one, five, nc_c, tt, hh = (
-            (c_void_p(pf.component), c_size_t(np_), c_size_t(1), c_size_t(5), c_size_t(nc),
-             c_double(t0), c_double(h)) if bare else (pf.component, np_, 1, 5, nc, t0, h))
+            c_get, c_set, c_step = _loop_functions(cf)
+            cc = c_void_p(cf.component)
+        # the arguments as the functions take them, made once (tt's value moves with t)
+        pc, np_c, one, five, nc_c = (c_void_p(pf.component), c_size_t(np_), c_size_t(1),
+                                     c_size_t(5), c_size_t(nc))
+        tt, hh = c_double(t0), c_double(h)
         stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
 
         # The raw ctypes functions return the FMI status; > 1 (discard, error, fatal) ends
@@ -284,10 +281,7 @@ class ClosedLoop:
         wall = _time.perf_counter()
         for k in range(n + 1):
             t = t0 + k * h
-            if bare:
-                tt.value = t
-            else:
-                tt = t
+            tt.value = t
             status = p_get(pc, p_vr, np_c, p_val)  # y(t)
             if status > 1:
                 who, fname = plant, "fmi2GetReal"

@@ -120,7 +120,8 @@ def test_one_loop_reused_across_runs_gives_identical_results(fmus):
 
 def test_bare_and_prototyped_fmi_calls_give_the_same_trace(fmus, monkeypatch):
     """The loop calls the FMI functions without ctypes prototypes where it can; fmpy's
-    prototyped functions (its fallback) must give the very same trace."""
+    prototyped functions (its fallback), for both FMUs or for one, must give the very
+    same trace."""
     from fuzzyride.cosim import master
 
     values = load_design(EXAMPLE).controller_start_values()
@@ -128,23 +129,19 @@ def test_bare_and_prototyped_fmi_calls_give_the_same_trace(fmus, monkeypatch):
     with ClosedLoop(fmus.plant, fmus.controller) as loop:
         bare = loop.run({"bump_amplitude": 0.11}, values, **run)
         seen = []
-
-        def prototyped(fmu, bare=True):
-            seen.append(fmu)
-            return tuple(master._raw(fmu, f) for f in master._LOOP_FUNCTIONS), False
-
         original = master._loop_functions
+
+        def prototyped(fmu):
+            seen.append(fmu)
+            return tuple(master._raw(fmu, f) for f in master._LOOP_FUNCTIONS)
+
         monkeypatch.setattr(master, "_loop_functions", prototyped)
         proto = loop.run({"bump_amplitude": 0.11}, values, **run)
         assert len(seen) == 2
-
-        def controller_prototyped(fmu, bare=True):  # then the plant's must be, too
-            return (prototyped(fmu) if fmu is loop._ctrl.fmu or not bare
-                    else original(fmu, bare))
-
-        monkeypatch.setattr(master, "_loop_functions", controller_prototyped)
+        monkeypatch.setattr(master, "_loop_functions", lambda fmu: (
+            prototyped(fmu) if fmu is loop._ctrl.fmu else original(fmu)))
         mixed = loop.run({"bump_amplitude": 0.11}, values, **run)
-    assert len(seen) == 4
+    assert len(seen) == 3 and seen[2] is seen[1]
     assert bare.stop_contacts == proto.stop_contacts == mixed.stop_contacts > 0
     np.testing.assert_array_equal(bare.data, proto.data)
     np.testing.assert_array_equal(bare.data, mixed.data)
