@@ -45,6 +45,8 @@ class SlaveBase(Fmi2Slave):
         super().__init__(**kwargs)
         self._units: list[str] = []
         self._error: str | None = None
+        self._readers: dict[tuple, Callable[[], list]] = {}
+        self._writers: dict[tuple, Callable[[list], None]] = {}
 
     # -- registration -----------------------------------------------------------------
     def real(
@@ -80,47 +82,39 @@ class SlaveBase(Fmi2Slave):
     # references gets its reader or writer built once (keyed by the tuple of references).
     # A slave that keeps outputs in a list (``_vector``, its references in
     # ``_vector_index``: reference -> position) is read straight from it; other Reals
-    # through their getters and setters. A reference that is not a Real takes pythonfmu's
-    # path, which reports it.
+    # through their getters and setters. A list with a reference that is not a settable
+    # Real takes pythonfmu's path, which reports it.
     _vector: list | None = None
     _vector_index: dict | None = None
 
     def get_real(self, vrs):
-        readers = self.__dict__.setdefault("_readers", {})
         key = tuple(vrs)
-        read = readers.get(key)
+        read = self._readers.get(key)
         if read is None:
-            read = self._make_reader(key)
-            if read is None:
-                return super().get_real(vrs)
-            readers[key] = read
+            read = self._readers[key] = self._make_reader(key)
         return read()
 
     def set_real(self, vrs, values):
-        writers = self.__dict__.setdefault("_writers", {})
         key = tuple(vrs)
-        write = writers.get(key)
+        write = self._writers.get(key)
         if write is None:
-            write = self._make_writer(key)
-            if write is None:
-                return super().set_real(vrs, values)
-            writers[key] = write
+            write = self._writers[key] = self._make_writer(key)
         write(values)
 
-    def _make_reader(self, key: tuple) -> Callable[[], list] | None:
+    def _make_reader(self, key: tuple) -> Callable[[], list]:
         index, vec = self._vector_index, self._vector
         if index is not None and all(vr in index for vr in key):
             positions = tuple(index[vr] for vr in key)
             return lambda: [vec[i] for i in positions]
         if not all(isinstance(self.vars.get(vr), Real) for vr in key):
-            return None
+            return lambda: Fmi2Slave.get_real(self, list(key))
         getters = tuple(self.vars[vr].getter for vr in key)
         return lambda: [float(g()) for g in getters]
 
-    def _make_writer(self, key: tuple) -> Callable[[list], None] | None:
+    def _make_writer(self, key: tuple) -> Callable[[list], None]:
         if not all(isinstance(self.vars.get(vr), Real) and self.vars[vr].setter is not None
                    for vr in key):
-            return None
+            return lambda values: Fmi2Slave.set_real(self, list(key), values)
         setters = tuple(self.vars[vr].setter for vr in key)
 
         def write(values):
@@ -147,6 +141,21 @@ class SlaveBase(Fmi2Slave):
         """Log why the parameters are refused; every later doStep fails with that reason."""
         self._error = reason
         self.error(reason)
+
+    def step_refusal(self, current_time: float, step_size: float, initialised: bool,
+                     inputs: dict[str, float]) -> str | None:
+        """Why a doStep cannot be taken (after an error, before exitInitializationMode, a
+        step that is not a finite number > 0, an input that is not finite), or None."""
+        if self._error:
+            return f"doStep at t={current_time} s after an error: {self._error}"
+        if not initialised:
+            return f"doStep at t={current_time} s before exitInitializationMode"
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            return f"communication step {step_size!r} s at t={current_time} s must be > 0"
+        for name, value in inputs.items():
+            if not math.isfinite(value):
+                return f"input {name} = {value!r} at t={current_time} s"
+        return None
 
     def fail_step(self, reason: str) -> bool:
         self._error = reason

@@ -80,7 +80,7 @@ def derivatives(
     z1: float, z2: float, z3: float, z4: float, F: float, u: float, r: float, c: PlantConstants
 ) -> tuple[float, float, float, float, float]:
     """Time derivatives of the five states for valve input u and road r."""
-    zmax = c.zmax
+    zmax = c.zmax  # (range tested here too: it spares the call in the usual case)
     fs = stop_force(z1, z2, zmax, c.ks, c.cs) if z1 > zmax or z1 < -zmax else 0.0
     f_susp = -c.Ka * z1 - c.Ca * z2 + F - fs  # force on the body, reaction on the wheel
     acc_b = f_susp * c.inv_Mb

@@ -184,7 +184,7 @@ class QuarterCarPlant(Fmi2Slave):
     def _update_outputs(self, t: float) -> None:
         c = self.c
         z1, z2, z3, z4, F = self.x
-        fs = _qc.stop_force(z1, z2, c.zmax, c.ks, c.cs) if abs(z1) > c.zmax else 0.0
+        fs = _qc.stop_force(z1, z2, c.zmax, c.ks, c.cs)
         self._vector[:] = (
             z1, z2, z3, z4, F,
             _qc.body_acceleration(z1, z2, F, c, fs),
@@ -196,27 +196,14 @@ class QuarterCarPlant(Fmi2Slave):
             self.stop_contacts += 1
         self.in_contact = contact
 
-    def _step_refusal(self, current_time, step_size) -> str | None:
-        """Why a doStep cannot be taken, or None."""
-        if self._error:
-            return f"doStep at t={current_time} s after an error: {self._error}"
-        if self.c is None:
-            return f"doStep at t={current_time} s before exitInitializationMode"
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            return f"communication step {step_size!r} s at t={current_time} s must be > 0"
-        for name in ("u", "road_in"):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                return f"input {name} = {value!r} at t={current_time} s"
-        return None
-
     def do_step(self, current_time, step_size):
         try:
             # one test for the usual case (a sum of finite numbers is NaN or inf only if
             # one is, or it overflows); the full checks, with their reasons, otherwise
             if not (self.c is not None and not self._error and 0.0 < step_size < _INF
                     and math.isfinite(self.u + self.road_in)):
-                reason = self._step_refusal(current_time, step_size)
+                reason = self.step_refusal(current_time, step_size, self.c is not None,
+                                           {"u": self.u, "road_in": self.road_in})
                 if reason:
                     return self.fail_step(reason)
             if step_size != self._substeps[0]:

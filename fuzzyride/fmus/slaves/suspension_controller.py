@@ -271,19 +271,6 @@ class SuspensionController(Fmi2Slave):
         self.core = _law.ControllerCore(cfg)
         self._dirty = True
 
-    def _step_refusal(self, current_time, step_size) -> str | None:
-        """Why a doStep cannot be taken, or None."""
-        if self._error:
-            return f"doStep at t={current_time} s after an error: {self._error}"
-        if self.core is None:
-            return f"doStep at t={current_time} s before exitInitializationMode"
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            return f"communication step {step_size!r} s at t={current_time} s must be > 0"
-        for k, name in enumerate(INPUTS):
-            if not math.isfinite(self.inputs[k]):
-                return f"input {name} = {self.inputs[k]!r} at t={current_time} s"
-        return None
-
     def do_step(self, current_time, step_size):
         try:
             # one test for the usual case (a sum of finite numbers is NaN or inf only if
@@ -291,7 +278,8 @@ class SuspensionController(Fmi2Slave):
             v, core = self.inputs, self.core
             if not (core is not None and not self._error and 0.0 < step_size < _INF
                     and math.isfinite(v[0] + v[1] + v[2] + v[3] + v[4])):
-                reason = self._step_refusal(current_time, step_size)
+                reason = self.step_refusal(current_time, step_size, core is not None,
+                                           dict(zip(INPUTS, v, strict=True)))
                 if reason:
                     return self.fail_step(reason)
             if self._dirty:
