@@ -47,7 +47,6 @@ M = _params.MAX_RULES
 INPUTS = ("z1", "z2", "z3", "z4", "F")
 #: The Real outputs, in the order the slave keeps them (eta[i] of unused rules stay 0).
 OUTPUTS = ("u", "F_cmd", "dF_cmd", "h", "zc", *(f"eta[{i + 1}]" for i in range(M)))
-_ZC = OUTPUTS.index("zc")
 _INF = math.inf
 #: Start values replacing the defaults below, if the FMU carries this resource (an exported
 #: design, fuzzyride.fmus.build.build_controller_fmu).
@@ -188,13 +187,14 @@ class SuspensionController(Fmi2Slave):
         return super().get_real(vrs)
 
     def _evaluate(self) -> None:
-        """Evaluate the control law for the present inputs, if they or the state have
-        changed since the last evaluation, and refresh the outputs."""
+        """If the inputs or the state have changed since the last call: evaluate the control
+        law for the present inputs (not after an error, nor for inputs that are not finite)
+        and refresh the outputs from it."""
         core = self.core
-        if self._dirty and core is not None and not self._error:
+        if self._dirty and core is not None:
             v = self.inputs
-            if math.isfinite(v[0] + v[1] + v[2] + v[3] + v[4]) or all(
-                    math.isfinite(x) for x in v):
+            if not self._error and (math.isfinite(v[0] + v[1] + v[2] + v[3] + v[4])
+                                    or all(math.isfinite(x) for x in v)):
                 core.evaluate(*v)
             self._dirty = False
             out = self._vector
@@ -287,7 +287,6 @@ class SuspensionController(Fmi2Slave):
             if not math.isfinite(core.u):
                 return self.fail_step(f"u = {core.u!r} at t={current_time} s")
             core.advance(step_size)
-            self._vector[_ZC] = core.zc
             self._dirty = True
             return True
         except Exception as exc:  # a slave must never raise into the host
