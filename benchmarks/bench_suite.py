@@ -72,6 +72,19 @@ def rel_errors(p: dict, ref: dict) -> dict:
     return {s: (p[s] - ref[s]) / ref[s] for s in PEAKS}
 
 
+def in_rounds(cases: dict, rounds: int) -> tuple[dict, dict]:
+    """Run every case once per round, the cases in turn, so that a slow spell of this
+    shared machine hits all of them alike: per case, the wall times and the results, one
+    per round."""
+    walls, outs = {k: [] for k in cases}, {k: [] for k in cases}
+    for _ in range(rounds):
+        for k, fn in cases.items():
+            t = time.perf_counter()
+            outs[k].append(fn())
+            walls[k].append(time.perf_counter() - t)
+    return walls, outs
+
+
 # -- (b): the plain fmpy loop a user would write -------------------------------------------
 class PlainFMU:
     """fmpy's FMU2Slave, set up the way fmpy's examples do."""
@@ -245,9 +258,8 @@ def main(argv=None) -> int:
         return simulate_monolithic(design, a, stop_time=stop, sample_step=STEP, rtol=chosen,
                                    atol_scale=chosen, f_cmd=False)
 
-    # (a), (b) and every variant of (c) run once per round, one after the other, so that
-    # a slow spell of this shared machine hits all of them alike; each ratio is taken
-    # within a round and the median over the rounds is reported.
+    # (a), (b) and every variant of (c) in rounds; each ratio is taken within a round and
+    # the median over the rounds is reported
     P, C = PlainFMU(fmus.plant, "plant"), PlainFMU(fmus.controller, "controller")
     loop = ClosedLoop(fmus.plant, fmus.controller)
     early = EarlyStop(after=BUMP_END)
@@ -269,19 +281,15 @@ def main(argv=None) -> int:
             "c_coarse": lambda: loop.run(pv, cv, stop_time=STOP, step=COARSE,
                                          start_time=BUMP_START, early_stop=early),
         }
-        wall = {k: [] for k in variants}
-        loop_b, loop_c, out = [], [], {}
-        for _ in range(reps):
-            for k, fn in variants.items():
-                t = time.perf_counter()
-                out[k] = fn()
-                wall[k].append(time.perf_counter() - t)
-            loop_b.append(out["b"][0])
-            loop_c.append(out["c"].cosim_seconds)
+        wall, outs = in_rounds(variants, reps)
     finally:
         loop.close()
         P.free()
         C.free()
+
+    out = {k: v[-1] for k, v in outs.items()}
+    loop_b = [r[0] for r in outs["b"]]
+    loop_c = [r.cosim_seconds for r in outs["c"]]
 
     def med(k):
         return statistics.median(wall[k])
@@ -430,12 +438,11 @@ def main(argv=None) -> int:
     # growth with the horizon and with the number of rules: each in rounds over all its
     # cases, medians over the rounds (as above, so that a slow spell hits every case)
     horizons = (0.75, 1.5, 3.0) if args.quick else (0.75, 1.5, 3.0, 6.0)
-    per_t = {T: [] for T in horizons}
     with ClosedLoop(fmus.plant, fmus.controller) as loop:
         loop.run(pv, cv, stop_time=0.01, step=STEP)
-        for _ in range(reps):
-            for T in horizons:
-                per_t[T].append(loop.run(pv, cv, stop_time=T, step=STEP).cosim_seconds)
+        _, outs = in_rounds({T: (lambda T=T: loop.run(pv, cv, stop_time=T, step=STEP))
+                             for T in horizons}, reps)
+    per_t = {T: [r.cosim_seconds for r in v] for T, v in outs.items()}
     grow = [{"horizon_s": T, "loop_s": statistics.median(v),
              "us_per_step": statistics.median(v) / (T / STEP) * 1e6} for T, v in per_t.items()]
     slope, icpt = np.polyfit([g["horizon_s"] for g in grow], [g["loop_s"] for g in grow], 1)
@@ -452,13 +459,12 @@ def main(argv=None) -> int:
             sp = SearchSpace(m)
             rule_designs[m] = synthesize_design(
                 TuningSettings(space=sp, open_loop=(1.0, 1.0)).design(np.full(sp.n_var, 0.5)))
-    per_m = {m: [] for m in rule_designs}
     with ClosedLoop(fmus.plant, fmus.controller) as loop:
         loop.run(pv, cv, stop_time=0.01, step=STEP)
-        for _ in range(reps):
-            for m, dm in rule_designs.items():
-                values = dm.controller_start_values()
-                per_m[m].append(loop.run(pv, values, stop_time=STOP, step=STEP).cosim_seconds)
+        values = {m: dm.controller_start_values() for m, dm in rule_designs.items()}
+        _, outs = in_rounds({m: (lambda v=v: loop.run(pv, v, stop_time=STOP, step=STEP))
+                             for m, v in values.items()}, reps)
+    per_m = {m: [r.cosim_seconds for r in v] for m, v in outs.items()}
     rules = [{"rules": m, "loop_s": statistics.median(v),
               "us_per_step": statistics.median(v) / n_steps * 1e6} for m, v in per_m.items()]
     res["growth_rules"] = rules
