@@ -413,7 +413,7 @@ def main(argv=None) -> int:
           f"{statistics.median(gh2) * 1e3:.1f} ms")
 
     # GA evaluations, in process
-    from fuzzyride.cosim.tuning import (
+    from fuzzyride.tuning.ga import (
         CandidateEvaluator,
         SearchSpace,
         TuningSettings,
@@ -471,7 +471,7 @@ def main(argv=None) -> int:
     print("rules: " + ", ".join(f"m={r['rules']} {r['us_per_step']:.1f} us/step" for r in rules))
 
     # evaluations and workers
-    from fuzzyride.cosim.executors import ProcessExecutor
+    from fuzzyride.tuning.executors import ProcessExecutor
 
     n_ev = 4 if args.quick else 8
     cand = [space.encode(design.c, design.d, design.lam, design.rho)] * (2 * n_ev)

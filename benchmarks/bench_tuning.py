@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.cosim.executors import DaskExecutor, InlineExecutor, ProcessExecutor
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
-from fuzzyride.cosim.tuning import SearchSpace, TuningSettings, open_loop_peaks
 from fuzzyride.fmus.build import ensure_fmus
+from fuzzyride.tuning.executors import DaskExecutor, InlineExecutor, ProcessExecutor
+from fuzzyride.tuning.ga import SearchSpace, TuningSettings, open_loop_peaks
 
 
 def measure(label: str, executor, settings, fmus, warmup, xs) -> dict:

@@ -1,6 +1,6 @@
 """Which reading of the paper's open choices (SPEC §10) reproduces its three designs best?
 
-Runs :mod:`fuzzyride.cosim.readings` over the shipped designs paper-C2fs/C3fs/C4fs in
+Runs :mod:`fuzzyride.paper.readings` over the shipped designs paper-C2fs/C3fs/C4fs in
 phases, pruning after each:
 
 1. ``coarse``: road_scale x rho_bounds, defaults for the rest, coarse amplitude grid;
@@ -30,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from fuzzyride.cosim.readings import (
+from fuzzyride.paper.readings import (
     COARSE_AMPLITUDES,
     PAPER_RESULTS,
     PassivePeaks,

@@ -11,7 +11,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "designs" / "lqr-tw
 
 
 def run(args, env, check=False):
-    proc = subprocess.run([sys.executable, "-m", "fuzzyride.cosim.cli", *args], env=env,
+    proc = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", *args], env=env,
                           capture_output=True, text=True, timeout=600)
     if check:
         assert proc.returncode == 0, proc.stderr

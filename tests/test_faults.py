@@ -112,7 +112,7 @@ def test_fmu_without_a_binary_for_this_platform_is_refused(fmus, tmp_path):
 
 
 def test_truncated_and_foreign_checkpoints_are_refused(tmp_path, fmus):
-    from fuzzyride.cosim.tuning import TuningError, tune
+    from fuzzyride.tuning.ga import TuningError, tune
 
     run = dict(population=4, generations=1, seed=3, workers=0, fmus=fmus, step=2e-4,
                stop_time=1.0)
@@ -131,7 +131,7 @@ def test_truncated_and_foreign_checkpoints_are_refused(tmp_path, fmus):
 def test_unreachable_scheduler_fails_within_the_timeout(cli_env, tmp_path):
     t0 = time.monotonic()
     proc = subprocess.run(
-        [sys.executable, "-m", "fuzzyride.cosim.cli", "tune", "--rules", "2",
+        [sys.executable, "-m", "fuzzyride.cli.main", "tune", "--rules", "2",
          "--population", "4", "--generations", "1", "--scheduler", "tcp://127.0.0.1:9",
          "--scheduler-timeout", "3", "--out", str(tmp_path / "t"), "--quiet"],
         env=cli_env, capture_output=True, text=True, timeout=120)

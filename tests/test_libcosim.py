@@ -36,9 +36,9 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E40
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
 
-from fuzzyride.cosim.export import export_design  # noqa: E402
 from fuzzyride.cosim.scenarios import BumpRunner  # noqa: E402
 from fuzzyride.fmus.build import FMUPaths  # noqa: E402
+from fuzzyride.interop.export import export_design  # noqa: E402
 from fuzzyride.synthesis.design import resolve_design  # noqa: E402
 
 LIBCOSIM_STEP = 1e-5  # s

@@ -11,14 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.cosim.refs import compare, read_csv, write_csv
+from fuzzyride.interop.refs import compare, read_csv, write_csv
 
 REFS = Path(__file__).parents[1] / "docs" / "refs"
 MODELS = ("QuarterCarPlant", "SuspensionController")
 
 
 def test_refs_regenerate(cli_env, tmp_path):
-    done = subprocess.run([sys.executable, "-m", "fuzzyride.cosim.cli", "refs", "--out",
+    done = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", "refs", "--out",
                            str(tmp_path)], capture_output=True, text=True, timeout=300,
                           env=cli_env)
     assert done.returncode == 0, done.stderr[-2000:]

@@ -21,16 +21,16 @@ import zipfile
 import pytest
 from lxml import etree
 
-from fuzzyride.cosim.export import export_design
 from fuzzyride.cosim.scenarios import BumpRunner
-from fuzzyride.cosim.ssp import (
+from fuzzyride.errors import FMUFileError
+from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.interop.export import export_design
+from fuzzyride.interop.ssp import (
     CONNECTIONS,
     NS,
     bound_parameters,
     validate_ssp,
 )
-from fuzzyride.errors import FMUFileError
-from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.synthesis.design import resolve_design
 
 STEP, STOP = 5e-5, 1.0
@@ -42,7 +42,7 @@ def run_tool(tool, ssp, stop_time, step, **overrides):
     """Peaks from fmpy's or libcosim's run of the SSP, in a process of its own (both tools
     unload the FMU libraries at the end, which pythonfmu's library does not survive if it
     is loaded again in the same process)."""
-    cmd = [sys.executable, "-m", "fuzzyride.cosim.ssp", tool, str(ssp), "--stop-time",
+    cmd = [sys.executable, "-m", "fuzzyride.interop.ssp", tool, str(ssp), "--stop-time",
            repr(stop_time), "--step", repr(step)]
     cmd += [f"--set={k}={v!r}" for k, v in overrides.items()]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
@@ -121,7 +121,7 @@ def test_libcosim_uses_the_ssp_parameter_set(exported):
 
 def test_cli_export_ssp(fmu_dir, tmp_path):
     out = tmp_path / "exp"
-    cmd = [sys.executable, "-m", "fuzzyride.cosim.cli", "export", "paper-C2fs", "--out",
+    cmd = [sys.executable, "-m", "fuzzyride.cli.main", "export", "paper-C2fs", "--out",
            str(out), "--fmu-dir", str(fmu_dir), "--ssp", "--bump-amplitude", "0.08", "--json"]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr

@@ -11,13 +11,13 @@ import signal
 import numpy as np
 import pytest
 
-from fuzzyride.cosim.executors import (
+from fuzzyride.tuning.executors import (
     DaskExecutor,
     InlineExecutor,
     ProcessExecutor,
     make_executor,
 )
-from fuzzyride.cosim.tuning import (
+from fuzzyride.tuning.ga import (
     STATUSES,
     SearchSpace,
     TuningSettings,

@@ -22,8 +22,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from fuzzyride.cosim.export import carries_defaults, export_design, exported_start_values
 from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.interop.export import carries_defaults, export_design, exported_start_values
 from fuzzyride.synthesis.design import load_design, resolve_design
 
 STOP, STEP = 1.0, 2e-4
@@ -124,14 +124,14 @@ def test_reset_returns_to_the_designs_values(exported, design):
 
 def test_export_cli(cli_env, tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "fuzzyride.cosim.cli", "export", "paper-C2fs",
+    proc = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", "export", "paper-C2fs",
                            "--out", str(out), "--json"], env=cli_env, capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     assert data["start_values"]["n_rules"] == 2 and data["start_values"]["c[1]"] == 0.044539
     assert (out / "SuspensionController.fmu").is_file() and (out / "QuarterCarPlant.fmu").is_file()
-    bad = subprocess.run([sys.executable, "-m", "fuzzyride.cosim.cli", "export", "no-such",
+    bad = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", "export", "no-such",
                           "--out", str(out)], env=cli_env, capture_output=True, text=True,
                          timeout=300)
     assert bad.returncode == 2 and "no-such" in bad.stderr

@@ -2,7 +2,7 @@
 
 import json
 
-from fuzzyride.cosim.reproduce import PAPER_RESULTS, reproduce
+from fuzzyride.paper.reproduce import PAPER_RESULTS, reproduce
 
 
 def test_reproduce_writes_report_results_and_figures(tmp_path, fmus):
@@ -25,7 +25,7 @@ def test_reproduce_writes_report_results_and_figures(tmp_path, fmus):
 
 
 def test_report_includes_the_readings_table():
-    from fuzzyride.cosim.reproduce import report_markdown
+    from fuzzyride.paper.reproduce import report_markdown
 
     results = {"step": 5e-5, "stop_time": 1.5, "open_loop": {"a_star": 0.0936},
                "designs": {}, "readings": {"amplitudes": [0.01, 0.05],

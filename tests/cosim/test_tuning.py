@@ -17,7 +17,10 @@ import numpy as np
 import pytest
 
 from fuzzyride.cosim.scenarios import BumpRunner
-from fuzzyride.cosim.tuning import (
+from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.fmus.membership import check_abscissas
+from fuzzyride.synthesis.design import load_design
+from fuzzyride.tuning.ga import (
     PENALTY_COST,
     CandidateEvaluator,
     SearchSpace,
@@ -31,9 +34,6 @@ from fuzzyride.cosim.tuning import (
     save_tuning,
     tune,
 )
-from fuzzyride.fmus.build import FMUPaths
-from fuzzyride.fmus.membership import check_abscissas
-from fuzzyride.synthesis.design import load_design
 
 Z = 0.08
 SHORT = {"stop_time": 1.0, "step": 2e-4}  # the tests' explicit short simulations
@@ -312,7 +312,7 @@ def test_interrupted_in_process_run_resumes_to_the_same_result(baseline, fmus, t
 
 
 def _cli(args, env, **kw):
-    return [sys.executable, "-m", "fuzzyride.cosim.cli", *args], dict(env=env, **kw)
+    return [sys.executable, "-m", "fuzzyride.cli.main", *args], dict(env=env, **kw)
 
 
 def _tune_args(out, population, generations, seed, workers):

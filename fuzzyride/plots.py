@@ -10,10 +10,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from fuzzyride.cosim.master import Trace  # noqa: E402
+from fuzzyride.cosim.scenarios import SweepResult  # noqa: E402
 from fuzzyride.fmus.membership import memberships  # noqa: E402
-
-from .master import Trace  # noqa: E402
-from .scenarios import SweepResult  # noqa: E402
 
 
 def plot_bump(

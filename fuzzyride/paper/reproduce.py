@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, SweepResult, parse_amplitudes, sweep
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis.design import (
@@ -29,9 +31,6 @@ from fuzzyride.synthesis.design import (
     synthesize_rule_gains,
 )
 from fuzzyride.synthesis.stability import common_lyapunov
-
-from .master import DEFAULT_STEP, DEFAULT_STOP_TIME
-from .scenarios import BumpResult, BumpRunner, SweepResult, parse_amplitudes, sweep
 
 #: The paper's reported results (Section 6): X(0,5) and a* >= 11 cm for all three.
 PAPER_RESULTS = {
@@ -61,7 +60,7 @@ def linear_baselines(reference: Design) -> list[Design]:
 
 
 def _report_readings():
-    from .readings import Reading
+    from fuzzyride.paper.readings import Reading
 
     return (Reading(1.0, "squared", 0.0), Reading(1.0, "norm", 0.0),
             Reading(0.2, "squared", 0.0), Reading(1.0, "norm", 0.2))
@@ -180,7 +179,7 @@ def reproduce(
         _save(out, results)
 
     if readings and base:
-        from .readings import COARSE_AMPLITUDES, format_table, readings_table
+        from fuzzyride.paper.readings import COARSE_AMPLITUDES, format_table, readings_table
 
         chosen = _report_readings()
         rows = readings_table(base, chosen, COARSE_AMPLITUDES,
@@ -195,7 +194,7 @@ def reproduce(
 
 
 def _figures(out, base, sweeps, fmus, step, stop_time, plant, passive) -> None:
-    from .plots import plot_bump, plot_memberships, plot_sweeps
+    from fuzzyride.plots import plot_bump, plot_memberships, plot_sweeps
 
     if base:
         plot_memberships(base, out / "fig05_memberships.png", plant.z1_max)

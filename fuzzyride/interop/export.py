@@ -11,7 +11,7 @@
 * ``design.toml``: the design with its gains;
 * with ``ssp=True``, ``closed_loop.ssp``: both FMUs, every connection, the design's and
   the plant's parameters as parameter sets and a default experiment
-  (:mod:`fuzzyride.cosim.ssp`), validated against the SSP 1.0 schemas.
+  (:mod:`fuzzyride.interop.ssp`), validated against the SSP 1.0 schemas.
 
 The start values in modelDescription.xml are written so that they round-trip (Python's
 repr), so the description, the FMU's defaults and the design agree to the last bit: a tool
@@ -80,7 +80,7 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
         raise FMUFileError(f"{controller}: start values differ from the design: {wrong}")
     ssp_file = None
     if ssp:
-        from fuzzyride.cosim.ssp import SSP_FILE, plant_start_values, validate_ssp, write_ssp
+        from fuzzyride.interop.ssp import SSP_FILE, plant_start_values, validate_ssp, write_ssp
 
         ssp_file = write_ssp(out / SSP_FILE, controller, plant, values,
                              plant_start_values(bump_amplitude), design_name=d.name)

@@ -99,8 +99,8 @@ def _simulate(fmu: Path, inputs: np.ndarray, outputs) -> np.ndarray:
 def generate_refs(out: str | Path, fmus=None) -> list[Path]:
     """Write the reference runs of both FMUs into ``out`` (see the module docstring);
     return the files written."""
-    from fuzzyride.cosim.export import export_design
     from fuzzyride.fmus.build import ensure_fmus
+    from fuzzyride.interop.export import export_design
 
     out = Path(out)
     fmus = fmus or ensure_fmus()

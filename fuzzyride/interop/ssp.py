@@ -339,14 +339,14 @@ def run_libcosim_ssp(path: str | Path, *, stop_time: float, step: float | None =
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m fuzzyride.cosim.ssp {fmpy,libcosim} SSP --stop-time T --step H
+    """``python -m fuzzyride.interop.ssp {fmpy,libcosim} SSP --stop-time T --step H
     [--set component.variable=value ...]``: the peaks as one JSON object. Each run in a
     process of its own: both tools unload the FMUs' libraries when they finish, which
     pythonfmu's library does not survive if loaded again in the same process."""
     import argparse
     import json
 
-    parser = argparse.ArgumentParser(prog="python -m fuzzyride.cosim.ssp")
+    parser = argparse.ArgumentParser(prog="python -m fuzzyride.interop.ssp")
     parser.add_argument("tool", choices=["fmpy", "libcosim"])
     parser.add_argument("ssp", type=Path)
     parser.add_argument("--stop-time", type=float, default=DEFAULT_STOP)

@@ -2,7 +2,7 @@
 
 All executors have one interface (:class:`Executor`): ``start(settings, fmus)`` once per
 run, then ``map(xs)`` per generation, which returns one
-:class:`~fuzzyride.cosim.tuning.Evaluation` per candidate, in order, and never raises for
+:class:`~fuzzyride.tuning.ga.Evaluation` per candidate, in order, and never raises for
 a candidate (a candidate that fails, or whose worker keeps dying, is a penalty).
 
 * :class:`InlineExecutor`: in this process (``--workers 0``), for debugging and tests;
@@ -39,8 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from fuzzyride.fmus.build import FMUPaths
-
-from .tuning import Evaluation, TuningSettings, evaluate_in_process, penalty
+from fuzzyride.tuning.ga import Evaluation, TuningSettings, evaluate_in_process, penalty
 
 OnResult = Callable[[int, Evaluation], None]
 

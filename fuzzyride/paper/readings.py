@@ -22,10 +22,9 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from fuzzyride.cosim.scenarios import A_STAR_TOL, BumpRunner, find_a_star
 from fuzzyride.fmus.parameters import FCMD_DERIVATIVE_OPTIONS, PlantParameters
 from fuzzyride.synthesis.design import RHO_BOUNDS, Design, synthesize_design
-
-from .scenarios import A_STAR_TOL, BumpRunner, find_a_star
 
 #: The paper's X(0,5) and a* [m] per shipped design (Section 6; a* is ">= 11 cm").
 PAPER_RESULTS: dict[str, dict[str, float]] = {

@@ -15,7 +15,7 @@ simulation fails get the cost :data:`PENALTY_COST`; nothing of that stops a run.
 The GA is pymoo's ``GA`` (real-coded: random initial population, binary tournament,
 SBX crossover, polynomial mutation, elitist survival) driven through its ask-and-tell
 interface: the driver asks for a population, evaluates it with an executor
-(:mod:`fuzzyride.cosim.executors`), tells the costs back and writes a checkpoint. The
+(:mod:`fuzzyride.tuning.executors`), tells the costs back and writes a checkpoint. The
 algorithm object never holds the executor, so a checkpoint is the pickled algorithm
 (with its ``numpy.random.Generator``) plus the run's records; after unpickling the driver
 attaches the executor again and continues where the run stopped, to the same result.
@@ -47,17 +47,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+from fuzzyride.cosim.scenarios import BumpRunner
 from fuzzyride.errors import FMUError, FuzzyrideError, SynthesisError
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import MAX_RULES, PlantParameters
 from fuzzyride.synthesis.design import Design
 
-from .master import DEFAULT_STEP, DEFAULT_STOP_TIME
-from .scenarios import BumpRunner
-
 if TYPE_CHECKING:  # pragma: no cover
-    from .executors import Executor
+    from fuzzyride.tuning.executors import Executor
 
 #: Bump amplitudes of the fitness (SPEC §8) [m].
 SMALL_BUMP = 0.05
@@ -574,7 +573,7 @@ def make_algorithm(space: SearchSpace, population: int, seed: int, initial=()):
 
 
 def _seeded(initial):
-    from ._sampling import SeededSampling
+    from fuzzyride.tuning.sampling import SeededSampling
 
     return SeededSampling(initial)
 
@@ -718,7 +717,7 @@ def tune(
         workers: local worker processes (0: evaluate in this process); ignored when
             ``scheduler`` or ``executor`` is given
         scheduler: address of a Dask scheduler to evaluate on instead
-        executor: an executor (:mod:`fuzzyride.cosim.executors`) to use as is; the caller
+        executor: an executor (:mod:`fuzzyride.tuning.executors`) to use as is; the caller
             closes it
         checkpoint: file written atomically after every generation (None: no checkpoint)
         resume: continue the run of ``checkpoint`` (which must exist and be of the same
@@ -742,7 +741,7 @@ def tune(
     Raises TuningError (a ValueError) on a checkpoint that does not fit, ValueError on bad
     arguments. Candidates that fail are penalised, never raised.
     """
-    from .executors import make_executor
+    from fuzzyride.tuning.executors import make_executor
 
     if isinstance(population, bool) or not isinstance(population, int) or population < 2:
         raise ValueError(f"population = {population!r} must be an integer >= 2")
@@ -876,7 +875,7 @@ def tune(
 def plot_convergence(history: Sequence[GenerationRecord], path: str | Path,
                      title: str = "") -> Path:
     """Best-so-far and per-generation costs (J1 + J2 + J3 = 1/J, log scale) per generation."""
-    from .plots import plt
+    from fuzzyride.plots import plt
 
     gens = [r.generation for r in history]
     fig, ax = plt.subplots(figsize=(7.0, 4.2))

@@ -91,7 +91,7 @@ def cmd_simulate(args) -> int:
     if args.csv:
         trace.to_csv(args.csv)
     if args.plot:
-        from fuzzyride.cosim.plots import plot_bump
+        from fuzzyride.plots import plot_bump
 
         open_trace = None
         if design is not None:
@@ -145,7 +145,7 @@ def cmd_sweep(args) -> int:
             bar.close()
     data = result.to_dict()
     if args.plot:
-        from fuzzyride.cosim.plots import plot_sweeps
+        from fuzzyride.plots import plot_sweeps
 
         plot_sweeps([result], args.plot)
     if args.json:
@@ -206,7 +206,7 @@ def cmd_synthesize(args) -> int:
 def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
-    from fuzzyride.cosim.reproduce import reproduce
+    from fuzzyride.paper.reproduce import reproduce
 
     bars: dict = {}
 
@@ -235,8 +235,8 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_refs(args) -> int:
-    from fuzzyride.cosim.refs import generate_refs
     from fuzzyride.fmus.build import ensure_fmus
+    from fuzzyride.interop.refs import generate_refs
 
     for path in generate_refs(args.out, fmus=ensure_fmus(args.fmu_dir)):
         print(path)
@@ -340,7 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmu-dir", type=Path, default=None,
                    help="folder of the library's FMUs, built there when missing or stale")
     p.set_defaults(execute=cmd_refs)
-    from fuzzyride.cosim.cli_tuning import add_commands
+    from fuzzyride.cli.tuning import add_commands
     add_commands(sub)
     return parser
 

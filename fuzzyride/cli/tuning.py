@@ -4,8 +4,8 @@
                    [--workers W | --scheduler ADDRESS] [--checkpoint F] [--resume] --out D
     fuzzyride export D --out DIR
 
-Every flag is a keyword of :func:`fuzzyride.cosim.tuning.tune` or
-:func:`fuzzyride.cosim.export.export_design`.
+Every flag is a keyword of :func:`fuzzyride.tuning.ga.tune` or
+:func:`fuzzyride.interop.export.export_design`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,14 @@ import json
 import sys
 from pathlib import Path
 
-from .cli import CLIError, _add_early_stop, _add_run_options, _amplitude, _fmus, _positive
+from fuzzyride.cli.main import (
+    CLIError,
+    _add_early_stop,
+    _add_run_options,
+    _amplitude,
+    _fmus,
+    _positive,
+)
 
 
 def _int_at_least(kind: str, low: int, high: int | None = None):
@@ -38,8 +45,8 @@ def _small_bumps(text: str) -> tuple[float, ...]:
 
 
 def cmd_tune(args) -> int:
-    from fuzzyride.cosim.tuning import load_checkpoint, save_tuning, tune
     from fuzzyride.synthesis.design import load_design
+    from fuzzyride.tuning.ga import load_checkpoint, save_tuning, tune
 
     if args.rho_min >= args.rho_max:
         raise CLIError(f"--rho-min {args.rho_min} must be below --rho-max {args.rho_max}")
@@ -122,8 +129,8 @@ def cmd_tune(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from fuzzyride.cosim.export import export_design
     from fuzzyride.fmus.build import ensure_fmus
+    from fuzzyride.interop.export import export_design
 
     if args.bump_amplitude is not None and not args.ssp:
         raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp")
@@ -146,8 +153,8 @@ def cmd_export(args) -> int:
 
 def add_commands(sub) -> None:
     """Register ``tune`` and ``export`` on the subparsers of ``fuzzyride``."""
-    from fuzzyride.cosim.tuning import DEFAULT_RHO_RANGE
     from fuzzyride.fmus.parameters import MAX_RULES
+    from fuzzyride.tuning.ga import DEFAULT_RHO_RANGE
 
     p = sub.add_parser("tune", help="GA tuning of a design's abscissas, lambda and rho (SPEC §8)")
     p.add_argument("--rules", type=_int_at_least("rules", 2, MAX_RULES), required=True,

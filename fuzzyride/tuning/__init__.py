@@ -1,0 +1,2 @@
+"""GA tuning: search space, evaluation over named scenarios, fitness, executors, GA driver,
+checkpoints and the files a run leaves."""
