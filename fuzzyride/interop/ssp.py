@@ -26,6 +26,8 @@ from the bound sets) and needs ``stop_time`` and ``step_size`` given.
 
 from __future__ import annotations
 
+import os
+import sys
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -368,9 +370,14 @@ def main(argv: list[str] | None = None) -> int:
         log_output_level(CosimLogLevel.WARNING)
     run = run_fmpy_ssp if args.tool == "fmpy" else run_libcosim_ssp
     print(json.dumps(run(args.ssp, stop_time=args.stop_time, step=args.step,
-                         overrides=overrides)))
+                         overrides=overrides)), flush=True)
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    code = main()
+    # The tool has unloaded the FMUs' libraries; the interpreter's own teardown after that
+    # corrupts the heap now and then ("corrupted double-linked list", SIGABRT after the
+    # result was printed): leave without it (the output is flushed, nothing else is open).
+    sys.stderr.flush()
+    os._exit(code)

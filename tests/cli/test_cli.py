@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "designs" / "lqr-two-rule.toml"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "designs" / "lqr-two-rule.toml"
 
 
 def run(args, env, check=False):

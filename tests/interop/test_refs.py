@@ -13,7 +13,7 @@ import numpy as np
 
 from fuzzyride.interop.refs import compare, read_csv, write_csv
 
-REFS = Path(__file__).parents[1] / "docs" / "refs"
+REFS = Path(__file__).parents[2] / "docs" / "refs"
 MODELS = ("QuarterCarPlant", "SuspensionController")
 
 
