@@ -30,24 +30,19 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from fuzzyride.errors import FMUError
+from fuzzyride.fmus import interface
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 
 from .fmu import FMUInstance
 
 #: Plant outputs recorded at every communication point (the first five feed the controller).
-PLANT_SIGNALS = ("z1", "z2", "z3", "z4", "F", "body_acc", "road", "stop_force")
+PLANT_SIGNALS = tuple(s.name for s in interface.PLANT_OUTPUTS)
 #: Controller outputs recorded at every communication point (u first: it feeds the plant).
-CONTROLLER_SIGNALS = ("u", "F_cmd", "dF_cmd", "h", "zc")
-CONTROLLER_INPUTS = ("z1", "z2", "z3", "z4", "F")
-
-UNITS = {
-    "time": "s", "z1": "m", "z2": "m/s", "z3": "m", "z4": "m/s", "F": "N", "body_acc": "m/s2",
-    "road": "m", "stop_force": "N", "u": "1", "F_cmd": "N", "dF_cmd": "N/s", "h": "m",
-    "zc": "N",
-}
-
-DEFAULT_STEP = 5e-5  # s; docs/cosim.md: the measured error against finer steps, and why not 1e-4
-DEFAULT_STOP_TIME = 1.5  # s; bump from 0.5 to 0.75 s, peaks are over well before 1.5 s
+CONTROLLER_SIGNALS = tuple(s.name for s in interface.CONTROLLER_OUTPUTS)
+CONTROLLER_INPUTS = interface.STATE_SIGNALS
+UNITS = interface.units()
+DEFAULT_STEP = interface.DEFAULT_STEP  # s
+DEFAULT_STOP_TIME = interface.DEFAULT_STOP_TIME  # s
 
 
 @dataclass(frozen=True)
@@ -178,9 +173,9 @@ class ClosedLoop:
 
     def _instances(self) -> tuple[FMUInstance, FMUInstance | None]:
         if self._plant is None:
-            self._plant = FMUInstance(self.plant_fmu, role="QuarterCarPlant")
+            self._plant = FMUInstance(self.plant_fmu, role=interface.PLANT_MODEL)
         if self.controller_fmu is not None and self._ctrl is None:
-            self._ctrl = FMUInstance(self.controller_fmu, role="SuspensionController")
+            self._ctrl = FMUInstance(self.controller_fmu, role=interface.CONTROLLER_MODEL)
         if self._used:
             self._plant.reset()
             if self._ctrl is not None:
@@ -247,8 +242,8 @@ class ClosedLoop:
         c_names: list[str] = []
         if ctrl is not None:
             ctrl.initialize(controller_values, t0, stop_time)
-            c_names = (list(CONTROLLER_SIGNALS) + [f"eta[{i + 1}]" for i in range(eta_signals)]
-                       if record_controller else ["u"])
+            etas = [interface.eta_name(i + 1) for i in range(eta_signals)]
+            c_names = [*CONTROLLER_SIGNALS, *etas] if record_controller else ["u"]
         np_, nc = len(names), len(c_names)
 
         pf, cf = plant.fmu, ctrl.fmu if ctrl is not None else None

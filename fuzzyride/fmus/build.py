@@ -25,12 +25,14 @@ from pathlib import Path
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
+from .interface import CONTROLLER_MODEL, PLANT_MODEL
+
 HERE = Path(__file__).parent
 CORE_MODULES = ("parameters.py", "quarter_car.py", "membership.py", "control_law.py",
-                "fmi_support.py")
+                "fmi_support.py", "interface.py")
 SLAVES = {
-    "QuarterCarPlant": HERE / "slaves" / "quarter_car_plant.py",
-    "SuspensionController": HERE / "slaves" / "suspension_controller.py",
+    PLANT_MODEL: HERE / "slaves" / "quarter_car_plant.py",
+    CONTROLLER_MODEL: HERE / "slaves" / "suspension_controller.py",
 }
 CORE_FILE = "fuzzyride_core.txt"
 #: Optional resource of a controller FMU: start values (by variable name) that replace the
@@ -112,8 +114,8 @@ def build_fmus(out_dir: str | Path | None = None) -> FMUPaths:
     out = Path(out_dir) if out_dir is not None else default_fmu_dir()
     out.mkdir(parents=True, exist_ok=True)
     core = core_package_name()
-    plant = _build_one("QuarterCarPlant", out, core)
-    controller = _build_one("SuspensionController", out, core)
+    plant = _build_one(PLANT_MODEL, out, core)
+    controller = _build_one(CONTROLLER_MODEL, out, core)
     return FMUPaths(plant=plant, controller=controller)
 
 
@@ -124,7 +126,7 @@ def build_controller_fmu(out_dir: str | Path, defaults: dict[str, float | int]) 
     from (also after fmi2Reset). The file is carried in the FMU's resources."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return _build_one("SuspensionController", out, core_package_name(), defaults=dict(defaults))
+    return _build_one(CONTROLLER_MODEL, out, core_package_name(), defaults=dict(defaults))
 
 
 def fmu_core_name(path: Path) -> str | None:

@@ -23,11 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-START, STOP, STEP = 0.0, 1.5, 1e-3  # s
+from fuzzyride.fmus import interface
+
+START, STOP = interface.DEFAULT_START_TIME, interface.DEFAULT_STOP_TIME  # s
+STEP = 1e-3  # s: the cross-check's sampling of inputs and outputs
 REL_TOL = 1e-6
-PLANT_OUTPUTS = ("z1", "z2", "z3", "z4", "F", "body_acc", "road", "stop_force")
-CONTROLLER_INPUTS = ("z1", "z2", "z3", "z4", "F")
-CONTROLLER_OUTPUTS = ("u", "F_cmd", "dF_cmd", "h", "zc")
+PLANT_OUTPUTS = tuple(s.name for s in interface.PLANT_OUTPUTS)
+CONTROLLER_INPUTS = interface.STATE_SIGNALS
+CONTROLLER_OUTPUTS = tuple(s.name for s in interface.CONTROLLER_OUTPUTS)
 CONTROLLER_DESIGN = "paper-C2fs"
 
 
@@ -107,8 +110,8 @@ def generate_refs(out: str | Path, fmus=None) -> list[Path]:
     written = []
     with tempfile.TemporaryDirectory(prefix="fuzzyride_refs_") as tmp:
         ctrl = export_design(CONTROLLER_DESIGN, tmp, fmus=fmus).controller
-        jobs = (("QuarterCarPlant", fmus.plant, plant_inputs(), PLANT_OUTPUTS),
-                ("SuspensionController", ctrl, controller_inputs(fmus), CONTROLLER_OUTPUTS))
+        jobs = ((interface.PLANT_MODEL, fmus.plant, plant_inputs(), PLANT_OUTPUTS),
+                (interface.CONTROLLER_MODEL, ctrl, controller_inputs(fmus), CONTROLLER_OUTPUTS))
         for model, fmu, inputs, outputs in jobs:
             folder = out / model
             folder.mkdir(parents=True, exist_ok=True)

@@ -35,20 +35,19 @@ from xml.sax.saxutils import quoteattr
 from fmpy import read_model_description
 
 from fuzzyride.errors import FMUFileError
+from fuzzyride.fmus import interface
+from fuzzyride.fmus.interface import CONTROLLER, PLANT
 
 SSP_FILE = "closed_loop.ssp"
 SSD_NAME = "SystemStructure.ssd"
-PLANT = "plant"
-CONTROLLER = "controller"
 #: (from component, variable) -> (to component, variable): every connection of the loop.
-CONNECTIONS = (
-    *((PLANT, s, CONTROLLER, s) for s in ("z1", "z2", "z3", "z4", "F")),
-    (CONTROLLER, "u", PLANT, "u"),
-)
+CONNECTIONS = interface.CONNECTIONS
 #: Outputs declared as connectors though unconnected, so a tool can record them.
-OBSERVED = {PLANT: ("body_acc", "road", "stop_force"),
-            CONTROLLER: ("F_cmd", "dF_cmd", "h", "zc")}
-DEFAULT_START, DEFAULT_STOP, DEFAULT_STEP = 0.0, 1.5, 5e-5  # s
+OBSERVED = {PLANT: tuple(s.name for s in interface.PLANT_OUTPUTS[5:]),
+            CONTROLLER: tuple(s.name for s in interface.CONTROLLER_OUTPUTS[1:])}
+DEFAULT_START = interface.DEFAULT_START_TIME  # s
+DEFAULT_STOP = interface.DEFAULT_STOP_TIME  # s
+DEFAULT_STEP = interface.DEFAULT_STEP  # s
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from fuzzyride.errors import DesignError
+from fuzzyride.fmus.interface import abscissa_name, gain_name
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import (
     DEFAULT_FCMD_DERIVATIVE,
@@ -95,11 +96,11 @@ class Design:
                               source=self.name)
         values: dict[str, float | int] = {"n_rules": self.rules}
         for i, (ci, di) in enumerate(zip(self.c, self.d, strict=True), start=1):
-            values[f"c[{i}]"] = ci
-            values[f"d[{i}]"] = di
+            values[abscissa_name("c", i)] = ci
+            values[abscissa_name("d", i)] = di
         for i, row in enumerate(self.gains, start=1):
             for j, k in enumerate(row, start=1):
-                values[f"K[{i},{j}]"] = k
+                values[gain_name(i, j)] = k
         values.update(lam_t=self.inner.lam_t, lam_c=self.inner.lam_c, k_c=self.inner.k_c,
                       F1=self.inner.F1, envelope_tau=self.envelope_tau)
         codes = {v: k for k, v in FCMD_DERIVATIVE_OPTIONS.items()}

@@ -36,6 +36,7 @@ def _core(module: str):
 _support = _core("fmi_support")
 _params = _core("parameters")
 _qc = _core("quarter_car")
+_iface = _core("interface")
 
 
 # The pythonfmu loader finds the slave class by the text "class X(Fmi2Slave):".
@@ -44,7 +45,7 @@ Fmi2Slave = _support.SlaveBase
 PAR = Fmi2Causality.parameter
 _INF = math.inf
 #: The Real outputs, in the order the slave keeps them.
-OUTPUTS = ("z1", "z2", "z3", "z4", "F", "body_acc", "road", "stop_force")
+OUTPUTS = tuple(s.name for s in _iface.PLANT_OUTPUTS)
 INP = Fmi2Causality.input
 OUT = Fmi2Causality.output
 
@@ -71,7 +72,9 @@ class QuarterCarPlant(Fmi2Slave):
         "Quarter car with nonlinear hydraulic actuator, bump stop at the rattle-space limit "
         "and a built-in (1 - cos) road bump (D'Amato & Viassolo 2000)"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=5e-5)
+    default_experiment = DefaultExperiment(start_time=_iface.DEFAULT_START_TIME,
+                                           stop_time=_iface.DEFAULT_STOP_TIME,
+                                           step_size=_iface.DEFAULT_STEP)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -111,21 +114,10 @@ class QuarterCarPlant(Fmi2Slave):
             "max_substep", PAR, "Longest internal RK4 step; a communication step is split "
             "into equal substeps no longer than this", "s",
         )
-        self.real("u", INP, "Servo-valve input", "1")
-        self.real("road_in", INP, "Road displacement added to the built-in bump", "m")
-        for name, desc, unit in (
-            ("z1", "Suspension travel x_b - x_w", "m"),
-            ("z2", "Suspension travel rate", "m/s"),
-            ("z3", "Wheel displacement x_w", "m"),
-            ("z4", "Wheel velocity", "m/s"),
-            ("F", "Actuator force on the body (reaction on the wheel)", "N"),
-        ):
-            self.real(name, OUT, desc, unit, getter=self._output(name))
-        self.real("body_acc", OUT, "Body acceleration x_b''", "m/s2",
-                  getter=self._output("body_acc"))
-        self.real("road", OUT, "Total road displacement r", "m", getter=self._output("road"))
-        self.real("stop_force", OUT, "Force of the bump stop (0 inside the rattle space)", "N",
-                  getter=self._output("stop_force"))
+        for s in _iface.PLANT_INPUTS:
+            self.real(s.name, INP, s.description, s.unit)
+        for s in _iface.PLANT_OUTPUTS:
+            self.real(s.name, OUT, s.description, s.unit, getter=self._output(s.name))
         self.register_variable(
             Integer(
                 "stop_contacts", causality=OUT, variability=Fmi2Variability.discrete,

@@ -35,6 +35,7 @@ _support = _core("fmi_support")
 _params = _core("parameters")
 _law = _core("control_law")
 _mf = _core("membership")
+_iface = _core("interface")
 
 
 # The pythonfmu loader finds the slave class by the text "class X(Fmi2Slave):".
@@ -44,15 +45,14 @@ PAR = Fmi2Causality.parameter
 INP = Fmi2Causality.input
 OUT = Fmi2Causality.output
 M = _params.MAX_RULES
-INPUTS = ("z1", "z2", "z3", "z4", "F")
+INPUTS = _iface.STATE_SIGNALS
 #: The Real outputs, in the order the slave keeps them (eta[i] of unused rules stay 0).
-OUTPUTS = ("u", "F_cmd", "dF_cmd", "h", "zc", *(f"eta[{i + 1}]" for i in range(M)))
+OUTPUTS = (*(s.name for s in _iface.CONTROLLER_OUTPUTS),
+           *(_iface.eta_name(i + 1) for i in range(M)))
 _INF = math.inf
 #: Start values replacing the defaults below, if the FMU carries this resource (an exported
 #: design, fuzzyride.fmus.build.build_controller_fmu).
 DEFAULTS_FILE = "controller_defaults.json"
-INPUT_UNITS = ("m", "m/s", "m", "m/s", "N")
-GAIN_UNITS = ("N/m", "N.s/m", "N/m", "N.s/m")
 
 
 class SuspensionController(Fmi2Slave):
@@ -61,7 +61,9 @@ class SuspensionController(Fmi2Slave):
         f"Fuzzy parallel distributed compensator of up to {M} locally optimal state-feedback "
         "gains plus feedback-linearising force-tracking inner loop (D'Amato & Viassolo 2000)"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.5, step_size=5e-5)
+    default_experiment = DefaultExperiment(start_time=_iface.DEFAULT_START_TIME,
+                                           stop_time=_iface.DEFAULT_STOP_TIME,
+                                           step_size=_iface.DEFAULT_STEP)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -92,7 +94,7 @@ class SuspensionController(Fmi2Slave):
         for i in range(M - 1):
             for name, lst, what in (("c", self.c, "starts"), ("d", self.d, "ends")):
                 self.real(
-                    f"{name}[{i + 1}]", PAR,
+                    _iface.abscissa_name(name, i + 1), PAR,
                     f"Abscissa at which the transition from rule {i + 1} to {i + 2} {what}", "m",
                     getter=lambda i=i, lst=lst: lst[i],
                     setter=lambda v, i=i, lst=lst: lst.__setitem__(i, v),
@@ -100,8 +102,8 @@ class SuspensionController(Fmi2Slave):
         for i in range(M):
             for j in range(4):
                 self.real(
-                    f"K[{i + 1},{j + 1}]", PAR,
-                    f"Gain of rule {i + 1} on z{j + 1}", GAIN_UNITS[j],
+                    _iface.gain_name(i + 1, j + 1), PAR,
+                    f"Gain of rule {i + 1} on z{j + 1}", _iface.GAIN_UNITS[j],
                     getter=lambda i=i, j=j: self.K[i][j],
                     setter=lambda v, i=i, j=j: self.K[i].__setitem__(j, v),
                 )
@@ -127,25 +129,19 @@ class SuspensionController(Fmi2Slave):
                 "communication step, 1 taken as zero",
             )
         )
-        for k, name in enumerate(INPUTS):
+        for k, s in enumerate(_iface.CONTROLLER_INPUTS):
             self.real(
-                name, INP, f"Measured {name}", INPUT_UNITS[k],
+                s.name, INP, s.description, s.unit,
                 getter=lambda k=k: self.inputs[k],
                 setter=lambda v, k=k: self._set_input(k, v),
             )
-        self.real("u", OUT, "Servo-valve input", "1", getter=self._output("u"))
-        self.real("F_cmd", OUT, "Force command of the fuzzy PDC", "N",
-                  getter=self._output("F_cmd"))
-        self.real("dF_cmd", OUT, "Rate of the force command used by the inner loop", "N/s",
-                  getter=self._output("dF_cmd"))
-        self.real("h", OUT, "Scheduling variable (suspension travel amplitude)", "m",
-                  getter=self._output("h"))
-        self.real("zc", OUT, "Anti-saturation state z_c of the inner loop", "N",
-                  getter=self._output("zc"))
+        for s in _iface.CONTROLLER_OUTPUTS:
+            self.real(s.name, OUT, s.description, s.unit, getter=self._output(s.name))
         for i in range(M):
             self.real(
-                f"eta[{i + 1}]", OUT, f"Normalised membership of rule {i + 1} (0 if unused)", "1",
-                getter=self._output(f"eta[{i + 1}]"),
+                _iface.eta_name(i + 1), OUT,
+                f"Normalised membership of rule {i + 1} (0 if unused)", "1",
+                getter=self._output(_iface.eta_name(i + 1)),
             )
         by_name = {v.name: vr for vr, v in self.vars.items()}
         self._vector_index = {by_name[name]: i for i, name in enumerate(OUTPUTS)}
@@ -238,7 +234,7 @@ class SuspensionController(Fmi2Slave):
         for i in range(m):
             for j in range(4):
                 if not math.isfinite(self.K[i][j]):
-                    return f"K[{i + 1},{j + 1}] = {self.K[i][j]!r} is not finite"
+                    return f"{_iface.gain_name(i + 1, j + 1)} = {self.K[i][j]!r} is not finite"
         for k, name in enumerate(INPUTS):
             if not math.isfinite(self.inputs[k]):
                 return f"input {name} = {self.inputs[k]!r} is not finite"
