@@ -14,6 +14,8 @@
 
 The parameter sets are bound to their components by ``source``. Names in a set are the
 component's variable names. Real values are written with Python's repr, so they round-trip.
+The XML is built with ElementTree (prefixes ssd, ssc, ssv, osp registered for :data:`NS`) and
+written as UTF-8 with an XML declaration, so any name or text is escaped.
 
 :func:`validate_ssp` checks the .ssd and the .ssv files against the SSP 1.0 XML schemas
 that fmpy ships (``fmpy/ssp/schema``), with lxml.
@@ -28,9 +30,9 @@ from __future__ import annotations
 
 import os
 import sys
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 from fmpy import read_model_description
 
@@ -56,6 +58,22 @@ NS = {
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 _TYPE = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def _el(parent: ET.Element | None, tag: str, **attrs: str) -> ET.Element:
+    """An element ``prefix:name`` of :data:`NS` (as a child of ``parent`` if given),
+    attributes in the order given."""
+    prefix, name = tag.split(":")
+    qname = f"{{{NS[prefix]}}}{name}"
+    return ET.Element(qname, attrs) if parent is None else ET.SubElement(parent, qname, attrs)
+
+
+def _document(root: ET.Element) -> str:
+    """The text of an XML file: declaration (UTF-8), ``root`` indented by two spaces."""
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True).decode("utf-8") + "\n"
 
 
 def _variables(fmu: Path) -> dict:
@@ -75,9 +93,8 @@ def _value_text(kind: str, value) -> str:
 
 
 def _parameter_set(name: str, values: dict, variables: dict, fmu: Path) -> str:
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
-             f'<ssv:ParameterSet xmlns:ssv="{NS["ssv"]}" version="1.0" name={quoteattr(name)}>',
-             "  <ssv:Parameters>"]
+    root = _el(None, "ssv:ParameterSet", version="1.0", name=name)
+    params = _el(root, "ssv:Parameters")
     for key, value in values.items():
         var = variables.get(key)
         if var is None or var.causality != "parameter":
@@ -85,27 +102,22 @@ def _parameter_set(name: str, values: dict, variables: dict, fmu: Path) -> str:
         kind = _TYPE.get(var.type)
         if kind is None:
             raise FMUFileError(f"{fmu}: parameter {key!r} has unsupported type {var.type}")
-        unit = f" unit={quoteattr(var.unit)}" if kind == "Real" and var.unit else ""
-        lines.append(f"    <ssv:Parameter name={quoteattr(key)}>"
-                     f'<ssv:{kind} value="{_value_text(kind, value)}"{unit}/></ssv:Parameter>')
-    lines += ["  </ssv:Parameters>", "</ssv:ParameterSet>", ""]
-    return "\n".join(lines)
+        unit = {"unit": var.unit} if kind == "Real" and var.unit else {}
+        _el(_el(params, "ssv:Parameter", name=key), f"ssv:{kind}",
+            value=_value_text(kind, value), **unit)
+    return _document(root)
 
 
-def _component(name: str, source: str, variables: dict, names: list[str], ssv: str) -> str:
-    out = [f'      <ssd:Component name="{name}" source="{source}" '
-           'type="application/x-fmu-sharedlibrary">', "        <ssd:Connectors>"]
+def _component(parent: ET.Element, name: str, source: str, variables: dict,
+               names: list[str], ssv: str) -> None:
+    comp = _el(parent, "ssd:Component", name=name, source=source,
+               type="application/x-fmu-sharedlibrary")
+    connectors = _el(comp, "ssd:Connectors")
     for key in names:
         var = variables[key]
         kind = {"input": "input", "output": "output"}.get(var.causality, "parameter")
-        out.append(f"          <ssd:Connector name={quoteattr(key)} kind=\"{kind}\">"
-                   f"<ssc:{_TYPE[var.type]}/></ssd:Connector>")
-    out += ["        </ssd:Connectors>",
-            "        <ssd:ParameterBindings>",
-            f'          <ssd:ParameterBinding source="{ssv}"/>',
-            "        </ssd:ParameterBindings>",
-            "      </ssd:Component>"]
-    return "\n".join(out)
+        _el(_el(connectors, "ssd:Connector", name=key, kind=kind), f"ssc:{_TYPE[var.type]}")
+    _el(_el(comp, "ssd:ParameterBindings"), "ssd:ParameterBinding", source=ssv)
 
 
 def system_structure(plant_vars: dict, ctrl_vars: dict, plant_values: dict,
@@ -125,37 +137,26 @@ def system_structure(plant_vars: dict, ctrl_vars: dict, plant_values: dict,
         missing = [s for s in used[comp] if s not in variables]
         if missing:
             raise FMUFileError(f"{comp} FMU has no variable {missing[0]!r}")
-    connections = "\n".join(
-        f'      <ssd:Connection startElement="{a}" startConnector="{sa}" '
-        f'endElement="{b}" endConnector="{sb}"/>' for a, sa, b, sb in CONNECTIONS)
-    return "\n".join([
-        '<?xml version="1.0" encoding="UTF-8"?>',
-        f'<ssd:SystemStructureDescription xmlns:ssd="{NS["ssd"]}" xmlns:ssc="{NS["ssc"]}"',
-        f'    xmlns:ssv="{NS["ssv"]}" xmlns:osp="{NS["osp"]}"',
-        '    version="1.0" name="closed_loop" generationTool="fuzzyride">',
-        '  <ssd:System name="closed_loop" description="Quarter car with hydraulic actuator '
-        'under the fuzzy suspension controller">',
-        "    <ssd:Elements>",
-        _component(PLANT, "resources/QuarterCarPlant.fmu", plant_vars, used[PLANT],
-                   "resources/plant.ssv"),
-        _component(CONTROLLER, "resources/SuspensionController.fmu", ctrl_vars,
-                   used[CONTROLLER], "resources/controller.ssv"),
-        "    </ssd:Elements>",
-        "    <ssd:Connections>",
-        connections,
-        "    </ssd:Connections>",
-        "  </ssd:System>",
-        f'  <ssd:DefaultExperiment startTime="{start_time!r}" stopTime="{stop_time!r}">',
-        "    <ssd:Annotations>",
-        '      <ssc:Annotation type="com.opensimulationplatform">',
-        f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step!r}"/>'
-        "</osp:Algorithm>",
-        "      </ssc:Annotation>",
-        "    </ssd:Annotations>",
-        "  </ssd:DefaultExperiment>",
-        "</ssd:SystemStructureDescription>",
-        "",
-    ])
+    root = _el(None, "ssd:SystemStructureDescription", version="1.0", name="closed_loop",
+               generationTool="fuzzyride")
+    system = _el(root, "ssd:System", name="closed_loop",
+                 description="Quarter car with hydraulic actuator under the fuzzy suspension "
+                             "controller")
+    elements = _el(system, "ssd:Elements")
+    _component(elements, PLANT, "resources/QuarterCarPlant.fmu", plant_vars, used[PLANT],
+               "resources/plant.ssv")
+    _component(elements, CONTROLLER, "resources/SuspensionController.fmu", ctrl_vars,
+               used[CONTROLLER], "resources/controller.ssv")
+    connections = _el(system, "ssd:Connections")
+    for a, sa, b, sb in CONNECTIONS:
+        _el(connections, "ssd:Connection", startElement=a, startConnector=sa, endElement=b,
+            endConnector=sb)
+    experiment = _el(root, "ssd:DefaultExperiment", startTime=repr(start_time),
+                     stopTime=repr(stop_time))
+    annotation = _el(_el(experiment, "ssd:Annotations"), "ssc:Annotation",
+                     type="com.opensimulationplatform")
+    _el(_el(annotation, "osp:Algorithm"), "osp:FixedStepAlgorithm", baseStepSize=repr(step))
+    return _document(root)
 
 
 def write_ssp(out: str | Path, controller_fmu: str | Path, plant_fmu: str | Path,

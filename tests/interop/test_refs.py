@@ -10,8 +10,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from fmpy.util import read_ref_opt_file
 
-from fuzzyride.interop.refs import compare, read_csv, write_csv
+from fuzzyride.interop.refs import REL_TOL, START, STEP, STOP, compare, read_csv, write_csv
 
 REFS = Path(__file__).parents[2] / "docs" / "refs"
 MODELS = ("QuarterCarPlant", "SuspensionController")
@@ -30,6 +31,8 @@ def test_refs_regenerate(cli_env, tmp_path):
         opt = f"{model}/{model}_ref.opt"
         assert (tmp_path / opt).read_text() == (REFS / opt).read_text()
         assert (REFS / opt).read_text().startswith("StartTime, 0.0\nStopTime, 1.5\nStepSize,")
+        assert read_ref_opt_file(REFS / opt) == {"StartTime": START, "StopTime": STOP,
+                                                 "StepSize": STEP, "RelTol": REL_TOL}
     # the runs do something: the plant moves, the controller commands a force
     plant = read_csv(REFS / "QuarterCarPlant/QuarterCarPlant_ref.csv")
     ctrl = read_csv(REFS / "SuspensionController/SuspensionController_ref.csv")
@@ -44,4 +47,6 @@ def test_compare_finds_a_change(tmp_path):
     changed = tmp_path / "changed.csv"
     write_csv(changed, table)
     assert [m.split(":")[0] for m in compare(ref, changed)] == ["z1"]
+    write_csv(changed, read_csv(ref))  # written as shipped: the same bytes
+    assert changed.read_bytes() == ref.read_bytes()
     assert compare(ref, ref) == []

@@ -17,6 +17,8 @@ import json
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from lxml import etree
@@ -24,12 +26,14 @@ from lxml import etree
 from fuzzyride.cosim.scenarios import BumpRunner
 from fuzzyride.errors import FMUFileError
 from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.interop import ssp as ssp_module
 from fuzzyride.interop.export import export_design
 from fuzzyride.interop.ssp import (
     CONNECTIONS,
     NS,
     bound_parameters,
     validate_ssp,
+    write_ssp,
 )
 from fuzzyride.synthesis.design import resolve_design
 
@@ -94,6 +98,37 @@ def test_validation_names_the_schema_error(exported, tmp_path):
         validate_ssp(bad)
     with pytest.raises(FMUFileError, match="not an SSP archive"):
         validate_ssp(exported.plant.with_suffix(".toml"))
+
+
+def test_markup_in_names_round_trips(fmus, tmp_path, monkeypatch):
+    """A set name, a parameter name and a unit holding XML's special characters (and a
+    non-ASCII one) are written by write_ssp, validate, and parse back unchanged."""
+    odd = 'K & <\u00b5> "q" \'s\''
+    unit = 'N<&>"m"'
+    variables = ssp_module._variables
+
+    def with_odd_parameter(fmu):
+        out = variables(fmu)
+        if Path(fmu) == Path(fmus.controller):
+            out[odd] = SimpleNamespace(name=odd, causality="parameter", type="Real", unit=unit)
+        return out
+
+    monkeypatch.setattr(ssp_module, "_variables", with_odd_parameter)
+    path = write_ssp(tmp_path / "odd.ssp", fmus.controller, fmus.plant,
+                     {odd: 0.25, "n_rules": 2}, {"bump_amplitude": 0.05}, design_name=odd)
+    assert validate_ssp(path)[1:] == ["resources/controller.ssv", "resources/plant.ssv"]
+    with zipfile.ZipFile(path) as z:
+        ssv = etree.fromstring(z.read("resources/controller.ssv"))
+        ssd = etree.fromstring(z.read("SystemStructure.ssd"))
+    assert ssv.getroottree().docinfo.encoding == "UTF-8"
+    assert ssv.get("name") == odd
+    params = ssv.findall("ssv:Parameters/ssv:Parameter", NS)
+    assert [p.get("name") for p in params] == [odd, "n_rules"]
+    real = params[0].find("ssv:Real", NS)
+    assert (real.get("value"), real.get("unit")) == ("0.25", unit)
+    comp = ssd.find(".//ssd:Component[@name='controller']", NS)
+    assert odd in [c.get("name") for c in comp.iterfind("ssd:Connectors/ssd:Connector", NS)]
+    assert bound_parameters(path)["controller"] == {odd: "0.25", "n_rules": "2"}
 
 
 @pytest.mark.parametrize("amplitude", [0.05, 0.11])
