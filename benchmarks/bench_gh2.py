@@ -28,7 +28,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from fuzzyride.errors import SynthesisError
-from fuzzyride.synthesis.gh2 import SCALINGS, GH2Synthesizer, h2_norm_sq
+from fuzzyride.synthesis.frames import SCALINGS, h2_norm_sq
+from fuzzyride.synthesis.gh2 import GH2Synthesizer
 from fuzzyride.synthesis.linear_model import linear_model, performance_outputs
 
 TARGET_S = 0.030

@@ -413,15 +413,15 @@ def main(argv=None) -> int:
           f"{statistics.median(gh2) * 1e3:.1f} ms")
 
     # GA evaluations, in process
-    from fuzzyride.tuning.ga import (
+    from fuzzyride.tuning.evaluation import (
         CandidateEvaluator,
-        SearchSpace,
+        EvaluateCandidate,
         TuningSettings,
-        open_loop_peaks,
     )
+    from fuzzyride.tuning.space import SearchSpace
 
     space = SearchSpace(2)
-    settings = TuningSettings(space=space, open_loop=open_loop_peaks(fmus))
+    settings = TuningSettings(space=space).with_open_loop(fmus)
     xs = [space.encode(design.c, design.d, design.lam, design.rho)] * (2 if args.quick else 4)
     ev = CandidateEvaluator(settings, fmus)
     try:
@@ -458,7 +458,7 @@ def main(argv=None) -> int:
         else:  # the middle of the m-rule search space: spread abscissas, rho 31.6
             sp = SearchSpace(m)
             rule_designs[m] = synthesize_design(
-                TuningSettings(space=sp, open_loop=(1.0, 1.0)).design(np.full(sp.n_var, 0.5)))
+                TuningSettings(space=sp).design(np.full(sp.n_var, 0.5)))
     with ClosedLoop(fmus.plant, fmus.controller) as loop:
         loop.run(pv, cv, stop_time=0.01, step=STEP)
         values = {m: dm.controller_start_values() for m, dm in rule_designs.items()}
@@ -482,7 +482,7 @@ def main(argv=None) -> int:
     with ProcessExecutor(1) as ex1, ProcessExecutor(2) as ex2:
         pools = {1: ex1, 2: ex2}
         for w, ex in pools.items():
-            ex.start(settings, fmus)
+            ex.start(EvaluateCandidate(settings, fmus))
             ex.map(cand[:w])  # warm-up: worker start, FMU extraction, LMI compilation
         for rnd in range(rounds):
             eps = {}

@@ -26,13 +26,14 @@ import numpy as np
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
 from fuzzyride.fmus.build import ensure_fmus
+from fuzzyride.tuning.evaluation import EvaluateCandidate, TuningSettings
 from fuzzyride.tuning.executors import DaskExecutor, InlineExecutor, ProcessExecutor
-from fuzzyride.tuning.ga import SearchSpace, TuningSettings, open_loop_peaks
+from fuzzyride.tuning.space import SearchSpace
 
 
 def measure(label: str, executor, settings, fmus, warmup, xs) -> dict:
     t0 = time.perf_counter()
-    executor.start(settings, fmus)
+    executor.start(EvaluateCandidate(settings, fmus))
     executor.map(warmup)
     warm = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -62,7 +63,7 @@ def main(argv=None) -> int:
     fmus = ensure_fmus()
     sim = {"stop_time": args.stop_time, "step": args.step}
     space = SearchSpace(args.rules)
-    settings = TuningSettings(space=space, open_loop=open_loop_peaks(fmus, **sim), **sim)
+    settings = TuningSettings(space=space, **sim).with_open_loop(fmus)
     rng = np.random.default_rng(args.seed)
 
     def draw(n):

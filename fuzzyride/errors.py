@@ -54,3 +54,11 @@ class FMUError(FuzzyrideError, RuntimeError):
 
 class FMUFileError(FuzzyrideError, ValueError):
     """An FMU file is missing, corrupt or not usable here."""
+
+
+class TuningError(FuzzyrideError, ValueError):
+    """Bad tuning input: a checkpoint that does not fit the run, a missing checkpoint."""
+
+
+class CLIError(FuzzyrideError, ValueError):
+    """Bad command-line input."""

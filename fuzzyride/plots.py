@@ -1,18 +1,20 @@
-"""Figures: time traces of a bump (the paper's Figs. 6-11) and X(a) curves (Fig. 12)."""
+"""Figures: time traces of a bump (the paper's Figs. 6-11), X(a) curves (Fig. 12),
+memberships (Fig. 5) and GA convergence.
+
+Figures are matplotlib ``Figure`` objects saved to files, never pyplot's: importing this
+module leaves the matplotlib backend (and any open pyplot figures) of the caller alone.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from fuzzyride.cosim.master import Trace  # noqa: E402
-from fuzzyride.cosim.scenarios import SweepResult  # noqa: E402
-from fuzzyride.fmus.membership import memberships  # noqa: E402
+from fuzzyride.cosim.master import Trace
+from fuzzyride.cosim.scenarios import SweepResult
+from fuzzyride.fmus.membership import memberships
 
 
 def plot_bump(
@@ -24,7 +26,8 @@ def plot_bump(
 ) -> Path:
     """Body acceleration, suspension travel and actuator force against time; solid the
     closed loop, dashed the open loop (passive suspension)."""
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.0), sharex=True)
+    fig = Figure(figsize=(7.5, 8.0))
+    axes = fig.subplots(3, 1, sharex=True)
     rows = (("body_acc", "body acceleration [m/s²]", 1.0),
             ("z1", "suspension travel z1 [cm]", 100.0),
             ("F", "actuator force F [N]", 1.0))
@@ -46,13 +49,13 @@ def plot_bump(
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 
 def plot_sweeps(sweeps: Sequence[SweepResult], path: str | Path, title: str = "") -> Path:
     """Acceleration amplification X(a) against bump amplitude for one or more sweeps."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig = Figure(figsize=(7.5, 4.5))
+    ax = fig.subplots()
     styles = ["-", "--", ":", "-."]
     for i, s in enumerate(sweeps):
         ax.plot(100 * s.amplitudes, s.X, styles[i % 4], label=f"{s.design} "
@@ -69,7 +72,6 @@ def plot_sweeps(sweeps: Sequence[SweepResult], path: str | Path, title: str = ""
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 
@@ -77,8 +79,8 @@ def plot_memberships(designs, path: str | Path, z1_max: float) -> Path:
     """The paper's Fig. 5: membership functions of each design against h [cm]."""
     import numpy as np
 
-    fig, axes = plt.subplots(len(designs), 1, figsize=(7.5, 2.4 * len(designs)), sharex=True,
-                             squeeze=False)
+    fig = Figure(figsize=(7.5, 2.4 * len(designs)))
+    axes = fig.subplots(len(designs), 1, sharex=True, squeeze=False)
     h = np.linspace(0.0, z1_max, 801)
     for ax, d in zip(axes[:, 0], designs, strict=True):
         mu = np.array([memberships(x, d.c, d.d) for x in h])
@@ -94,5 +96,29 @@ def plot_memberships(designs, path: str | Path, z1_max: float) -> Path:
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return path
+
+
+def plot_convergence(history: Sequence, path: str | Path,
+                     title: str = "") -> Path:
+    """Best-so-far and per-generation costs (J1 + J2 + J3 = 1/J, log scale) per generation.
+    ``history``: records with generation, best_cost, best_J, generation_best_cost and
+    generation_median_cost (tuning's GenerationRecord)."""
+    gens = [r.generation for r in history]
+    fig = Figure(figsize=(7.0, 4.2))
+    ax = fig.subplots()
+    ax.semilogy(gens, [r.best_cost for r in history], "-o", label="best so far")
+    ax.semilogy(gens, [r.generation_best_cost for r in history], "s", ms=4, alpha=0.7,
+                label="best of generation")
+    ax.semilogy(gens, [r.generation_median_cost for r in history], ":", color="0.4",
+                label="median of generation")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("J1 + J2 + J3 = 1/J")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    if history:
+        ax.set_title(title or f"GA convergence, best J = {history[-1].best_J:.4g}")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
     return path

@@ -112,20 +112,44 @@ def test_fmu_without_a_binary_for_this_platform_is_refused(fmus, tmp_path):
 
 
 def test_truncated_and_foreign_checkpoints_are_refused(tmp_path, fmus):
-    from fuzzyride.tuning.ga import TuningError, tune
+    from fuzzyride.errors import TuningError
+    from fuzzyride.tuning.driver import tune
+    from fuzzyride.tuning.evaluation import TuningSettings
+    from fuzzyride.tuning.space import SearchSpace
 
-    run = dict(population=4, generations=1, seed=3, workers=0, fmus=fmus, step=2e-4,
-               stop_time=1.0)
+    s2 = TuningSettings(space=SearchSpace(2), step=2e-4, stop_time=1.0)
+    run = dict(population=4, generations=1, seed=3, workers=0, fmus=fmus)
     good = tmp_path / "good.pkl"
-    tune(2, checkpoint=good, **run)
+    tune(s2, checkpoint=good, **run)
     truncated = tmp_path / "truncated.pkl"
     truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
     with pytest.raises(TuningError, match="unreadable checkpoint"):
-        tune(2, checkpoint=truncated, resume=True, **run)
+        tune(s2, checkpoint=truncated, resume=True, **run)
     foreign = tmp_path / "foreign.pkl"
     foreign.write_bytes(pickle.dumps({"something": "else"}))
     with pytest.raises(TuningError, match="not a fuzzyride tuning checkpoint"):
-        tune(2, checkpoint=foreign, resume=True, **run)
+        tune(s2, checkpoint=foreign, resume=True, **run)
+
+
+def test_checkpoint_of_an_older_version_is_refused_naming_the_version(tmp_path):
+    """A version-1 checkpoint names classes of modules that are gone (fuzzyride.cosim.
+    tuning): the refusal still reads and names its version, in one line."""
+    from fuzzyride.errors import TuningError
+    from fuzzyride.tuning.checkpoint import CHECKPOINT_FORMAT, load_checkpoint
+
+    # the opcodes of a pickled {"format": ..., "version": 1, "best": <old class>}
+    old = pickle.dumps({"format": CHECKPOINT_FORMAT, "version": 1, "best": None}, protocol=2)
+    gone = pickle.GLOBAL + b"fuzzyride.cosim.tuning\nEvaluation\n" + pickle.EMPTY_TUPLE \
+        + pickle.REDUCE
+    path = tmp_path / "v1.pkl"
+    path.write_bytes(old.replace(pickle.NONE, gone, 1))
+    with pytest.raises(ImportError):
+        pickle.loads(path.read_bytes())  # the old classes are gone
+    with pytest.raises(TuningError) as info:
+        load_checkpoint(path)
+    message = str(info.value)
+    assert "checkpoint version 1, this fuzzyride reads version 2" in message
+    assert "\n" not in message
 
 
 def test_unreachable_scheduler_fails_within_the_timeout(cli_env, tmp_path):

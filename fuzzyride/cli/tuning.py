@@ -1,64 +1,56 @@
-"""The ``tune`` and ``export`` commands of ``fuzzyride`` (registered by cli.build_parser).
+"""``tune``: GA tuning of a design (SPEC §8).
 
     fuzzyride tune --rules M [--population N] [--generations G] [--seed S]
                    [--workers W | --scheduler ADDRESS] [--checkpoint F] [--resume] --out D
-    fuzzyride export D --out DIR
 
-Every flag is a keyword of :func:`fuzzyride.tuning.ga.tune` or
-:func:`fuzzyride.interop.export.export_design`.
+Every flag is a keyword of :class:`fuzzyride.tuning.evaluation.TuningSettings` (what is
+tuned and on what) or of :func:`fuzzyride.tuning.driver.tune` (how the run goes).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from fuzzyride.cli.main import (
+from fuzzyride.fmus.parameters import MAX_RULES
+from fuzzyride.tuning.space import DEFAULT_RHO_RANGE
+
+from .options import (
     CLIError,
-    _add_early_stop,
-    _add_run_options,
-    _amplitude,
-    _fmus,
-    _positive,
+    add_early_stop,
+    add_run_options,
+    fmus_of,
+    int_at_least,
+    positive,
+    small_bumps,
 )
-
-
-def _int_at_least(kind: str, low: int, high: int | None = None):
-    def parse(text: str) -> int:
-        try:
-            x = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} {text!r} is not an integer") from None
-        if x < low or (high is not None and x > high):
-            span = f"from {low} to {high}" if high is not None else f">= {low}"
-            raise argparse.ArgumentTypeError(f"{kind} {text!r} must be an integer {span}")
-        return x
-
-    return parse
-
-
-def _small_bumps(text: str) -> tuple[float, ...]:
-    """Comma-separated amplitudes [m]; their range is checked by the tuning itself."""
-    return tuple(_amplitude(part.strip()) for part in text.split(","))
 
 
 def cmd_tune(args) -> int:
     from fuzzyride.synthesis.design import load_design
-    from fuzzyride.tuning.ga import load_checkpoint, save_tuning, tune
+    from fuzzyride.tuning.driver import tune
+    from fuzzyride.tuning.evaluation import TuningSettings
+    from fuzzyride.tuning.fitness import PaperFitness
+    from fuzzyride.tuning.outputs import save_tuning
+    from fuzzyride.tuning.space import SearchSpace
 
     if args.rho_min >= args.rho_max:
         raise CLIError(f"--rho-min {args.rho_min} must be below --rho-max {args.rho_max}")
     base = load_design(args.base) if args.base else None
     initial = [load_design(ref.strip()) for ref in args.initial.split(",")] if args.initial else []
     checkpoint = args.checkpoint or args.out / "checkpoint.pkl"
-    fmus = _fmus(args)
+    settings = TuningSettings(
+        space=SearchSpace(args.rules, rho_min=args.rho_min, rho_max=args.rho_max),
+        base=base, step=args.step, stop_time=args.stop_time, early_stop=args.early_stop,
+        fitness=PaperFitness.with_small_bumps(args.small_bumps))
+    fmus = fmus_of(args)
     state = {"gen": 0, "best": None, "evals": 0, "bar": None}
-    if args.resume:  # the bar starts where the run stopped
-        saved = load_checkpoint(checkpoint)
-        state.update(gen=len(saved["history"]), evals=saved["evaluations"],
-                     best=saved["best"].J if saved["best"] is not None else None)
+
+    def on_start(history):  # a resumed run: the bar starts where the run stopped
+        if history:
+            last = history[-1]
+            state.update(gen=last.generation, evals=last.evaluations, best=last.best_J)
 
     def bar():
         if state["bar"] is None and not args.quiet:
@@ -91,13 +83,11 @@ def cmd_tune(args) -> int:
 
     try:
         result = tune(
-            args.rules, population=args.population, generations=args.generations,
+            settings, population=args.population, generations=args.generations,
             seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-            scheduler_timeout=args.scheduler_timeout,
-            checkpoint=checkpoint, resume=args.resume, base=base,
-            rho_range=(args.rho_min, args.rho_max), step=args.step, stop_time=args.stop_time,
-            early_stop=args.early_stop, small_bumps=args.small_bumps, initial=initial,
-            fmus=fmus, on_evaluation=on_evaluation, on_generation=on_generation)
+            scheduler_timeout=args.scheduler_timeout, checkpoint=checkpoint,
+            resume=args.resume, initial=initial, fmus=fmus, on_start=on_start,
+            on_evaluation=on_evaluation, on_generation=on_generation)
     finally:
         if state["bar"] is not None:
             state["bar"].close()
@@ -116,9 +106,10 @@ def cmd_tune(args) -> int:
           f"{result.seed}, {result.evaluations} evaluations, {result.wall_seconds:.1f} s)")
     note = "" if b.ok else f", {b.status}: {b.message}"
     print(f"J             {b.J:.6g}   (J1 + J2 + J3 = {b.cost:.6g}){note}")
-    print(f"X(5 cm)       {num(b.X5, '.4f')}")
-    print(f"X(11 cm)      {num(b.X11, '.4f')}")
-    print(f"Z1 (11 cm)    {num(b.Z1, '.5f')} m{'  limit hit' if b.limit_hit_11 else ''}")
+    print(f"X(5 cm)       {num(metrics['X_5cm'], '.4f')}")
+    print(f"X(11 cm)      {num(metrics['X_11cm'], '.4f')}")
+    hit = "  limit hit" if metrics["limit_hit_11cm"] else ""
+    print(f"Z1 (11 cm)    {num(metrics['Z1_11cm'], '.5f')} m{hit}")
     print(f"c [cm]        {', '.join(f'{100 * v:.4f}' for v in result.design.c)}")
     print(f"d [cm]        {', '.join(f'{100 * v:.4f}' for v in result.design.d)}")
     print(f"lam           {', '.join(f'{v:.4f}' for v in result.design.lam)}")
@@ -128,46 +119,20 @@ def cmd_tune(args) -> int:
     return 0
 
 
-def cmd_export(args) -> int:
-    from fuzzyride.fmus.build import ensure_fmus
-    from fuzzyride.interop.export import export_design
-
-    if args.bump_amplitude is not None and not args.ssp:
-        raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp")
-    amplitude = 0.05 if args.bump_amplitude is None else args.bump_amplitude
-    result = export_design(args.design, args.out, fmus=ensure_fmus(args.fmu_dir),
-                           ssp=args.ssp, bump_amplitude=amplitude)
-    if args.json:
-        print(json.dumps({"controller": str(result.controller), "plant": str(result.plant),
-                          "design": str(result.design_file),
-                          "ssp": str(result.ssp) if result.ssp else None,
-                          "start_values": result.start_values}))
-        return 0
-    print(result.controller)
-    print(result.plant)
-    print(result.design_file)
-    if result.ssp:
-        print(result.ssp)
-    return 0
-
-
 def add_commands(sub) -> None:
-    """Register ``tune`` and ``export`` on the subparsers of ``fuzzyride``."""
-    from fuzzyride.fmus.parameters import MAX_RULES
-    from fuzzyride.tuning.ga import DEFAULT_RHO_RANGE
-
+    """Register ``tune``."""
     p = sub.add_parser("tune", help="GA tuning of a design's abscissas, lambda and rho (SPEC §8)")
-    p.add_argument("--rules", type=_int_at_least("rules", 2, MAX_RULES), required=True,
+    p.add_argument("--rules", type=int_at_least("rules", 2, MAX_RULES), required=True,
                    help=f"number m of rules (2 to {MAX_RULES})")
-    p.add_argument("--population", type=_int_at_least("population", 2), default=20,
+    p.add_argument("--population", type=int_at_least("population", 2), default=20,
                    help="GA population size (default 20)")
-    p.add_argument("--generations", type=_int_at_least("generations", 1), default=10,
+    p.add_argument("--generations", type=int_at_least("generations", 1), default=10,
                    help="generations, the initial population counting as the first "
                    "(default 10)")
-    p.add_argument("--seed", type=_int_at_least("seed", 0), default=None,
+    p.add_argument("--seed", type=int_at_least("seed", 0), default=None,
                    help="seed of the GA (default: a fresh one, recorded in the results)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=_int_at_least("workers", 0), default=1,
+    g.add_argument("--workers", type=int_at_least("workers", 0), default=1,
                    help="local worker processes; 0 evaluates in this process (default 1)")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="evaluate on the Dask cluster of this scheduler address instead")
@@ -183,32 +148,18 @@ def add_commands(sub) -> None:
     p.add_argument("--base", metavar="DESIGN", default=None,
                    help="keep this design's readings (inner loop, scheduling, GH2 synthesis) "
                    "for every candidate (default: the defaults)")
-    p.add_argument("--rho-min", type=_positive("rho"), default=DEFAULT_RHO_RANGE[0],
+    p.add_argument("--rho-min", type=positive("rho"), default=DEFAULT_RHO_RANGE[0],
                    help=f"lower end of the rho search range (default {DEFAULT_RHO_RANGE[0]})")
-    p.add_argument("--rho-max", type=_positive("rho"), default=DEFAULT_RHO_RANGE[1],
+    p.add_argument("--rho-max", type=positive("rho"), default=DEFAULT_RHO_RANGE[1],
                    help=f"upper end of the rho search range (default {DEFAULT_RHO_RANGE[1]})")
     p.add_argument("--initial", metavar="D[,D...]", default=None,
                    help="designs (files or shipped names, with lam and rho; this many rules or "
                    "fewer, embedded exactly) put in the first generation: a warm start")
-    p.add_argument("--small-bumps", type=_small_bumps, default=(), metavar="A[,A...]",
+    p.add_argument("--small-bumps", type=small_bumps, default=(), metavar="A[,A...]",
                    help="also simulate these bump amplitudes [m]; J1 takes the largest X over "
                    "them and 5 cm, closer to X(0,5) (default: none, the paper's J)")
-    _add_run_options(p)
-    _add_early_stop(p)
+    add_run_options(p)
+    add_early_stop(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_tune)
-
-    p = sub.add_parser("export", help="controller FMU with a design's start values, plus the "
-                       "plant FMU, for another tool")
-    p.add_argument("design", help="a design file, a shipped design or a `tune` output folder")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    p.add_argument("--fmu-dir", type=Path, default=None,
-                   help="folder of the library's FMUs (the plant is copied from there)")
-    p.add_argument("--ssp", action="store_true",
-                   help="also write closed_loop.ssp (SSP 1.0: both FMUs, connections, "
-                   "parameter sets, default experiment)")
-    p.add_argument("--bump-amplitude", type=_amplitude, default=None, metavar="A",
-                   help="bump height [m] in the SSP's plant parameter set (default 0.05)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(execute=cmd_export)

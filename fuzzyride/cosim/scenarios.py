@@ -32,6 +32,24 @@ BUMP_START = RoadBump().start  # s: the plant FMU's default bump_start
 BUMP_END = BUMP_START + RoadBump().duration  # s: where the early stop may begin
 
 
+def bump_scenario(amplitude: float) -> str:
+    """The name of the bump scenario of ``amplitude`` [m]: ``bump:0.05`` (the amplitude as
+    Python's repr, so the name gives back the exact float)."""
+    return f"bump:{float(amplitude)!r}"
+
+
+def scenario_amplitude(name: str) -> float:
+    """The amplitude [m] of a bump scenario name (``bump:A``); ValueError otherwise."""
+    kind, _, value = name.partition(":")
+    try:
+        amplitude = float(value)
+    except ValueError:
+        amplitude = math.nan
+    if kind != "bump" or not math.isfinite(amplitude):
+        raise ValueError(f"scenario {name!r} must be bump:AMPLITUDE (metres), e.g. bump:0.05")
+    return amplitude
+
+
 @dataclass(frozen=True)
 class BumpResult:
     """Metrics of one bump run. SI units: m, m/s^2, N, s."""

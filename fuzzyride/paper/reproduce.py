@@ -103,12 +103,7 @@ def _entry(design: Design, rules, stab, sw: SweepResult, seconds: float) -> dict
         "a_star_found": sw.a_star_found,
         "paper_X_0_5": paper.get("X_0_5"),
         "paper_a_star_at_least": paper.get("a_star_at_least"),
-        "rules": [
-            {"lam": r.lam, "rho": r.rho, "rho_eff": r.rho_eff, "delta": r.delta,
-             "h2_sq_e1": r.h2_sq_e1, "h2_sq_e2": r.h2_sq_e2, "h2_sq_eF": r.h2_sq_eF,
-             "max_real_eigenvalue": float(np.max(np.real(r.eigenvalues)))}
-            for r in rules
-        ],
+        "rules": [r.bounds() for r in rules],
         "quadratically_stable": bool(stab.quadratically_stable),
         "curve": {"amplitude": sw.amplitudes.tolist(), "X": sw.X.tolist(),
                   "peak_travel": [c.peak_travel for c in sw.closed]},

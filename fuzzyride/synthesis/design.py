@@ -329,7 +329,8 @@ def synthesize_rule_gains(design: Design, plant: PlantParameters | None = None):
     if design.lam is None or design.rho is None:
         raise DesignError("lam and rho are needed to synthesize gains", field="lam/rho",
                           source=design.name)
-    from .gh2 import synthesize_common, synthesize_rules
+    from .common import synthesize_common
+    from .gh2 import synthesize_rules
 
     if design.common_q:
         return list(synthesize_common(design.lam, design.rho, plant,

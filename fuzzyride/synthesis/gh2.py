@@ -25,10 +25,10 @@ problem is DPP and a re-solve only updates numbers before Clarabel runs. The LMI
 scaled coordinates z = T zs, F = FORCE_SCALE Fs, squared norms relative to the passive
 acceleration norm. Strong gains nearly cancel body motion or lock the travel, which makes the
 optimal Gramian extremely ill-conditioned (condition numbers of 1e15 in z_l); so the first
-solve uses a fixed scaling (:data:`SCALINGS`; by default each state divided by its passive
-standard deviation) and ``rescale_passes`` further solves use T from the principal axes of the
-previous gain's closed-loop Gramian. The best verified pass is returned. Unscaled (SI) LMIs
-are off by factors of 10-600 in delta for strong gains (benchmarks/bench_gh2.py).
+solve uses a fixed scaling (``frames.SCALINGS``; by default each state divided by its
+passive standard deviation) and ``rescale_passes`` further solves use T from the principal
+axes of the previous gain's closed-loop Gramian. The best verified pass is returned.
+Unscaled (SI) LMIs are off by factors of 10-600 in delta for strong gains (benchmarks/bench_gh2.py).
 
 Strictness: the Lyapunov LMI is posed as <= -margin I, which also makes Q positive definite
 and A + B2 K Hurwitz; the effort block as rho_eff - margin * sigma >= ||D_F W Q^-1 W^T D_F||.
@@ -46,29 +46,30 @@ from __future__ import annotations
 import math
 import threading
 import time
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
 import cvxpy as cp
 import numpy as np
-import scipy.linalg as sla
 
 from fuzzyride.errors import SynthesisError
-from fuzzyride.fmus.parameters import FORCE_SCALE, PlantParameters
+from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.synthesis.frames import (
+    DEFAULT_SCALING,
+    DEFAULT_SOLVER_OPTIONS,
+    STATE_DIM,
+    Frame,
+    fixed_frame,
+    gramian,
+    principal_frame,
+    raise_status,
+    readonly,
+    rule_constraints,
+    solve_quietly,
+)
 from fuzzyride.synthesis.linear_model import LinearModel, linear_model, performance_outputs
 from fuzzyride.synthesis.options import DEFAULT_RHO_BOUNDS, DEFAULT_ROAD_SCALE, RHO_BOUNDS
-
-SCALINGS = ("absolute", "diagonal", "none")
-"""State scalings of the first solve: "absolute" (body and wheel displacements and velocities,
-each divided by its passive standard deviation), "diagonal" (z_l divided by its passive standard
-deviation) or "none" (raw SI units; for comparison only)."""
-
-DEFAULT_SCALING = "diagonal"
-"""Default first-pass scaling: with one rescaled pass it is the most robust measured (worst
-delta excess 2e-4 over lam in [0, 1], rho_eff / road_scale^2 in [1, 3e7]; "absolute" reaches
-1.2 where the travel is locked, lam = 0)."""
 
 DEFAULT_RESCALE_PASSES = 1
 """Re-solves in the principal axes of the previous closed-loop Gramian: one brings delta to
@@ -81,41 +82,13 @@ DEFAULT_MARGIN = 1e-8
 DEFAULT_RTOL = 1e-5
 """Relative tolerance of the a-posteriori check of the recomputed norms against delta and rho."""
 
-DEFAULT_SOLVER_OPTIONS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
-"""Clarabel settings: tighter than its 1e-8 defaults, which leave K inaccurate to ~1e-2."""
-
-#: Floor of the Gramian eigenvalues (relative to the largest) used for a rescaling.
-_GRAMIAN_FLOOR = 1e-9
-
-_STATE_DIM = 4
-
-#: z = ABSOLUTE_TO_Z @ [x_b, x_b', x_w, x_w']: travel z1 = x_b - x_w, z3 = x_w.
-ABSOLUTE_TO_Z = np.array(
-    [[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
-)
 
 
-def h2_norm_sq(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | None = None) -> float:
-    """Squared H2 norm of (A, B, C, D) from the controllability Gramian: trace(C P C^T).
-
-    P solves A P + P A^T + B B^T = 0. Returns ``math.inf`` when A is not Hurwitz or when the
-    feedthrough D is nonzero (the H2 norm of a non strictly proper system is infinite).
-    Units: those of C squared times those of B squared, per second.
-    """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
-    C = np.asarray(C, dtype=float).reshape(-1, A.shape[0])
-    if D is not None and np.any(np.asarray(D, dtype=float) != 0.0):
-        return math.inf
-    if not np.all(np.isfinite(A)) or np.max(np.linalg.eigvals(A).real) >= 0.0:
-        return math.inf
-    P = _gramian(A, B)
-    return float(np.trace(C @ P @ C.T))
 
 
-def _gramian(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    P = sla.solve_continuous_lyapunov(A, -B @ B.T)
-    return 0.5 * (P + P.T)
+
+
+
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,34 +141,14 @@ class GH2Result:
         """Largest real part of the closed-loop eigenvalues [1/s] (< 0)."""
         return float(np.max(self.eigenvalues.real))
 
+    def bounds(self) -> dict[str, float]:
+        """The rule's weight, effort bound and verified norms, JSON-able (what
+        ``fuzzyride synthesize`` and the reproduction report per rule)."""
+        return {"lam": self.lam, "rho": self.rho, "rho_eff": self.rho_eff,
+                "delta": self.delta, "h2_sq_e1": self.h2_sq_e1, "h2_sq_e2": self.h2_sq_e2,
+                "h2_sq_eF": self.h2_sq_eF, "max_real_eigenvalue": self.max_real_eigenvalue}
 
-@dataclass(frozen=True, eq=False)
-class CommonGH2Result:
-    """Gains of m rules sharing one Lyapunov matrix (see :func:`synthesize_common`).
 
-    Attributes:
-        rules: per-rule results (delta_i bounds that rule's norms; h2_sq_* are recomputed)
-        Q: the shared matrix in the original state coordinates; it bounds the controllability
-           Gramian (input B1 * road_scale) of every closed loop, and P = Q^-1 is a common
-           quadratic Lyapunov matrix of {A + B2 K_i}
-        objective: "sum" or "max" of the deltas that was minimised
-        status: cvxpy status of the kept solve
-        solve_seconds: wall time including problem construction [s]
-    """
-
-    rules: tuple[GH2Result, ...]
-    Q: np.ndarray
-    objective: str
-    status: str
-    solve_seconds: float
-
-    @property
-    def gains(self) -> list[np.ndarray]:
-        return [r.K for r in self.rules]
-
-    @property
-    def deltas(self) -> np.ndarray:
-        return np.array([r.delta for r in self.rules])
 
 
 # ---------------------------------------------------------------------------- input checks
@@ -221,7 +174,7 @@ def _check_rho(rho: float) -> float:
     return value
 
 
-def _check_options(road_scale: float, rho_bounds: str, margin: float, rtol: float) -> float:
+def check_options(road_scale: float, rho_bounds: str, margin: float, rtol: float) -> float:
     try:
         scale = float(road_scale)
     except (TypeError, ValueError) as exc:
@@ -237,7 +190,7 @@ def _check_options(road_scale: float, rho_bounds: str, margin: float, rtol: floa
     return scale
 
 
-def _check_rules(lams: Sequence[float], rhos: Sequence[float]) -> tuple[list[float], list[float]]:
+def check_rules(lams: Sequence[float], rhos: Sequence[float]) -> tuple[list[float], list[float]]:
     lams = list(lams)
     rhos = list(rhos)
     if len(lams) == 0 or len(lams) != len(rhos):
@@ -258,149 +211,29 @@ def effective_rho(rho: float, rho_bounds: str = DEFAULT_RHO_BOUNDS) -> float:
 # ------------------------------------------------------------------------ scaled coordinates
 
 
-@dataclass(frozen=True, eq=False)
-class _Frame:
-    """Scaled coordinates z = T zs, F = f Fs, squared norms divided by sigma."""
-
-    T: np.ndarray
-    Tinv: np.ndarray
-    f: float
-    sigma: float
-
-    def data(self, model: LinearModel, road_scale: float, lam: float) -> dict[str, np.ndarray]:
-        """The LMI data of rule ``lam`` in these coordinates."""
-        po = performance_outputs(lam, model)
-        b1 = self.Tinv @ model.B1 * (road_scale / math.sqrt(self.sigma))
-        G = b1 @ b1.T
-        return {
-            "A": self.Tinv @ model.A @ self.T,
-            "B2": self.Tinv @ model.B2 * self.f,
-            "G": 0.5 * (G + G.T),
-            "c1": po.C1 @ self.T,
-            "d1": po.D1 * self.f,
-            "c2": po.C2 @ self.T,
-            "d2": po.D2 * self.f,
-            "dF": po.DF * self.f,
-        }
-
-    def gain(self, Ks: np.ndarray) -> np.ndarray:
-        """Gain in original units [N/m, N s/m, N/m, N s/m] from the scaled gain."""
-        return self.f * (np.asarray(Ks).reshape(1, -1) @ self.Tinv).reshape(-1)
-
-    def lyapunov_matrix(self, Qs: np.ndarray) -> np.ndarray:
-        """Scaled Q back to original coordinates (input B1 * road_scale)."""
-        Q = self.sigma * (self.T @ Qs @ self.T.T)
-        return 0.5 * (Q + Q.T)
 
 
-def _reference_gain(model: LinearModel) -> np.ndarray:
-    """Zero if the passive plant is stable, else an LQR gain that stabilises it."""
-    if np.max(np.linalg.eigvals(model.A).real) < 0.0:
-        return np.zeros((1, _STATE_DIM))
-    po = performance_outputs(0.5, model)
-    C = np.vstack([po.C1, po.C2])
-    D = np.vstack([po.D1, po.D2])
-    R = D.T @ D + po.DF.T @ po.DF
-    try:
-        X = sla.solve_continuous_are(model.A, model.B2, C.T @ C, R, s=C.T @ D)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SynthesisError(
-            f"the plant cannot be stabilised by the actuator force: {exc}"
-        ) from exc
-    return -np.linalg.solve(R, model.B2.T @ X + D.T @ C)
 
 
-def _fixed_frame(model: LinearModel, road_scale: float, scaling: str) -> _Frame:
-    if scaling not in SCALINGS:
-        raise ValueError(f"scaling must be one of {SCALINGS}, got {scaling!r}")
-    if scaling == "none":
-        return _Frame(T=np.eye(_STATE_DIM), Tinv=np.eye(_STATE_DIM), f=1.0, sigma=1.0)
-    # Squared norms relative to the passive ||T_e1r||^2 at lam = 1, scaled states of unit
-    # passive variance, force in units of FORCE_SCALE.
-    K0 = _reference_gain(model)
-    Acl = model.A + model.B2 @ K0
-    P0 = _gramian(Acl, model.B1 * road_scale)
-    po = performance_outputs(1.0, model)
-    c = po.C1 + po.D1 @ K0
-    sigma = float((c @ P0 @ c.T)[0, 0])
-    S = ABSOLUTE_TO_Z if scaling == "absolute" else np.eye(_STATE_DIM)
-    Sinv = np.linalg.inv(S)
-    std = np.sqrt(np.diag(Sinv @ P0 @ Sinv.T) / sigma)
-    T = S * std[None, :]
-    return _Frame(T=T, Tinv=np.linalg.inv(T), f=FORCE_SCALE, sigma=sigma)
 
 
-def _principal_frame(P: np.ndarray, like: _Frame) -> _Frame:
-    """Coordinates along the principal axes of P [z_l units, r in road_scale units]."""
-    ev, U = np.linalg.eigh(0.5 * (P + P.T) / like.sigma)
-    ev = np.maximum(ev, _GRAMIAN_FLOOR * max(float(ev[-1]), np.finfo(float).tiny))
-    T = U * np.sqrt(ev)[None, :]
-    Tinv = (U / np.sqrt(ev)[None, :]).T
-    return _Frame(T=T, Tinv=Tinv, f=like.f, sigma=like.sigma)
 
 
 # ------------------------------------------------------------------------------------ LMIs
 
 
-def _sym(M: cp.Expression) -> cp.Expression:
-    return 0.5 * (M + M.T)
 
 
-def _rule_constraints(
-    d: dict,
-    Q: cp.Variable,
-    W: cp.Variable,
-    delta: cp.Expression,
-    rho_s: cp.Expression | float,
-    margin: float,
-) -> list[cp.Constraint]:
-    """The four LMIs of one rule; ``d`` holds arrays or cp.Parameters of :meth:`_Frame.data`.
-
-    rho_s is rho_eff / sigma; the effort block carries the margin in its corner.
-    """
-    n = _STATE_DIM
-    lyap = d["A"] @ Q + Q @ d["A"].T + d["B2"] @ W + W.T @ d["B2"].T + d["G"]
-    cons = [_sym(lyap) << -margin * np.eye(n)]
-    zero_row = np.zeros((1, n))
-    for c, dd, corner in (
-        (d["c1"], d["d1"], delta),
-        (d["c2"], d["d2"], delta),
-        (zero_row, d["dF"], rho_s - margin),
-    ):
-        row = c @ Q + dd @ W
-        block = cp.bmat([[cp.reshape(corner, (1, 1), order="C"), row], [row.T, Q]])
-        cons.append(_sym(block) >> 0)
-    return cons
 
 
-def _solve_quietly(problem: cp.Problem, options: dict) -> None:
-    """Solve with Clarabel; cvxpy's "may be inaccurate" warning is dropped because every
-    solution is verified (and optimal_inaccurate reported in the result's status).
-
-    ``warm_start=False``: cvxpy would otherwise update the cached Clarabel solver in place,
-    which changes K in the 9th digit depending on the previous solves (measured cost: none).
-    """
-    with warnings.catch_warnings():
-        warnings.filterwarnings(
-            "ignore", message="Solution may be inaccurate", category=UserWarning
-        )
-        problem.solve(solver=cp.CLARABEL, warm_start=False, **options)
 
 
-def _raise_status(status: str | None, where: str) -> str:
-    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-        raise SynthesisError(f"GH2 problem not solved ({where}): status={status}")
-    return status
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
-class _Candidate:
+class Candidate:
     K: np.ndarray
     delta: float
     h2: tuple[float, float, float]
@@ -428,7 +261,7 @@ def _verify(
         raise SynthesisError(
             f"GH2 gain does not stabilise A + B2 K (max Re eig = {np.max(eig.real):.3g}): {where}"
         )
-    P = _gramian(Acl, model.B1 * road_scale)
+    P = gramian(Acl, model.B1 * road_scale)
     po = performance_outputs(lam, model)
     h2 = tuple(
         float((c @ P @ c.T)[0, 0]) for c in (po.C1 + po.D1 @ Kr, po.C2 + po.D2 @ Kr, po.DF @ Kr)
@@ -456,9 +289,9 @@ class _VerificationError(SynthesisError):
         self.K = K
 
 
-def _candidate(
+def verified_candidate(
     model: LinearModel,
-    frame: _Frame,
+    frame: Frame,
     Qs: np.ndarray,
     Ws: np.ndarray,
     delta_s: float,
@@ -468,7 +301,7 @@ def _candidate(
     rtol: float,
     status: str,
     where: str,
-) -> _Candidate:
+) -> Candidate:
     where = f"{where}, status={status}"
     if not (np.all(np.isfinite(Qs)) and np.all(np.isfinite(Ws))):
         raise SynthesisError(f"GH2 solution is not finite: {where}")
@@ -482,11 +315,11 @@ def _candidate(
         h2, eig = _verify(model, K, lam, rho_eff, delta, road_scale, rtol, where)
     except SynthesisError as exc:
         raise _VerificationError(str(exc), K) from None
-    return _Candidate(K=K, delta=delta, h2=h2, eig=eig, status=status)
+    return Candidate(K=K, delta=delta, h2=h2, eig=eig, status=status)
 
 
-def _result(
-    c: _Candidate,
+def make_result(
+    c: Candidate,
     lam: float,
     rho: float,
     rho_eff: float,
@@ -497,12 +330,12 @@ def _result(
     seconds: float,
 ) -> GH2Result:
     return GH2Result(
-        K=_readonly(c.K),
+        K=readonly(c.K),
         delta=c.delta,
         h2_sq_e1=c.h2[0],
         h2_sq_e2=c.h2[1],
         h2_sq_eF=c.h2[2],
-        eigenvalues=_readonly(c.eig),
+        eigenvalues=readonly(c.eig),
         lam=lam,
         rho=rho,
         rho_eff=rho_eff,
@@ -525,7 +358,7 @@ class GH2Synthesizer:
         plant: plant parameters (default: the paper's)
         road_scale: length unit of r [m] (SPEC §10), B1s = B1 * road_scale
         rho_bounds: "squared" (rho bounds ||T_eF||^2) or "norm" (rho bounds ||T_eF||)
-        scaling: coordinates of the first solve, one of :data:`SCALINGS`
+        scaling: coordinates of the first solve, one of :data:`~fuzzyride.synthesis.frames.SCALINGS`
         rescale_passes: re-solves in the principal axes of the previous closed-loop Gramian
         margin: margin of the strict LMIs, in the scaled coordinates
         rtol: relative tolerance of the a-posteriori verification
@@ -547,7 +380,7 @@ class GH2Synthesizer:
         rtol: float = DEFAULT_RTOL,
         solver_options: dict | None = None,
     ):
-        self.road_scale = _check_options(road_scale, rho_bounds, margin, rtol)
+        self.road_scale = check_options(road_scale, rho_bounds, margin, rtol)
         if int(rescale_passes) != rescale_passes or rescale_passes < 0:
             raise ValueError(
                 f"rescale_passes must be a non-negative integer, got {rescale_passes!r}"
@@ -560,10 +393,10 @@ class GH2Synthesizer:
         self.margin = float(margin)
         self.rtol = float(rtol)
         self.solver_options = {**DEFAULT_SOLVER_OPTIONS, **(solver_options or {})}
-        self._frame = _fixed_frame(self.model, self.road_scale, scaling)
+        self._frame = fixed_frame(self.model, self.road_scale, scaling)
         self._lock = threading.Lock()
 
-        n = _STATE_DIM
+        n = STATE_DIM
         probe = self._frame.data(self.model, self.road_scale, 1.0)
         self._params = {
             key: cp.Parameter(value.shape, name=key, value=value) for key, value in probe.items()
@@ -572,7 +405,7 @@ class GH2Synthesizer:
         self._Q = cp.Variable((n, n), symmetric=True, name="Q")
         self._W = cp.Variable((1, n), name="W")
         self._delta = cp.Variable(name="delta")
-        cons = _rule_constraints(self._params, self._Q, self._W, self._delta, self._rho, margin)
+        cons = rule_constraints(self._params, self._Q, self._W, self._delta, self._rho, margin)
         self.problem = cp.Problem(cp.Minimize(self._delta), cons)
         if not self.problem.is_dcp(dpp=True):  # pragma: no cover - construction invariant
             raise SynthesisError("GH2 problem is not DPP; it would be recompiled on every solve")
@@ -581,16 +414,16 @@ class GH2Synthesizer:
         """Bound on ||T_eF||_2^2 for the effort parameter ``rho`` under this reading."""
         return effective_rho(rho, self.rho_bounds)
 
-    def _solve_in(self, frame: _Frame, lam: float, rho_eff: float, where: str) -> _Candidate:
+    def _solve_in(self, frame: Frame, lam: float, rho_eff: float, where: str) -> Candidate:
         for key, value in frame.data(self.model, self.road_scale, lam).items():
             self._params[key].value = value
         self._rho.value = rho_eff / frame.sigma
         try:
-            _solve_quietly(self.problem, self.solver_options)
+            solve_quietly(self.problem, self.solver_options)
         except cp.error.SolverError as exc:
             raise SynthesisError(f"Clarabel failed on the GH2 problem ({where}): {exc}") from exc
-        status = _raise_status(self.problem.status, where)
-        return _candidate(
+        status = raise_status(self.problem.status, where)
+        return verified_candidate(
             self.model,
             frame,
             np.array(self._Q.value),
@@ -616,7 +449,7 @@ class GH2Synthesizer:
         )
         with self._lock:
             t0 = time.perf_counter()
-            best: tuple[int, _Candidate] | None = None
+            best: tuple[int, Candidate] | None = None
             errors: list[str] = []
             frame = self._frame
             passes = 0
@@ -638,13 +471,13 @@ class GH2Synthesizer:
                 Acl = self.model.A + self.model.B2 @ K.reshape(1, -1)
                 if not np.all(np.isfinite(Acl)) or np.max(np.linalg.eigvals(Acl).real) >= 0.0:
                     break
-                frame = _principal_frame(
-                    _gramian(Acl, self.model.B1 * self.road_scale), self._frame
+                frame = principal_frame(
+                    gramian(Acl, self.model.B1 * self.road_scale), self._frame
                 )
             elapsed = time.perf_counter() - t0
         if best is None:
             raise SynthesisError("; ".join(errors))
-        return _result(
+        return make_result(
             best[1], lam, rho, rho_eff, self.road_scale, self.rho_bounds, passes, best[0], elapsed
         )
 
@@ -667,7 +500,7 @@ def synthesize_gh2(
     """One-call GH2 gain of a rule (lam in [0, 1], rho > 0); reuses a cached compiled problem."""
     lam = _check_lam(lam)
     rho = _check_rho(rho)
-    road_scale = _check_options(road_scale, rho_bounds, DEFAULT_MARGIN, DEFAULT_RTOL)
+    road_scale = check_options(road_scale, rho_bounds, DEFAULT_MARGIN, DEFAULT_RTOL)
     synth = _cached_synthesizer(plant or PlantParameters(), road_scale, rho_bounds)
     return synth.solve(lam, rho)
 
@@ -681,102 +514,9 @@ def synthesize_rules(
     rho_bounds: str = DEFAULT_RHO_BOUNDS,
 ) -> list[GH2Result]:
     """Independent GH2 gains of a design's m rules (all inputs checked before any solve)."""
-    lams, rhos = _check_rules(lams, rhos)
-    road_scale = _check_options(road_scale, rho_bounds, DEFAULT_MARGIN, DEFAULT_RTOL)
+    lams, rhos = check_rules(lams, rhos)
+    road_scale = check_options(road_scale, rho_bounds, DEFAULT_MARGIN, DEFAULT_RTOL)
     synth = _cached_synthesizer(plant or PlantParameters(), road_scale, rho_bounds)
     return [synth.solve(lam, rho) for lam, rho in zip(lams, rhos, strict=True)]
 
 
-def synthesize_common(
-    lams: Sequence[float],
-    rhos: Sequence[float],
-    plant: PlantParameters | None = None,
-    *,
-    road_scale: float = DEFAULT_ROAD_SCALE,
-    rho_bounds: str = DEFAULT_RHO_BOUNDS,
-    objective: str = "sum",
-    rescale_passes: int = DEFAULT_RESCALE_PASSES,
-    margin: float = DEFAULT_MARGIN,
-    rtol: float = DEFAULT_RTOL,
-    solver_options: dict | None = None,
-) -> CommonGH2Result:
-    """GH2 gains of m rules with one shared Q (W_i, delta_i per rule), beyond the paper.
-
-    Minimises the sum (``objective="sum"``) or the max (``"max"``) of the deltas subject to
-    every rule's LMIs with the same Q; P = Q^-1 is then a common Lyapunov matrix of
-    {A + B2 K_i}, so the blended PDC is quadratically stable for frozen memberships. Each
-    delta_i is only an upper bound of that rule's norms (the shared Q is not each rule's
-    Gramian), so the gains are more conservative than :func:`synthesize_rules`. The rescaled
-    passes use the principal axes of the previous shared Q.
-    """
-    lams, rhos = _check_rules(lams, rhos)
-    road_scale = _check_options(road_scale, rho_bounds, margin, rtol)
-    if objective not in ("sum", "max"):
-        raise ValueError(f"objective must be 'sum' or 'max', got {objective!r}")
-    if int(rescale_passes) != rescale_passes or rescale_passes < 0:
-        raise ValueError(f"rescale_passes must be a non-negative integer, got {rescale_passes!r}")
-    rho_effs = [effective_rho(r, rho_bounds) for r in rhos]
-    model = linear_model(plant or PlantParameters())
-    options = {**DEFAULT_SOLVER_OPTIONS, **(solver_options or {})}
-    t0 = time.perf_counter()
-    frame = _fixed_frame(model, road_scale, DEFAULT_SCALING)
-    n, m = _STATE_DIM, len(lams)
-    base = f"common Q, lams={lams}, rhos={rhos} ({rho_bounds}), road_scale={road_scale:g} m"
-    best: tuple[float, tuple[_Candidate, ...], np.ndarray, str, int] | None = None
-    errors: list[str] = []
-    passes = 0
-    for k in range(1 + int(rescale_passes)):
-        passes += 1
-        where = f"{base}, pass {k}"
-        Q = cp.Variable((n, n), symmetric=True, name="Q")
-        Ws = [cp.Variable((1, n), name=f"W{i}") for i in range(m)]
-        deltas = cp.Variable(m, name="delta")
-        cons: list[cp.Constraint] = []
-        for i in range(m):
-            data = frame.data(model, road_scale, lams[i])
-            cons += _rule_constraints(data, Q, Ws[i], deltas[i], rho_effs[i] / frame.sigma, margin)
-        goal = cp.sum(deltas) if objective == "sum" else cp.max(deltas)
-        problem = cp.Problem(cp.Minimize(goal), cons)
-        try:
-            _solve_quietly(problem, options)
-            status = _raise_status(problem.status, where)
-            Qs = np.array(Q.value)
-            cands = tuple(
-                _candidate(
-                    model,
-                    frame,
-                    Qs,
-                    np.array(Ws[i].value),
-                    float(deltas.value[i]),
-                    lams[i],
-                    rho_effs[i],
-                    road_scale,
-                    rtol,
-                    status,
-                    f"{where}, rule {i + 1}",
-                )
-                for i in range(m)
-            )
-        except cp.error.SolverError as exc:
-            errors.append(f"Clarabel failed on the GH2 problem ({where}): {exc}")
-            break
-        except SynthesisError as exc:
-            errors.append(str(exc))
-            break
-        d = np.array([c.delta for c in cands])
-        value = float(d.sum() if objective == "sum" else d.max())
-        Q_orig = frame.lyapunov_matrix(Qs)
-        if best is None or value < best[0]:
-            best = (value, cands, Q_orig, status, k)
-        frame = _principal_frame(Q_orig, frame)
-    elapsed = time.perf_counter() - t0
-    if best is None:
-        raise SynthesisError("; ".join(errors))
-    _, cands, Q_orig, status, kept = best
-    rules = tuple(
-        _result(c, lams[i], rhos[i], rho_effs[i], road_scale, rho_bounds, passes, kept, elapsed)
-        for i, c in enumerate(cands)
-    )
-    return CommonGH2Result(
-        rules=rules, Q=_readonly(Q_orig), objective=objective, status=status, solve_seconds=elapsed
-    )

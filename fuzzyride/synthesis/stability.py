@@ -32,18 +32,14 @@ import numpy as np
 
 from fuzzyride.errors import SynthesisError
 from fuzzyride.fmus.parameters import PlantParameters
-from fuzzyride.synthesis.gh2 import (
-    DEFAULT_SOLVER_OPTIONS,
-    _fixed_frame,
-    _solve_quietly,
-)
+from fuzzyride.synthesis.frames import DEFAULT_SOLVER_OPTIONS, fixed_frame, solve_quietly
 from fuzzyride.synthesis.linear_model import LinearModel, linear_model
 
 DEFAULT_KAPPA = 1e6
 """Bound on the condition number of P in scaled coordinates (normalisation of the LMI)."""
 
 LYAPUNOV_SCALINGS = ("absolute", "diagonal")
-"""Coordinates tried in turn (see gh2.SCALINGS); a P found in either is verified the same way.
+"""Coordinates tried in turn (see frames.SCALINGS); a P found in either is verified the same way.
 "absolute" first: there Clarabel solves the common-Q sets that fail in "diagonal"."""
 
 DEFAULT_MARGIN = 1e-7
@@ -145,7 +141,7 @@ def _search(
 ) -> StabilityCertificate:
     """The LMI search in one set of scaled coordinates (see the module docstring)."""
     nan = float("nan")
-    frame = _fixed_frame(model, 1.0, scaling)
+    frame = fixed_frame(model, 1.0, scaling)
     scaled = []
     for a in vertices:
         s = frame.Tinv @ a @ frame.T
@@ -160,7 +156,7 @@ def _search(
         cons.append(0.5 * (L + L.T) << t * eye)
     problem = cp.Problem(cp.Minimize(t), cons)
     try:
-        _solve_quietly(problem, options)
+        solve_quietly(problem, options)
     except cp.error.SolverError as exc:
         return StabilityCertificate(False, None, vmax, f"solver_error: {exc}", nan, nan)
     if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or P.value is None:

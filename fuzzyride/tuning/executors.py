@@ -1,22 +1,24 @@
-"""Executors: where the GA's evaluations run.
+"""Executors: where the GA's evaluations run. Given a task, they know nothing of tuning.
 
-All executors have one interface (:class:`Executor`): ``start(settings, fmus)`` once per
-run, then ``map(xs)`` per generation, which returns one
-:class:`~fuzzyride.tuning.ga.Evaluation` per candidate, in order, and never raises for
-a candidate (a candidate that fails, or whose worker keeps dying, is a penalty).
+All executors have one interface (:class:`Executor`): ``start(task)`` once per run, then
+``map(xs)`` per generation, which returns ``task(x)`` for every x, in order, and never
+raises for a candidate: a task that raises, or whose worker keeps dying, gives
+``task.failure(x, message)``. A task is a picklable callable with that ``failure`` method
+(:class:`Task`); one with ``files`` and ``with_files`` (:class:`ShippedFiles`) has its
+files shipped to remote workers.
 
 * :class:`InlineExecutor`: in this process (``--workers 0``), for debugging and tests;
 * :class:`ProcessExecutor`: N worker processes on this machine (``--workers N``). Each
-  worker gets the settings and the FMU paths once (pool initializer) and keeps its own
-  evaluator: the FMUs are extracted and the GH2 problem compiled once per worker. A worker
-  that dies breaks the pool: the pool is rebuilt and the unfinished candidates resubmitted
-  (each up to ``max_retries`` times);
-* :class:`DaskExecutor`: a Dask distributed cluster (``--scheduler ADDRESS``). The FMU
+  worker gets the task once (pool initializer) and keeps what the task keeps per process
+  (the tuning task: its evaluator, so the FMUs are extracted and the GH2 problem compiled
+  once per worker). A worker that dies breaks the pool: the pool is rebuilt and the
+  unfinished candidates resubmitted (each up to ``max_retries`` times);
+* :class:`DaskExecutor`: a Dask distributed cluster (``--scheduler ADDRESS``). The task's
   files travel as bytes inside a worker plugin, which writes them into each worker's local
-  folder when the worker starts (and again on a restarted worker); each worker process then
-  keeps its evaluator as above. No FMU object is ever pickled. The scheduler reschedules
-  the tasks of a worker that dies (up to ``distributed.scheduler.allowed-failures``);
-  ``retries`` resubmits tasks that raised; a task that still fails is a penalty.
+  folder when the worker starts (and again on a restarted worker); the task is pointed at
+  those copies there. No FMU object is ever pickled. The scheduler reschedules the tasks
+  of a worker that dies (up to ``distributed.scheduler.allowed-failures``); ``retries``
+  resubmits tasks that raised; a task that still fails is ``task.failure``.
 
 Worker processes are started with ``spawn`` (no fork of a process that has FMU libraries
 loaded). The package must be importable on the workers (same environment).
@@ -35,38 +37,58 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from fuzzyride.fmus.build import FMUPaths
-from fuzzyride.tuning.ga import Evaluation, TuningSettings, evaluate_in_process, penalty
+from fuzzyride.checks import check_int
+from fuzzyride.files import atomic_write
 
-OnResult = Callable[[int, Evaluation], None]
+OnResult = Callable[[int, Any], None]
+
+
+class Task(Protocol):
+    """What an executor runs: ``task(x)`` -> result, ``task.failure(x, message)`` -> the
+    result of a candidate that could not be run. Picklable (sent to workers)."""
+
+    def __call__(self, x: tuple[float, ...]) -> Any: ...
+
+    def failure(self, x: tuple[float, ...], message: str) -> Any: ...
+
+
+@runtime_checkable
+class ShippedFiles(Protocol):
+    """A task whose files (role -> path) remote workers need: ``with_files`` gives the same
+    task pointed at copies of them (role -> path on the worker)."""
+
+    @property
+    def files(self) -> dict[str, str]: ...
+
+    def with_files(self, paths: dict[str, str]) -> Any: ...
 
 
 class Executor(ABC):
-    """Evaluates candidate vectors; see the module docstring."""
+    """Runs a task over candidate vectors; see the module docstring."""
 
     workers: int = 0
 
     def __init__(self):
-        self.settings: TuningSettings | None = None
-        self.fmus: FMUPaths | None = None
+        self.task: Task | None = None
 
-    def start(self, settings: TuningSettings, fmus: FMUPaths) -> None:
-        """Bind the run's settings and FMUs (call before :meth:`map`; may be called again
-        for another run)."""
-        self.settings, self.fmus = settings, fmus
+    def start(self, task: Task) -> None:
+        """Bind the run's task (call before :meth:`map`; may be called again for another
+        run)."""
+        self.task = task
 
-    def _check_started(self) -> tuple[TuningSettings, FMUPaths]:
-        if self.settings is None or self.fmus is None:
-            raise RuntimeError(f"{type(self).__name__}.map before start(settings, fmus)")
-        return self.settings, self.fmus
+    def _check_started(self) -> Task:
+        if self.task is None:
+            raise RuntimeError(f"{type(self).__name__}.map before start(task)")
+        return self.task
 
     @abstractmethod
     def map(self, xs: Sequence[Sequence[float]], on_result: OnResult | None = None
-            ) -> list[Evaluation]:
-        """One evaluation per candidate, in the order of ``xs``. ``on_result(i, ev)`` is
+            ) -> list:
+        """One result per candidate, in the order of ``xs``. ``on_result(i, result)`` is
         called as each one arrives (in completion order)."""
 
     def close(self) -> None:  # noqa: B027 - nothing to free by default
@@ -85,10 +107,14 @@ class InlineExecutor(Executor):
     workers = 0
 
     def map(self, xs, on_result=None):
-        settings, fmus = self._check_started()
+        task = self._check_started()
         out = []
         for i, x in enumerate(xs):
-            ev = evaluate_in_process(settings, fmus, x)
+            x = _vector(x)
+            try:
+                ev = task(x)
+            except Exception as exc:  # noqa: BLE001 - a candidate must never end the run
+                ev = task.failure(x, f"{type(exc).__name__}: {exc}")
             out.append(ev)
             if on_result is not None:
                 on_result(i, ev)
@@ -96,13 +122,16 @@ class InlineExecutor(Executor):
 
 
 # ----------------------------------------------------------------- local processes
-_worker_context: tuple[TuningSettings, FMUPaths] | None = None
+def _vector(x) -> tuple[float, ...]:
+    return tuple(float(v) for v in np.asarray(x, dtype=float))
 
 
-def _init_process_worker(settings: TuningSettings, fmus: FMUPaths,
-                         parent: int | None = None) -> None:
-    global _worker_context
-    _worker_context = (settings, fmus)
+_worker_task: Task | None = None
+
+
+def _init_process_worker(task: Task, parent: int | None = None) -> None:
+    global _worker_task
+    _worker_task = task
     if parent is not None:
         threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True,
                          name="fuzzyride-parent-watch").start()
@@ -116,10 +145,10 @@ def _exit_with_parent(parent: int, every: float = 0.5) -> None:
     os._exit(0)
 
 
-def _process_task(x: tuple[float, ...]) -> Evaluation:
-    if _worker_context is None:  # pragma: no cover - the initializer always runs first
-        raise RuntimeError("worker process without settings")
-    return evaluate_in_process(*_worker_context, x)
+def _process_task(x: tuple[float, ...]):
+    if _worker_task is None:  # pragma: no cover - the initializer always runs first
+        raise RuntimeError("worker process without a task")
+    return _worker_task(x)
 
 
 class ProcessExecutor(Executor):
@@ -132,25 +161,22 @@ class ProcessExecutor(Executor):
 
     def __init__(self, workers: int, *, max_retries: int = 2):
         super().__init__()
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"workers = {workers!r} must be an integer >= 1")
-        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
-            raise ValueError(f"max_retries = {max_retries!r} must be an integer >= 0")
-        self.workers = workers
+        self.workers = check_int("workers", workers, 1)
+        check_int("max_retries", max_retries, 0)
         self.max_retries = max_retries
         self.pool_restarts = 0
         self._pool: ProcessPoolExecutor | None = None
 
-    def start(self, settings, fmus):
-        if (settings, fmus) != (self.settings, self.fmus):
+    def start(self, task):
+        if task != self.task:
             self._shutdown()
-        super().start(settings, fmus)
+        super().start(task)
 
     def _new_pool(self) -> ProcessPoolExecutor:
-        settings, fmus = self._check_started()
+        task = self._check_started()
         return ProcessPoolExecutor(
             max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_init_process_worker, initargs=(settings, fmus, os.getpid()))
+            initializer=_init_process_worker, initargs=(task, os.getpid()))
 
     def worker_pids(self) -> list[int]:
         """Process ids of the live workers (for tests and monitoring)."""
@@ -158,9 +184,9 @@ class ProcessExecutor(Executor):
         return [p.pid for p in procs.values() if p.is_alive()]
 
     def map(self, xs, on_result=None):
-        self._check_started()
-        xs = [tuple(float(v) for v in np.asarray(x, dtype=float)) for x in xs]
-        results: list[Evaluation | None] = [None] * len(xs)
+        task = self._check_started()
+        xs = [_vector(x) for x in xs]
+        results: list = [None] * len(xs)
         attempts = [0] * len(xs)
         pending = list(range(len(xs)))
         while pending:
@@ -180,7 +206,7 @@ class ProcessExecutor(Executor):
                             broken.append(i)
                             continue
                         except Exception as exc:  # noqa: BLE001 - e.g. unpicklable result
-                            ev = penalty(xs[i], "failed", f"{type(exc).__name__}: {exc}")
+                            ev = task.failure(xs[i], f"{type(exc).__name__}: {exc}")
                         results[i] = ev
                         if on_result is not None:
                             on_result(i, ev)
@@ -194,8 +220,8 @@ class ProcessExecutor(Executor):
                 for i in sorted(broken):
                     attempts[i] += 1
                     if attempts[i] > self.max_retries:
-                        ev = penalty(xs[i], "failed", f"worker process died {attempts[i]} "
-                                     "times while evaluating this candidate")
+                        ev = task.failure(xs[i], f"worker process died {attempts[i]} "
+                                          "times while evaluating this candidate")
                         results[i] = ev
                         if on_result is not None:
                             on_result(i, ev)
@@ -215,61 +241,54 @@ class ProcessExecutor(Executor):
 
 
 # --------------------------------------------------------------------------- Dask
-def _fmu_files(fmus: FMUPaths) -> dict[str, bytes]:
-    return {"plant": Path(fmus.plant).read_bytes(),
-            "controller": Path(fmus.controller).read_bytes()}
-
-
-def _make_plugin(files: dict[str, bytes], digest: str):
+def _make_plugin(files: dict[str, tuple[str, bytes]], digest: str):
     from distributed.diagnostics.plugin import WorkerPlugin
 
-    class _Plugin(FMUFilesPlugin, WorkerPlugin):
+    class _Plugin(FilesPlugin, WorkerPlugin):
         pass
 
     return _Plugin(files, digest)
 
 
-class FMUFilesPlugin:
-    """Dask worker plugin carrying the FMU files as bytes; on each worker (also one that
-    joins or restarts later) it writes them into the worker's local folder once, and
-    tasks find their paths in ``paths``."""
+class FilesPlugin:
+    """Dask worker plugin carrying a task's files as bytes (role -> (file name, bytes)); on
+    each worker (also one that joins or restarts later) it writes them into the worker's
+    local folder once, and tasks find their paths (role -> path) in ``paths``."""
 
     idempotent = True
 
-    def __init__(self, files: dict[str, bytes], digest: str):
+    def __init__(self, files: dict[str, tuple[str, bytes]], digest: str):
         self.files = files
         self.digest = digest
-        self.paths: FMUPaths | None = None
+        self.paths: dict[str, str] | None = None
         self._folder: Path | None = None
 
     def __reduce__(self):  # rebuilt on the worker as a distributed WorkerPlugin
         return (_make_plugin, (self.files, self.digest))
 
     def setup(self, worker) -> None:
-        folder = Path(worker.local_directory) / f"fuzzyride-fmus-{self.digest[:16]}"
+        folder = Path(worker.local_directory) / f"fuzzyride-files-{self.digest[:16]}"
         folder.mkdir(parents=True, exist_ok=True)
         paths = {}
-        for role, name in (("plant", "QuarterCarPlant.fmu"),
-                           ("controller", "SuspensionController.fmu")):
+        for role, (name, data) in self.files.items():
             path = folder / name
-            if not path.is_file() or path.stat().st_size != len(self.files[role]):
-                tmp = folder / f".{name}.tmp"
-                tmp.write_bytes(self.files[role])
-                tmp.replace(path)
-            paths[role] = path
+            if not path.is_file() or path.stat().st_size != len(data):
+                atomic_write(path, data)
+            paths[role] = str(path)
         self._folder = folder
-        self.paths = FMUPaths(plant=paths["plant"], controller=paths["controller"])
+        self.paths = paths
 
     def teardown(self, worker) -> None:
         if self._folder is not None:
             shutil.rmtree(self._folder, ignore_errors=True)
 
 
-def _dask_task(settings: TuningSettings, x: tuple[float, ...], plugin: str) -> Evaluation:
-    from distributed import get_worker
+def _dask_task(task: Task, x: tuple[float, ...], plugin: str | None):
+    if plugin is not None:
+        from distributed import get_worker
 
-    paths = get_worker().plugins[plugin].paths
-    return evaluate_in_process(settings, paths, x)
+        task = task.with_files(get_worker().plugins[plugin].paths)
+    return task(x)
 
 
 class DaskExecutor(Executor):
@@ -311,13 +330,18 @@ class DaskExecutor(Executor):
     def workers(self) -> int:  # type: ignore[override]
         return len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
 
-    def start(self, settings, fmus):
-        super().start(settings, fmus)
-        files = _fmu_files(fmus)
-        h = hashlib.sha256(files["plant"])
-        h.update(files["controller"])
+    def start(self, task):
+        super().start(task)
+        if not isinstance(task, ShippedFiles):
+            self._plugin = None
+            return
+        files = {role: (Path(p).name, Path(p).read_bytes()) for role, p in task.files.items()}
+        h = hashlib.sha256()
+        for role in sorted(files):
+            h.update(role.encode())
+            h.update(files[role][1])
         digest = h.hexdigest()
-        name = f"fuzzyride-fmus-{digest[:16]}"
+        name = f"fuzzyride-files-{digest[:16]}"
         if name != self._plugin:
             self.client.register_plugin(_make_plugin(files, digest), name=name)
             self._plugin = name
@@ -325,28 +349,27 @@ class DaskExecutor(Executor):
     def map(self, xs, on_result=None):
         from distributed import as_completed
 
-        settings, _ = self._check_started()
-        xs = [tuple(float(v) for v in np.asarray(x, dtype=float)) for x in xs]
+        task = self._check_started()
+        xs = [_vector(x) for x in xs]
         n = len(xs)
-        futures = self.client.map(_dask_task, [settings] * n, xs, [self._plugin] * n,
+        futures = self.client.map(_dask_task, [task] * n, xs, [self._plugin] * n,
                                   retries=self.retries, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
-        results: list[Evaluation | None] = [None] * n
+        results: list = [None] * n
         try:
             for fut in as_completed(futures, loop=self.client.loop):
                 i = index[fut.key]
                 try:
                     ev = fut.result()
                 except Exception as exc:  # noqa: BLE001 - KilledWorker, lost worker, ...
-                    ev = penalty(xs[i], "failed", f"Dask task failed: "
-                                 f"{type(exc).__name__}: {exc}")
+                    ev = task.failure(xs[i], f"Dask task failed: {type(exc).__name__}: {exc}")
                 results[i] = ev
                 if on_result is not None:
                     on_result(i, ev)
         except BaseException:
             self.client.cancel(futures)
             raise
-        return results  # type: ignore[return-value]
+        return results
 
     def close(self) -> None:
         if self._client is not None and self._own_client:
@@ -367,6 +390,5 @@ def make_executor(workers: int = 1, scheduler: str | None = None,
     this process)."""
     if scheduler:
         return DaskExecutor(scheduler, timeout=timeout)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
-        raise ValueError(f"workers = {workers!r} must be an integer >= 0")
+    check_int("workers", workers, 0)
     return InlineExecutor() if workers == 0 else ProcessExecutor(workers)

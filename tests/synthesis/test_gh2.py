@@ -17,12 +17,12 @@ import scipy.optimize as so
 from fuzzyride.errors import SynthesisError
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis import gh2
+from fuzzyride.synthesis.common import synthesize_common
+from fuzzyride.synthesis.frames import h2_norm_sq
 from fuzzyride.synthesis.gh2 import (
     GH2Result,
     GH2Synthesizer,
     effective_rho,
-    h2_norm_sq,
-    synthesize_common,
     synthesize_gh2,
     synthesize_rules,
 )

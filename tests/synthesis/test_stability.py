@@ -14,7 +14,8 @@ import pytest
 import scipy.signal as ss
 
 from fuzzyride.errors import SynthesisError
-from fuzzyride.synthesis.gh2 import synthesize_common, synthesize_rules
+from fuzzyride.synthesis.common import synthesize_common
+from fuzzyride.synthesis.gh2 import synthesize_rules
 from fuzzyride.synthesis.linear_model import linear_model
 from fuzzyride.synthesis.stability import (
     StabilityCertificate,

@@ -11,28 +11,29 @@ import signal
 import numpy as np
 import pytest
 
+from fuzzyride.tuning.driver import tune
+from fuzzyride.tuning.evaluation import STATUSES, EvaluateCandidate, TuningSettings
 from fuzzyride.tuning.executors import (
     DaskExecutor,
     InlineExecutor,
     ProcessExecutor,
     make_executor,
 )
-from fuzzyride.tuning.ga import (
-    STATUSES,
-    SearchSpace,
-    TuningSettings,
-    open_loop_peaks,
-    tune,
-)
+from fuzzyride.tuning.space import SearchSpace
 
 SHORT = {"stop_time": 1.0, "step": 2e-4}
-RUN = {"population": 4, "generations": 3, "seed": 5, **SHORT}
+RUN = {"population": 4, "generations": 3, "seed": 5}
+S2 = TuningSettings(space=SearchSpace(2), **SHORT)
 
 
 @pytest.fixture(scope="module")
 def settings(fmus):
-    return TuningSettings(space=SearchSpace(2), open_loop=open_loop_peaks(fmus, **SHORT),
-                          **SHORT)
+    return S2.with_open_loop(fmus)
+
+
+@pytest.fixture(scope="module")
+def task(settings, fmus):
+    return EvaluateCandidate(settings, fmus)
 
 
 @pytest.fixture(scope="module")
@@ -44,15 +45,15 @@ def candidates(settings):
 
 
 @pytest.fixture(scope="module")
-def inline_results(settings, fmus, candidates):
+def inline_results(task, candidates):
     with InlineExecutor() as ex:
-        ex.start(settings, fmus)
+        ex.start(task)
         return ex.map(candidates)
 
 
 @pytest.fixture(scope="module")
 def inline_run(fmus):
-    return tune(2, workers=0, fmus=fmus, **RUN)
+    return tune(S2, workers=0, fmus=fmus, **RUN)
 
 
 def test_make_executor():
@@ -71,11 +72,11 @@ def test_inline_results(inline_results):
     assert all(ev.status in STATUSES and (ev.ok or ev.message) for ev in inline_results)
 
 
-def test_process_pool_survives_a_killed_worker(settings, fmus, candidates, inline_results):
+def test_process_pool_survives_a_killed_worker(task, candidates, inline_results):
     """Two spawned workers give the in-process numbers; a worker SIGKILLed mid-map is
     replaced and its candidates are evaluated again, not penalised."""
     with ProcessExecutor(2) as ex:
-        ex.start(settings, fmus)
+        ex.start(task)
         assert ex.map(candidates) == inline_results
         killed = []
 
@@ -101,7 +102,7 @@ def cluster():
 
 
 def test_dask_cluster_run_equals_the_in_process_run(cluster, fmus, inline_run):
-    result = tune(2, scheduler=cluster.scheduler_address, fmus=fmus, **RUN)
+    result = tune(S2, scheduler=cluster.scheduler_address, fmus=fmus, **RUN)
     assert result.best == inline_run.best
     assert result.design.to_dict() == inline_run.design.to_dict()
     assert result.history == inline_run.history
@@ -123,7 +124,7 @@ def test_dask_run_survives_a_killed_worker(cluster, fmus, inline_run):
                 os.kill(pid, signal.SIGKILL)
                 killed.append(pid)
 
-        result = tune(2, executor=ex, fmus=fmus, on_evaluation=kill_in_generation_2, **RUN)
+        result = tune(S2, executor=ex, fmus=fmus, on_evaluation=kill_in_generation_2, **RUN)
         assert killed
         assert result.evaluations == 12
         assert result.best == inline_run.best  # the killed worker's tasks were rescheduled

@@ -7,6 +7,7 @@ explicitly: horizon 1.0 s (the bump ends at 0.75 s) and communication step 2e-4 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -16,28 +17,35 @@ import time
 import numpy as np
 import pytest
 
-from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.cosim.scenarios import BumpRunner, bump_scenario
+from fuzzyride.errors import TuningError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.synthesis.design import load_design
-from fuzzyride.tuning.ga import (
+from fuzzyride.tuning.checkpoint import load_checkpoint
+from fuzzyride.tuning.driver import tune
+from fuzzyride.tuning.evaluation import (
     PENALTY_COST,
     CandidateEvaluator,
-    SearchSpace,
-    TuningError,
     TuningSettings,
-    embed_design,
-    fitness,
-    fitness_terms,
-    load_checkpoint,
     open_loop_peaks,
-    save_tuning,
-    tune,
 )
+from fuzzyride.tuning.fitness import PaperFitness, fitness, fitness_terms
+from fuzzyride.tuning.outputs import save_tuning
+from fuzzyride.tuning.space import SearchSpace, embed_design
 
 Z = 0.08
 SHORT = {"stop_time": 1.0, "step": 2e-4}  # the tests' explicit short simulations
-RUN = {"population": 4, "generations": 3, "seed": 11, **SHORT}
+RUN = {"population": 4, "generations": 3, "seed": 11}
+B5, B11 = bump_scenario(0.05), bump_scenario(0.11)
+S2 = TuningSettings(space=SearchSpace(2), **SHORT)  # the runs' settings (open loop computed)
+
+
+def settings(space, peaks, small=(), small_peaks=(), **kw):
+    """Settings with the given passive peaks at 5 and 11 cm (and at the small bumps)."""
+    fit = PaperFitness.with_small_bumps(small)
+    open_loop = tuple(zip(fit.scenarios, (*peaks, *small_peaks), strict=True))
+    return TuningSettings(space=space, fitness=fit, open_loop=open_loop, **SHORT, **kw)
 
 
 # ---------------------------------------------------------------------- fitness (unit)
@@ -139,15 +147,14 @@ def test_open_loop_peaks_match_the_spec(peaks):
 
 
 def test_penalties_never_raise(fmus, peaks):
-    s = TuningSettings(space=SearchSpace(2, rho_min=1e-9, rho_max=1e-8), open_loop=peaks,
-                       **SHORT)
+    s = settings(SearchSpace(2, rho_min=1e-9, rho_max=1e-8), peaks)
     ev = CandidateEvaluator(s, fmus)
     ordering = ev.evaluate([0.5, 0.0, -8.5, -8.5])
     assert ordering.status == "ordering" and ordering.cost == PENALTY_COST
     infeasible = ev.evaluate([0.5, 0.5, -8.5, -8.5])
     assert infeasible.status == "infeasible" and infeasible.cost == PENALTY_COST
     assert infeasible.J == pytest.approx(1 / PENALTY_COST)
-    broken = CandidateEvaluator(TuningSettings(space=SearchSpace(2), open_loop=peaks, **SHORT),
+    broken = CandidateEvaluator(settings(SearchSpace(2), peaks),
                                 FMUPaths(plant=fmus.plant, controller=fmus.plant))
     failed = broken.evaluate([0.5, 0.5, 1.0, 1.0])
     assert failed.status == "failed" and failed.cost == PENALTY_COST and failed.message
@@ -156,18 +163,20 @@ def test_penalties_never_raise(fmus, peaks):
 
 
 def test_evaluation_matches_a_bump_runner_of_the_design(fmus, peaks):
-    s = TuningSettings(space=SearchSpace(2), open_loop=peaks, **SHORT)
+    s = settings(SearchSpace(2), peaks)
     ev = CandidateEvaluator(s, fmus)
     x = s.space.encode((0.044539,), (0.075609,), (1.0, 0.0), (34.7462, 37.3661))
     first, again = ev.evaluate(x), ev.evaluate(x)  # FMU instances reused: same numbers
     ev.close()
     assert first.status == "ok" and first.gains is not None
-    assert (first.X5, first.X11, first.Z1) == (again.X5, again.X11, again.Z1)
+    assert set(first.scenarios) == {B5, B11} and first.scenarios == again.scenarios
     with BumpRunner(s.design(x, gains=first.gains), fmus=fmus, **SHORT) as r:
         r5, r11 = r.run(0.05), r.run(0.11)
-    assert first.X5 == r5.peak_body_acc / peaks[0]
-    assert first.X11 == r11.peak_body_acc / peaks[1] and first.Z1 == r11.peak_travel
-    assert first.J == fitness(first.X5, first.X11, first.Z1, Z)
+    five, eleven = first.scenarios[B5], first.scenarios[B11]
+    assert five.X == r5.peak_body_acc / peaks[0] and five.peak_force == r5.peak_force
+    assert eleven.X == r11.peak_body_acc / peaks[1] and eleven.peak_travel == r11.peak_travel
+    assert eleven.limit_hit == r11.limit_hit
+    assert first.J == fitness(five.X, eleven.X, eleven.peak_travel, Z)
     assert first.cost == pytest.approx(1 / first.J, rel=1e-12)
 
 
@@ -176,34 +185,51 @@ def test_small_bumps_join_x5_in_j1(fmus, peaks):
     equals a bump runner's closed/passive ratio at that amplitude."""
     small = (0.005,)
     ol_small = open_loop_peaks(fmus, amplitudes=small, **SHORT)
-    s = TuningSettings(space=SearchSpace(2), open_loop=peaks, small_bumps=small,
-                       open_loop_small=ol_small, **SHORT)
+    s = settings(SearchSpace(2), peaks, small, ol_small)
+    assert s.scenarios == (B5, B11, bump_scenario(0.005))
     ev = CandidateEvaluator(s, fmus)
     x = s.space.encode((0.044539,), (0.075609,), (1.0, 0.0), (34.7462, 37.3661))
     e = ev.evaluate(x)
     ev.close()
     with BumpRunner(s.design(x, gains=e.gains), fmus=fmus, **SHORT) as r:
         X_small = r.run(0.005).peak_body_acc / ol_small[0]
-    assert e.status == "ok" and e.X_small == (X_small,)
-    assert e.J == fitness(max(e.X5, X_small), e.X11, e.Z1, Z)
+    assert e.status == "ok" and e.scenarios[bump_scenario(0.005)].X == X_small
+    five, eleven = e.scenarios[B5], e.scenarios[B11]
+    assert e.J == fitness(max(five.X, X_small), eleven.X, eleven.peak_travel, Z)
     assert s.describe()["small_bumps"] == [0.005]
-    assert "small_bumps" not in TuningSettings(space=SearchSpace(2), open_loop=peaks).describe()
+    assert "small_bumps" not in settings(SearchSpace(2), peaks).describe()
 
 
-@pytest.mark.parametrize("kw", [dict(small_bumps=(0.2,), open_loop_small=(1.0,)),
-                                dict(small_bumps=(0.01,), open_loop_small=()),
-                                dict(small_bumps=(math.nan,), open_loop_small=(1.0,))])
-def test_bad_small_bumps_are_refused(kw):
-    with pytest.raises(ValueError, match="small bump|open_loop_small"):
-        TuningSettings(space=SearchSpace(2), open_loop=(1.0, 1.0), **kw)
+@pytest.mark.parametrize("small, peaks, message", [
+    ((0.2,), (1.0, 1.0, 1.0), "small bump"),
+    ((0.01,), (1.0, 1.0), "open_loop needs"),
+    ((math.nan,), (1.0, 1.0, 1.0), "small bump"),
+])
+def test_bad_small_bumps_are_refused(small, peaks, message):
+    with pytest.raises(ValueError, match=message):
+        fit = PaperFitness.with_small_bumps(small)
+        TuningSettings(space=SearchSpace(2), fitness=fit,
+                       open_loop=tuple(zip((B5, B11), peaks, strict=False)))
+
+
+def test_scenario_names_round_trip_and_bad_ones_are_refused():
+    from fuzzyride.cosim.scenarios import scenario_amplitude
+
+    for a in (0.05, 0.11, 0.0025, 1 / 3):
+        assert scenario_amplitude(bump_scenario(a)) == a
+    for bad in ("bump:", "bump:nan", "ride:0.05", "0.05"):
+        with pytest.raises(ValueError, match="bump:AMPLITUDE"):
+            scenario_amplitude(bad)
+    with pytest.raises(ValueError, match="bump:AMPLITUDE"):
+        TuningSettings(space=SearchSpace(2), fitness=PaperFitness(large="road:C"))
 
 
 def test_a_design_with_fewer_rules_is_embedded_exactly(fmus, peaks):
     """paper-C2fs in the 3-rule space: its last rule repeated, the new transition between
     the copies; the same gains rows and the same bump results (to rounding)."""
     d = load_design("paper-C2fs")
-    s2 = TuningSettings(space=SearchSpace(2), open_loop=peaks, **SHORT)
-    s3 = TuningSettings(space=SearchSpace(3), open_loop=peaks, **SHORT)
+    s2 = settings(SearchSpace(2), peaks)
+    s3 = settings(SearchSpace(3), peaks)
     x3 = embed_design(d, s3.space)
     d3 = s3.design(x3)
     assert d3.lam == (1.0, 0.0, 0.0) and d3.rho[1] == pytest.approx(d3.rho[2], rel=1e-12)
@@ -215,15 +241,17 @@ def test_a_design_with_fewer_rules_is_embedded_exactly(fmus, peaks):
     e3.close()
     assert b.gains[1] == b.gains[2]
     np.testing.assert_allclose(b.gains[:2], a.gains, rtol=1e-9)
-    for key in ("X5", "X11", "Z1"):
-        assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-6), key
+    for name in (B5, B11):
+        for key in ("X", "peak_travel"):
+            assert getattr(b.scenarios[name], key) == pytest.approx(
+                getattr(a.scenarios[name], key), rel=1e-6), (name, key)
     with pytest.raises(ValueError, match="more than"):
         embed_design(load_design("paper-C3fs"), SearchSpace(2))
 
 
 def test_initial_designs_are_in_the_first_generation(baseline, fmus):
     d = load_design("paper-C2fs")
-    result = tune(2, workers=0, fmus=fmus, initial=[d], **{**RUN, "generations": 1})
+    result = tune(S2, workers=0, fmus=fmus, initial=[d], **{**RUN, "generations": 1})
     seeded = CandidateEvaluator(result.settings, fmus)
     ev = seeded.evaluate(embed_design(d, result.settings.space))
     seeded.close()
@@ -236,7 +264,7 @@ def test_initial_designs_are_in_the_first_generation(baseline, fmus):
 def baseline(fmus, tmp_path_factory):
     """The uninterrupted run, with a checkpoint."""
     ckpt = tmp_path_factory.mktemp("baseline") / "run.pkl"
-    return tune(2, workers=0, fmus=fmus, checkpoint=ckpt, **RUN), ckpt
+    return tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, **RUN), ckpt
 
 
 def test_run_records_and_outputs(baseline, tmp_path):
@@ -251,7 +279,9 @@ def test_run_records_and_outputs(baseline, tmp_path):
     assert design.to_dict() == result.design.to_dict()
     metrics = json.loads(files.metrics.read_text())
     assert metrics["J"] == result.best.J and metrics["seed"] == 11
-    assert metrics["X_5cm"] == result.best.X5 and metrics["Z1_11cm"] == result.best.Z1
+    best = result.best.scenarios
+    assert metrics["X_5cm"] == best[B5].X and metrics["Z1_11cm"] == best[B11].peak_travel
+    assert metrics["scenarios"][B11]["X"] == best[B11].X
     assert len(json.loads(files.history.read_text())) == 3
     assert files.plot.stat().st_size > 5_000
     assert len(load_checkpoint(ckpt)["history"]) == 3
@@ -260,29 +290,29 @@ def test_run_records_and_outputs(baseline, tmp_path):
 def test_checkpoint_guards(baseline, fmus, tmp_path):
     _, ckpt = baseline
     with pytest.raises(TuningError, match="exists already"):
-        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, **RUN)
+        tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, **RUN)
     with pytest.raises(TuningError, match="population"):
-        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True,
+        tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True,
              **{**RUN, "population": 6})
     with pytest.raises(TuningError, match="seed"):
-        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True, **{**RUN, "seed": 12})
-    with pytest.raises(TuningError, match="small_bumps"):
-        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True, small_bumps=(0.01,),
-             **RUN)
+        tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True, **{**RUN, "seed": 12})
+    with pytest.raises(TuningError, match="scenarios"):
+        tune(dataclasses.replace(S2, fitness=PaperFitness.with_small_bumps((0.01,))),
+             workers=0, fmus=fmus, checkpoint=ckpt, resume=True, **RUN)
     with pytest.raises(TuningError, match="initial"):
-        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True,
+        tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True,
              initial=[load_design("paper-C2fs")], **RUN)
     with pytest.raises(TuningError, match="no checkpoint"):
-        tune(2, workers=0, fmus=fmus, checkpoint=tmp_path / "none.pkl", resume=True, **RUN)
+        tune(S2, workers=0, fmus=fmus, checkpoint=tmp_path / "none.pkl", resume=True, **RUN)
     (tmp_path / "junk.pkl").write_bytes(b"not a pickle")
     with pytest.raises(TuningError, match="unreadable"):
-        tune(2, workers=0, fmus=fmus, checkpoint=tmp_path / "junk.pkl", resume=True, **RUN)
+        tune(S2, workers=0, fmus=fmus, checkpoint=tmp_path / "junk.pkl", resume=True, **RUN)
 
 
 def test_resume_of_a_finished_run_evaluates_nothing(baseline, fmus):
     result, ckpt = baseline
     calls = []
-    again = tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True,
+    again = tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True,
                  on_evaluation=lambda *a: calls.append(a), **RUN)
     assert calls == [] and again.best == result.best and again.history == result.history
 
@@ -301,10 +331,10 @@ def test_interrupted_in_process_run_resumes_to_the_same_result(baseline, fmus, t
             raise _Stop
 
     with pytest.raises(_Stop):
-        tune(2, workers=0, fmus=fmus, checkpoint=ckpt, on_evaluation=stop_in_generation_2,
+        tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, on_evaluation=stop_in_generation_2,
              **RUN)
     assert len(load_checkpoint(ckpt)["history"]) == 1
-    resumed = tune(2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True, **RUN)
+    resumed = tune(S2, workers=0, fmus=fmus, checkpoint=ckpt, resume=True, **RUN)
     assert resumed.resumed_from == 1
     assert resumed.design.to_dict() == result.design.to_dict()
     assert resumed.best == result.best

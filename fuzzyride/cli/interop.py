@@ -1,0 +1,65 @@
+"""``export`` and ``refs``: FMUs for other tools, reference results."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .options import CLIError, amplitude
+
+
+def cmd_export(args) -> int:
+    from fuzzyride.fmus.build import ensure_fmus
+    from fuzzyride.interop.export import export_design
+
+    if args.bump_amplitude is not None and not args.ssp:
+        raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp")
+    amplitude = 0.05 if args.bump_amplitude is None else args.bump_amplitude
+    result = export_design(args.design, args.out, fmus=ensure_fmus(args.fmu_dir),
+                           ssp=args.ssp, bump_amplitude=amplitude)
+    if args.json:
+        print(json.dumps({"controller": str(result.controller), "plant": str(result.plant),
+                          "design": str(result.design_file),
+                          "ssp": str(result.ssp) if result.ssp else None,
+                          "start_values": result.start_values}))
+        return 0
+    print(result.controller)
+    print(result.plant)
+    print(result.design_file)
+    if result.ssp:
+        print(result.ssp)
+    return 0
+
+
+def cmd_refs(args) -> int:
+    from fuzzyride.fmus.build import ensure_fmus
+    from fuzzyride.interop.refs import generate_refs
+
+    for path in generate_refs(args.out, fmus=ensure_fmus(args.fmu_dir)):
+        print(path)
+    return 0
+
+
+def add_commands(sub) -> None:
+    """Register ``export`` and ``refs``."""
+    p = sub.add_parser("refs", help="reference runs of both FMUs in the FMI cross-check "
+                       "layout (<model>_in.csv, _ref.csv, _ref.opt)")
+    p.add_argument("--out", type=Path, default=Path("refs"),
+                   help="output folder, one subfolder per FMU (default ./refs)")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="folder of the library's FMUs, built there when missing or stale")
+    p.set_defaults(execute=cmd_refs)
+
+    p = sub.add_parser("export", help="controller FMU with a design's start values, plus the "
+                       "plant FMU, for another tool")
+    p.add_argument("design", help="a design file, a shipped design or a `tune` output folder")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="folder of the library's FMUs (the plant is copied from there)")
+    p.add_argument("--ssp", action="store_true",
+                   help="also write closed_loop.ssp (SSP 1.0: both FMUs, connections, "
+                   "parameter sets, default experiment)")
+    p.add_argument("--bump-amplitude", type=amplitude, default=None, metavar="A",
+                   help="bump height [m] in the SSP's plant parameter set (default 0.05)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(execute=cmd_export)

@@ -1,0 +1,115 @@
+"""Option types and option groups shared by the commands; exit codes."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+from fuzzyride.errors import CLIError
+
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+__all__ = ["CLIError", "EXIT_BAD_INPUT", "EXIT_FAILED"]
+
+
+def positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} {text!r} is not a number") from None
+        if not (x > 0 and x < float("inf")):
+            raise argparse.ArgumentTypeError(f"{kind} {text!r} must be a finite number > 0")
+        return x
+
+    return parse
+
+
+def amplitude(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"amplitude {text!r} is not a number") from None
+    if not (x >= 0 and x < float("inf")):
+        raise argparse.ArgumentTypeError(f"amplitude {text!r} must be a finite number >= 0 m")
+    return x
+
+
+def fmus_of(args):
+    """The FMUs of the run options: the built ones unless a file is given; each file
+    checked before any work (FMUFileError, one line)."""
+    from fuzzyride.cosim.fmu import load_fmu
+    from fuzzyride.fmus.build import FMUPaths, ensure_fmus
+
+    plant, ctrl = args.plant_fmu, args.controller_fmu
+    if plant is None or ctrl is None:
+        built = ensure_fmus(args.fmu_dir)
+        plant, ctrl = plant or built.plant, ctrl or built.controller
+    for path in (plant, ctrl):
+        load_fmu(path)  # FMUFileError (one line) for a missing or corrupt file
+    return FMUPaths(plant=Path(plant), controller=Path(ctrl))
+
+
+def design_of(args):
+    """The design of --design, None for --passive."""
+    if args.passive:
+        return None
+    from fuzzyride.synthesis.design import resolve_design
+
+    return resolve_design(args.design)
+
+
+def int_at_least(kind: str, low: int, high: int | None = None):
+    def parse(text: str) -> int:
+        try:
+            x = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} {text!r} is not an integer") from None
+        if x < low or (high is not None and x > high):
+            span = f"from {low} to {high}" if high is not None else f">= {low}"
+            raise argparse.ArgumentTypeError(f"{kind} {text!r} must be an integer {span}")
+        return x
+
+    return parse
+
+
+def small_bumps(text: str) -> tuple[float, ...]:
+    """Comma-separated amplitudes [m]; their range is checked by the tuning itself."""
+    return tuple(amplitude(part.strip()) for part in text.split(","))
+
+
+def add_controller_choice(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--passive", action="store_true",
+                   help="the passive suspension, actuator removed (the paper's open loop)")
+    g.add_argument("--design", metavar="D",
+                   help="a design file (TOML/JSON) or the name of a shipped design")
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
+                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    p.add_argument("--stop-time", type=positive("stop time"), default=DEFAULT_STOP_TIME,
+                   help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="folder of the FMUs, built there when missing or stale "
+                   "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus)")
+    p.add_argument("--plant-fmu", type=Path, default=None,
+                   help="use this plant FMU file instead of the built one")
+    p.add_argument("--controller-fmu", type=Path, default=None,
+                   help="use this controller FMU file instead of the built one")
+
+
+def add_early_stop(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--early-stop", action="store_true",
+                   help="end each bump run once the response has died out (docs/cosim.md: "
+                   "the peaks it was checked to keep, the time it saves)")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (usage stays behind --help)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

@@ -1,0 +1,142 @@
+"""``build``, ``simulate`` and ``sweep``: the FMUs, one bump, an amplitude sweep."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES
+
+from .options import (
+    CLIError,
+    add_controller_choice,
+    add_early_stop,
+    add_run_options,
+    amplitude,
+    design_of,
+    fmus_of,
+)
+
+
+def cmd_build(args) -> int:
+    from fuzzyride.fmus.build import build_fmus
+
+    paths = build_fmus(args.out)
+    print(paths.plant)
+    print(paths.controller)
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from fuzzyride.cosim.scenarios import BumpRunner, bump_metrics
+    from fuzzyride.fmus.parameters import PlantParameters
+
+    design = design_of(args)
+    fmus = fmus_of(args)
+    z1_max = PlantParameters().z1_max
+    eta = design.rules if design else 0
+    with BumpRunner(design, fmus=fmus, step=args.step, stop_time=args.stop_time) as runner:
+        trace = runner.trace(args.amplitude, eta_signals=eta)
+    result = bump_metrics(trace, args.amplitude, z1_max)
+    if args.csv:
+        trace.to_csv(args.csv)
+    if args.plot:
+        from fuzzyride.plots import plot_bump
+
+        open_trace = None
+        if design is not None:
+            with BumpRunner(None, fmus=fmus, step=args.step, stop_time=args.stop_time) as r:
+                open_trace = r.trace(args.amplitude)
+        name = design.name if design else "passive"
+        plot_bump(trace if design else None, open_trace if design else trace, args.plot,
+                  title=f"{name}, bump a = {100 * args.amplitude:.2f} cm", z1_max=z1_max)
+    out = {"design": design.name if design else "passive", **result.to_dict()}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"design          {out['design']}")
+        print(f"bump amplitude  {args.amplitude:.4f} m")
+        print(f"peak |body_acc| {result.peak_body_acc:.4f} m/s^2")
+        print(f"peak |z1|       {result.peak_travel:.5f} m (limit {z1_max} m)")
+        print(f"peak |F|        {result.peak_force:.1f} N")
+        print(f"limit hit       {'yes' if result.limit_hit else 'no'} "
+              f"({result.stop_contacts} stop contacts)")
+        print(f"cosim seconds   {result.cosim_seconds:.3f}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from fuzzyride.cosim.scenarios import parse_amplitudes, sweep
+
+    try:
+        grid = parse_amplitudes(args.amplitudes)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if grid.size == 0:
+        raise CLIError(f"amplitudes {args.amplitudes!r} give no amplitude > 0")
+    design = design_of(args)
+    fmus = fmus_of(args)
+    bar = None
+    if not args.json and not args.quiet or args.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, unit="run", desc="sweep", file=sys.stderr, leave=False)
+
+    def progress(done, total):
+        if bar is not None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+    try:
+        result = sweep(design, grid, fmus=fmus, step=args.step, stop_time=args.stop_time,
+                       progress=progress, early_stop=args.early_stop)
+    finally:
+        if bar is not None:
+            bar.close()
+    data = result.to_dict()
+    if args.plot:
+        from fuzzyride.plots import plot_sweeps
+
+        plot_sweeps([result], args.plot)
+    if args.json:
+        print(json.dumps(data))
+    else:
+        bound = "" if result.a_star_found else " (no hit found: lower bound)"
+        print(f"design   {data['design']}")
+        print(f"a*       {result.a_star:.5f} m{bound}")
+        print(f"X(0,5)   {result.X_0_5:.4f}")
+        print("   a [m]      X   peak|acc| [m/s^2]  peak|z1| [m]  hit")
+        for row in data["curve"]:
+            print(f"  {row['amplitude']:.4f}  {row['X']:.4f}  {row['peak_body_acc']:14.4f}"
+                  f"  {row['peak_travel']:12.5f}  {'yes' if row['limit_hit'] else 'no'}")
+    return 0
+
+
+def add_commands(sub) -> None:
+    """Register ``build``, ``simulate`` and ``sweep``."""
+    p = sub.add_parser("build", help="build the plant and controller FMUs")
+    p.add_argument("--out", type=Path, default=None,
+                   help="destination folder (default the library's FMU folder)")
+    p.set_defaults(execute=cmd_build)
+
+    p = sub.add_parser("simulate", help="co-simulate one bump")
+    p.add_argument("--amplitude", type=amplitude, required=True, help="bump height a [m]")
+    add_controller_choice(p)
+    add_run_options(p)
+    p.add_argument("--csv", type=Path, help="write the time traces to this CSV file")
+    p.add_argument("--plot", type=Path, help="write body acc., travel and force to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(execute=cmd_simulate)
+
+    p = sub.add_parser("sweep", help="bump-amplitude sweep: X(a), a* and X(0,5)")
+    add_controller_choice(p)
+    p.add_argument("--amplitudes", default=DEFAULT_AMPLITUDES, metavar="START:STOP:STEP",
+                   help=f"amplitude grid in metres, STOP included (default {DEFAULT_AMPLITUDES})")
+    add_run_options(p)
+    add_early_stop(p)
+    p.add_argument("--plot", type=Path, help="write the X(a) curve to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--progress", action="store_true", help="progress bar even with --json")
+    p.set_defaults(execute=cmd_sweep)

@@ -1,0 +1,346 @@
+"""Evaluation of one candidate over named scenarios (the hot path of the GA).
+
+    x -> abscissas c, d, lam_2..lam_(m-1), rho_1..rho_m     (SearchSpace.decode)
+      -> GH2 gains of the m rules                          (GH2Synthesizer, one per process)
+      -> start values of the controller FMU                (Design.controller_start_values)
+      -> co-simulation of each scenario of the fitness     (BumpRunner, one per process)
+      -> metrics per scenario -> J                         (the settings' fitness)
+
+Candidates whose abscissas break the ordering, whose LMI is infeasible or whose
+simulation fails get the cost :data:`PENALTY_COST`; nothing of that stops a run.
+:class:`EvaluateCandidate` is the task the executors run (they know nothing of tuning).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, scenario_amplitude
+from fuzzyride.errors import FMUError, SynthesisError
+from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.fmus.membership import check_abscissas
+from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.synthesis.design import Design
+
+from .fitness import Fitness, PaperFitness
+from .space import SearchSpace
+
+#: Cost (J1 + J2 + J3, minimised) of a candidate that could not be evaluated: above any
+#: evaluated design's (a design that hits the stop costs 1e6 plus J1 + J2).
+PENALTY_COST = 1e9
+STATUSES = ("ok", "ordering", "infeasible", "failed")
+
+
+# --------------------------------------------------------------------------- settings
+@dataclass(frozen=True)
+class TuningSettings:
+    """Everything an evaluation needs besides the FMUs; small, hashable and picklable, so
+    executors ship it to their workers.
+
+    Attributes:
+        space: the search space
+        base: design whose readings (inner loop, scheduling, GH2 readings) every candidate
+            keeps; its rules, abscissas, lam, rho and gains are ignored. None: defaults
+        name: name of the candidate designs ("": ``ga-m<rules>-seed<seed>`` in a run)
+        step, stop_time: communication step and horizon of the scenario runs [s]
+        plant: plant parameters
+        fitness: J over named scenarios (default the paper's J, :class:`PaperFitness`);
+            its ``scenarios`` are what every candidate is simulated on
+        early_stop: end each bump run once the response has died out (master.EarlyStop)
+        open_loop: (scenario, passive peak |x_b''| [m/s^2]) for every scenario, same step
+            and horizon; () until :meth:`with_open_loop` has simulated them
+    """
+
+    space: SearchSpace
+    base: Design | None = None
+    name: str = ""
+    step: float = DEFAULT_STEP
+    stop_time: float = DEFAULT_STOP_TIME
+    plant: PlantParameters = field(default_factory=PlantParameters)
+    fitness: Fitness = field(default_factory=PaperFitness)
+    early_stop: bool = False
+    open_loop: tuple[tuple[str, float], ...] = ()
+
+    def __post_init__(self):
+        if not (math.isfinite(self.step) and self.step > 0 and math.isfinite(self.stop_time)
+                and self.stop_time > 0.75):
+            raise ValueError(f"step = {self.step!r} s must be > 0 and stop_time = "
+                             f"{self.stop_time!r} s must be after the end of the bump (0.75 s)")
+        for name in self.scenarios:
+            scenario_amplitude(name)  # only bump scenarios run here so far
+        if self.open_loop and {n for n, _ in self.open_loop} != set(self.scenarios):
+            raise ValueError(f"open_loop needs one passive peak per scenario "
+                             f"{list(self.scenarios)}, has {[n for n, _ in self.open_loop]}")
+
+    @property
+    def scenarios(self) -> tuple[str, ...]:
+        """The named scenarios every candidate is simulated on (the fitness's)."""
+        return tuple(self.fitness.scenarios)
+
+    def with_open_loop(self, fmus: FMUPaths | None = None) -> TuningSettings:
+        """These settings with the passive peaks of every scenario (simulated once here)."""
+        amplitudes = [scenario_amplitude(n) for n in self.scenarios]
+        peaks = open_loop_peaks(fmus, step=self.step, stop_time=self.stop_time,
+                                plant=self.plant, amplitudes=amplitudes)
+        return dataclasses.replace(self, open_loop=tuple(zip(self.scenarios, peaks,
+                                                             strict=True)))
+
+    def design(self, x: Sequence[float], gains=None) -> Design:
+        """The candidate design of x (no gains unless given); abscissas not checked."""
+        c, d, lam, rho = self.space.decode(x)
+        desc = "GA-tuned (fuzzyride tune)"
+        if self.base is None:
+            design = Design(name=self.name or "ga", c=c, d=d, lam=lam, rho=rho,
+                            description=desc)
+        else:
+            design = dataclasses.replace(self.base, name=self.name or "ga", c=c, d=d,
+                                         lam=lam, rho=rho, gains=None, description=desc)
+        return design if gains is None else design.with_gains(gains)
+
+    def describe(self) -> dict:
+        """JSON-able summary (written into the metrics file and the checkpoint check)."""
+        return {
+            "space": self.space.to_dict(),
+            "base_readings": _readings(self.base),
+            "name": self.name,
+            "step": self.step,
+            "stop_time": self.stop_time,
+            "plant": self.plant.as_dict(),
+            "scenarios": list(self.scenarios),
+            "open_loop_peak_body_acc": dict(self.open_loop),
+            **self.fitness.describe(),
+            **({"early_stop": True} if self.early_stop else {}),
+        }
+
+
+def _readings(base: Design | None) -> dict:
+    d = (base or Design(name="defaults", c=(0.01,), d=(0.02,), lam=(1.0, 0.0),
+                        rho=(1.0, 1.0))).to_dict()
+    return {k: d[k] for k in ("inner_loop", "scheduling", "synthesis")}
+
+
+def open_loop_peaks(
+    fmus: FMUPaths | None = None,
+    *,
+    step: float = DEFAULT_STEP,
+    stop_time: float = DEFAULT_STOP_TIME,
+    plant: PlantParameters | None = None,
+    amplitudes: Sequence[float] = (0.05, 0.11),
+) -> tuple[float, ...]:
+    """Passive peak |x_b''| [m/s^2] at the bumps [m] (default 5 cm and 11 cm), one passive
+    runner for all."""
+    with BumpRunner(None, fmus=fmus, plant=plant, step=step, stop_time=stop_time) as r:
+        return tuple(r.run(a).peak_body_acc for a in amplitudes)
+
+
+# ------------------------------------------------------------------------- evaluation
+@dataclass(frozen=True)
+class BumpScore:
+    """Metrics of a candidate on one bump scenario: X = closed/open-loop peak |x_b''| (1),
+    peaks in m/s^2, m and N."""
+
+    X: float
+    peak_body_acc: float
+    peak_travel: float
+    peak_force: float
+    limit_hit: bool
+
+    @classmethod
+    def of(cls, result: BumpResult, open_loop_peak: float) -> BumpScore:
+        return cls(X=result.peak_body_acc / open_loop_peak,
+                   peak_body_acc=result.peak_body_acc, peak_travel=result.peak_travel,
+                   peak_force=result.peak_force, limit_hit=result.limit_hit)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Result of one candidate. ``cost`` = J1 + J2 + J3 (minimised; PENALTY_COST when the
+    candidate could not be evaluated), ``J`` = 1 / cost; ``scenarios`` its metrics by
+    scenario name (empty: not simulated)."""
+
+    x: tuple[float, ...]
+    status: str
+    cost: float
+    J: float
+    scenarios: Mapping[str, BumpScore] = field(default_factory=dict)
+    terms: tuple[float, ...] | None = None
+    gains: tuple[tuple[float, ...], ...] | None = None
+    message: str = ""
+    seconds: float = field(default=0.0, compare=False)  # wall time, not part of the result
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def to_dict(self) -> dict:
+        return {
+            "x": list(self.x), "status": self.status, "cost": self.cost, "J": self.J,
+            "scenarios": {k: dataclasses.asdict(v) for k, v in self.scenarios.items()},
+            "terms": list(self.terms) if self.terms else None,
+            "gains": [list(g) for g in self.gains] if self.gains else None,
+            "message": self.message, "seconds": self.seconds,
+        }
+
+
+def penalty(x: Sequence[float], status: str, message: str, seconds: float = 0.0) -> Evaluation:
+    """The evaluation of a candidate that could not be evaluated."""
+    return Evaluation(x=tuple(float(v) for v in x), status=status, cost=PENALTY_COST,
+                      J=1.0 / PENALTY_COST, message=message[:2000], seconds=seconds)
+
+
+class CandidateEvaluator:
+    """Evaluates candidates in this process: one GH2Synthesizer and one BumpRunner (one
+    pair of FMU instances), created on first use and reused for every candidate - a
+    candidate only changes the controller's start values. Not thread-safe (executors
+    serialise the calls of one process)."""
+
+    def __init__(self, settings: TuningSettings, fmus: FMUPaths):
+        if not settings.open_loop:
+            raise ValueError("tuning settings without open-loop peaks: use "
+                             "settings.with_open_loop(fmus) first")
+        self.settings = settings
+        self.fmus = fmus
+        self._synth = None
+        self._runner: BumpRunner | None = None
+        self._gain_cache: dict[tuple[float, float], tuple[float, ...]] = {}
+        self.lock = threading.Lock()
+
+    def _gains(self, design: Design) -> list[tuple[float, ...]]:
+        if design.common_q:  # one problem over all rules: not cached
+            from fuzzyride.synthesis.design import synthesize_rule_gains
+
+            return [tuple(float(k) for k in r.K)
+                    for r in synthesize_rule_gains(design, self.settings.plant)]
+        if self._synth is None:
+            from fuzzyride.synthesis.gh2 import GH2Synthesizer
+
+            self._synth = GH2Synthesizer(self.settings.plant, road_scale=design.road_scale,
+                                         rho_bounds=design.rho_bounds)
+        out = []
+        for lam, rho in zip(design.lam, design.rho, strict=True):
+            key = (lam, rho)
+            if key not in self._gain_cache:
+                if len(self._gain_cache) > 4096:
+                    self._gain_cache.clear()
+                self._gain_cache[key] = tuple(float(k) for k in self._synth.solve(lam, rho).K)
+            out.append(self._gain_cache[key])
+        return out
+
+    def _bump_runner(self, design: Design) -> BumpRunner:
+        s = self.settings
+        if self._runner is None:
+            self._runner = BumpRunner(design, fmus=self.fmus, plant=s.plant, step=s.step,
+                                      stop_time=s.stop_time, early_stop=s.early_stop)
+        else:  # same FMU instances (reset between runs), the candidate's start values
+            self._runner.design = design
+            self._runner.controller_values = design.controller_start_values()
+        return self._runner
+
+    def evaluate(self, x: Sequence[float]) -> Evaluation:
+        """Evaluate one candidate; never raises for a bad candidate (penalty instead)."""
+        t0 = time.perf_counter()
+        s = self.settings
+        x = tuple(float(v) for v in x)
+        try:
+            design = s.design(x)
+        except ValueError as exc:
+            return penalty(x, "failed", f"cannot decode x: {exc}", time.perf_counter() - t0)
+        reason = check_abscissas(design.c, design.d, s.plant.z1_max)
+        if reason:
+            return penalty(x, "ordering", reason, time.perf_counter() - t0)
+        try:
+            gains = self._gains(design)
+        except (SynthesisError, ValueError, ArithmeticError) as exc:
+            return penalty(x, "infeasible", str(exc), time.perf_counter() - t0)
+        design = design.with_gains(gains)
+        try:
+            runner = self._bump_runner(design)
+            results = [runner.run(scenario_amplitude(n)) for n in s.scenarios]
+        except FMUError as exc:
+            self.close()  # instances in an error state: fresh ones next time
+            return penalty(x, "failed", str(exc), time.perf_counter() - t0)
+        open_loop = dict(s.open_loop)
+        scores = {n: BumpScore.of(r, open_loop[n])
+                  for n, r in zip(s.scenarios, results, strict=True)}
+        common = dict(scenarios=scores, gains=tuple(gains))
+        try:
+            J, terms = s.fitness(scores, s.plant.z1_max)
+        except (ValueError, ArithmeticError) as exc:
+            return dataclasses.replace(penalty(x, "failed", f"fitness: {exc}"), **common,
+                                       seconds=time.perf_counter() - t0)
+        if not (J > 0.0) or math.isnan(J):
+            return dataclasses.replace(penalty(x, "failed", f"fitness J = {J!r} is not > 0"),
+                                       **common, seconds=time.perf_counter() - t0)
+        return Evaluation(x=x, status="ok", cost=1.0 / J, J=J, terms=tuple(terms), **common,
+                          seconds=time.perf_counter() - t0)
+
+    def close(self) -> None:
+        """Free the FMU instances (new ones are made on the next evaluation)."""
+        if self._runner is not None:
+            runner, self._runner = self._runner, None
+            try:
+                runner.close()
+            except FMUError:
+                pass
+
+
+_evaluators: dict[tuple[TuningSettings, FMUPaths], CandidateEvaluator] = {}
+_evaluators_lock = threading.Lock()
+
+
+def process_evaluator(settings: TuningSettings, fmus: FMUPaths) -> CandidateEvaluator:
+    """The evaluator of this process for (settings, fmus), created once and kept: workers
+    call this for every task, so FMUs are extracted and the LMI compiled once per process."""
+    key = (settings, fmus)
+    with _evaluators_lock:
+        ev = _evaluators.get(key)
+        if ev is None:
+            if len(_evaluators) >= 4:  # an old run's evaluator: free its FMU instances
+                for old in _evaluators.values():
+                    old.close()
+                _evaluators.clear()
+            ev = _evaluators[key] = CandidateEvaluator(settings, fmus)
+    return ev
+
+
+def evaluate_in_process(settings: TuningSettings, fmus: FMUPaths, x: Sequence[float]
+                        ) -> Evaluation:
+    """Evaluate x with this process's evaluator (thread-safe: one call at a time)."""
+    ev = process_evaluator(settings, fmus)
+    with ev.lock:
+        try:
+            return ev.evaluate(x)
+        except Exception as exc:  # noqa: BLE001 - a candidate must never crash a worker
+            ev.close()
+            return penalty(x, "failed", f"{type(exc).__name__}: {exc}")
+
+
+@dataclass(frozen=True)
+class EvaluateCandidate:
+    """The task the executors run: ``task(x)`` evaluates x in the calling process (its
+    evaluator kept per process), ``task.failure(x, why)`` is the penalty of a candidate
+    whose worker died or whose task raised. ``files``/``with_files`` let an executor ship
+    the FMU files to remote workers as bytes and point the task at the copies there."""
+
+    settings: TuningSettings
+    fmus: FMUPaths
+
+    def __call__(self, x: Sequence[float]) -> Evaluation:
+        return evaluate_in_process(self.settings, self.fmus, x)
+
+    def failure(self, x: Sequence[float], message: str) -> Evaluation:
+        return penalty(x, "failed", message)
+
+    @property
+    def files(self) -> dict[str, str]:
+        return {"plant": str(self.fmus.plant), "controller": str(self.fmus.controller)}
+
+    def with_files(self, paths: Mapping[str, str]) -> EvaluateCandidate:
+        return dataclasses.replace(self, fmus=FMUPaths(plant=paths["plant"],
+                                                       controller=paths["controller"]))

@@ -1,0 +1,142 @@
+"""The GA's search space (SPEC §8): the variables of an m-rule design and their encoding.
+
+Encoding (all variables in [0, 1] except log10 rho):
+
+* the 2(m-1) abscissas p_1..p_n = c_1, d_1, c_2, ..., d_(m-1) are decoded in order:
+  p_k = p_(k-1) + f_k (z1_max - p_(k-1)), p_0 = 0, with f_k = 1 - (1 - u_k)^(1/(n-k+1)).
+  Every u in [0, 1]^n gives 0 <= p_1 <= ... <= p_n <= z1_max, and u uniform gives the
+  abscissas the distribution of n sorted uniform samples on [0, z1_max] (no crowding).
+  Only the strict c_i < d_i can fail (u = 0 at a d): that candidate is penalised;
+* lam_2..lam_(m-1) directly in [0, 1] (lam_1 = 1, lam_m = 0);
+* log10 rho_i in [log10 rho_min, log10 rho_max] for i = 1..m.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from fuzzyride.checks import check_int
+from fuzzyride.fmus.parameters import MAX_RULES, PlantParameters
+from fuzzyride.synthesis.design import Design
+
+#: Default search range of rho_i (log scale); the paper's values are 28-96.
+DEFAULT_RHO_RANGE = (1.0, 1000.0)
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """The GA's variables for a design of ``rules`` rules (see the module docstring).
+
+    Attributes:
+        rules: number m of rules, 2 to MAX_RULES
+        z1_max: upper end of the abscissas [m]
+        rho_min, rho_max: search range of every rho_i (searched as log10 rho)
+    """
+
+    rules: int
+    z1_max: float = PlantParameters().z1_max
+    rho_min: float = DEFAULT_RHO_RANGE[0]
+    rho_max: float = DEFAULT_RHO_RANGE[1]
+
+    def __post_init__(self):
+        check_int("rules", self.rules, 2, MAX_RULES)
+        if not (math.isfinite(self.z1_max) and self.z1_max > 0):
+            raise ValueError(f"z1_max = {self.z1_max!r} m must be a finite number > 0")
+        if not (math.isfinite(self.rho_min) and math.isfinite(self.rho_max)
+                and 0 < self.rho_min < self.rho_max):
+            raise ValueError(f"rho range ({self.rho_min!r}, {self.rho_max!r}) must satisfy "
+                             "0 < rho_min < rho_max, both finite")
+
+    @property
+    def n_abscissas(self) -> int:
+        return 2 * (self.rules - 1)
+
+    @property
+    def n_var(self) -> int:
+        return self.n_abscissas + (self.rules - 2) + self.rules
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        m = self.rules
+        ab = [f"u_{k}{i}" for i in range(1, m) for k in ("c", "d")]
+        return (*ab, *(f"lam{i}" for i in range(2, m)),
+                *(f"log10_rho{i}" for i in range(1, m + 1)))
+
+    @property
+    def xl(self) -> np.ndarray:
+        return np.array([0.0] * (self.n_abscissas + self.rules - 2)
+                        + [math.log10(self.rho_min)] * self.rules)
+
+    @property
+    def xu(self) -> np.ndarray:
+        return np.array([1.0] * (self.n_abscissas + self.rules - 2)
+                        + [math.log10(self.rho_max)] * self.rules)
+
+    def decode(self, x: Sequence[float]) -> tuple[tuple[float, ...], tuple[float, ...],
+                                                 tuple[float, ...], tuple[float, ...]]:
+        """(c, d, lam, rho) of a variable vector; abscissas in metres. Does not check the
+        strict c_i < d_i (see :func:`check_abscissas`)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n_var,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"x must be {self.n_var} finite numbers, got {x!r}")
+        n, m = self.n_abscissas, self.rules
+        u = np.clip(x[:n], 0.0, 1.0)
+        p, prev = [], 0.0
+        for k in range(n):
+            f = 1.0 - (1.0 - u[k]) ** (1.0 / (n - k))
+            prev = min(prev + f * (self.z1_max - prev), self.z1_max)
+            p.append(float(prev))
+        lam = (1.0, *(float(v) for v in np.clip(x[n:n + m - 2], 0.0, 1.0)), 0.0)
+        rho = tuple(float(10.0 ** v) for v in x[n + m - 2:])
+        return tuple(p[0::2]), tuple(p[1::2]), lam, rho
+
+    def encode(self, c: Sequence[float], d: Sequence[float], lam: Sequence[float],
+               rho: Sequence[float]) -> np.ndarray:
+        """The inverse of :meth:`decode` (for ordered abscissas in [0, z1_max])."""
+        m, n = self.rules, self.n_abscissas
+        if not (len(c) == len(d) == m - 1 and len(lam) == len(rho) == m):
+            raise ValueError(f"need {m - 1} c, {m - 1} d, {m} lam and {m} rho values")
+        p = [v for pair in zip(c, d, strict=True) for v in pair]
+        u, prev = [], 0.0
+        for k, pk in enumerate(p):
+            room = self.z1_max - prev
+            f = 0.0 if room <= 0 else min(max((pk - prev) / room, 0.0), 1.0)
+            u.append(1.0 - (1.0 - f) ** (n - k))
+            prev = pk
+        return np.array([*u, *lam[1:-1], *(math.log10(r) for r in rho)], dtype=float)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def embed_design(design: Design, space: SearchSpace) -> np.ndarray:
+    """x of ``design`` in the m-rule ``space`` (m >= the design's rules). A design with
+    fewer rules is embedded exactly: its last rule is repeated, and the transitions between
+    the copies (which blend identical gains, so change nothing) are spread evenly between
+    its last abscissa and z1_max."""
+    m, k = space.rules, design.rules
+    if design.lam is None or design.rho is None:
+        raise ValueError(f"{design.name}: an initial design needs lam and rho")
+    if k > m:
+        raise ValueError(f"{design.name} has {k} rules, more than the {m} searched")
+    lo, hi = space.rho_min, space.rho_max
+    if not all(lo <= r <= hi for r in design.rho):
+        raise ValueError(f"{design.name}: rho {list(design.rho)} outside the search range "
+                         f"[{lo}, {hi}]")
+    c, d = list(design.c), list(design.d)
+    lam, rho = list(design.lam), list(design.rho)
+    extra = m - k
+    if extra:
+        start = d[-1] if d else 0.0
+        pts = [start + (space.z1_max - start) * j / (2 * extra + 1)
+               for j in range(1, 2 * extra + 1)]
+        c += pts[0::2]
+        d += pts[1::2]
+        lam += [lam[-1]] * extra
+        rho += [rho[-1]] * extra
+    return space.encode(c, d, lam, rho)
