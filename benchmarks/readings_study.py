@@ -30,16 +30,16 @@ import sys
 import time
 from pathlib import Path
 
+from fuzzyride.cosim.scenarios import PassiveResults
 from fuzzyride.paper.readings import (
     COARSE_AMPLITUDES,
-    PAPER_RESULTS,
-    PassivePeaks,
     Reading,
     evaluate_reading,
     format_table,
     reading_score,
     readings_table,
 )
+from fuzzyride.paper.results import PAPER_RESULTS
 from fuzzyride.synthesis.design import load_design
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -227,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
         "host": f"{platform.node()}, Python {platform.python_version()}",
     }
     study = Study(args.json, args.md, meta)
-    passive = PassivePeaks()
+    passive = PassiveResults()
 
     def run(phase, readings, grid=COARSE_AMPLITUDES, **kw):
         readings_table(designs, readings, grid, passive=passive,

@@ -14,7 +14,7 @@ Definitions (SPEC §8-9):
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,6 +143,48 @@ class BumpRunner:
         self.close()
 
 
+class PassiveResults:
+    """Passive (open-loop, F = 0) bump results by amplitude [m] for one plant, step,
+    horizon and early-stop choice (``key``), each amplitude simulated once; a fill runs
+    the missing amplitudes on one passive runner. Share one between the sweeps, tunings
+    and studies of the same settings (the open loop of X(a))."""
+
+    def __init__(self, *, fmus: FMUPaths | None = None, plant: PlantParameters | None = None,
+                 step: float = DEFAULT_STEP, stop_time: float = DEFAULT_STOP_TIME,
+                 early_stop: bool = False,
+                 runner_factory: Callable[[], BumpRunner] | None = None):
+        self.key = ((plant or PlantParameters()).as_dict(), step, stop_time, early_stop)
+        self._factory = runner_factory or (lambda: BumpRunner(
+            None, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
+            early_stop=early_stop))
+        self._results: dict[float, BumpResult] = {}
+
+    def missing(self, amplitudes: Iterable[float]) -> list[float]:
+        return [float(a) for a in amplitudes if float(a) not in self._results]
+
+    def fill(self, amplitudes: Iterable[float],
+             on_run: Callable[[], None] | None = None) -> None:
+        """Simulate the amplitudes [m] not held yet (``on_run`` after each run)."""
+        todo = list(dict.fromkeys(self.missing(amplitudes)))
+        if not todo:
+            return
+        with self._factory() as runner:
+            for a in todo:
+                self._results[a] = runner.run(a)
+                if on_run is not None:
+                    on_run()
+
+    def __getitem__(self, amplitude: float) -> BumpResult:
+        a = float(amplitude)
+        if a not in self._results:
+            self.fill([a])
+        return self._results[a]
+
+    def peak(self, amplitude: float) -> float:
+        """Passive peak |x_b''| [m/s^2] at ``amplitude`` [m]."""
+        return self[amplitude].peak_body_acc
+
+
 def find_a_star(
     run: Callable[[float], BumpResult], below: float, above: float, tol: float = A_STAR_TOL
 ) -> tuple[float, float]:
@@ -155,6 +197,36 @@ def find_a_star(
         else:
             below = mid
     return below, above
+
+
+def bracket_a_star(
+    run: Callable[[float], BumpResult],
+    hits: Mapping[float, bool],
+    tol: float = A_STAR_TOL,
+    *,
+    next_above: Callable[[float], float] = lambda a: 1.25 * a,
+    limit: float = 0.5,
+) -> tuple[tuple[float, float], bool]:
+    """The (no hit, hit) bracket of a* [m] and whether a hit was found, from the limit hits
+    already known at some amplitudes (``hits``: amplitude [m] -> hit).
+
+    With a hit among them: bisection between the first hit and the largest amplitude below
+    it that does not hit (0 if none). Without: amplitudes above the largest are tried in
+    turn (``next_above``, default +25 %) up to ``limit`` [m] until one hits, then bisection;
+    none up to the limit gives ((largest tried, inf), False)."""
+    if not hits:
+        raise ValueError("a* needs the limit hits of at least one amplitude")
+    first = min((a for a, hit in hits.items() if hit), default=None)
+    if first is not None:
+        below = max([0.0, *(a for a, hit in hits.items() if not hit and a < first)])
+        return find_a_star(run, below, first, tol), True
+    below = max(hits)
+    a = next_above(below)
+    while a <= limit + 1e-12:
+        if run(a).limit_hit:
+            return find_a_star(run, below, a, tol), True
+        below, a = a, next_above(a)
+    return (below, math.inf), False
 
 
 @dataclass(frozen=True)
@@ -216,15 +288,15 @@ def sweep(
     stop_time: float = DEFAULT_STOP_TIME,
     a_star_tol: float = A_STAR_TOL,
     progress: Callable[[int, int], None] | None = None,
-    open_loop: dict[float, BumpResult] | None = None,
+    open_loop: PassiveResults | None = None,
     early_stop: bool = False,
 ) -> SweepResult:
     """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m].
 
-    ``open_loop`` may hold passive results by amplitude from an earlier sweep with the same
-    plant, step and horizon; they are reused instead of simulated again, and the ones
-    simulated here are added to it. ``early_stop`` ends each run once the response has
-    died out (master.EarlyStop; off by default)."""
+    ``open_loop`` may hold passive results of earlier runs with the same plant, step,
+    horizon and early stop (a ValueError otherwise); they are reused instead of simulated
+    again, and the ones simulated here are added to it. ``early_stop`` ends each run once
+    the response has died out (master.EarlyStop; off by default)."""
     grid = np.asarray(
         list(amplitudes) if amplitudes is not None else parse_amplitudes(DEFAULT_AMPLITUDES),
         dtype=float,
@@ -234,8 +306,12 @@ def sweep(
     grid = np.sort(grid)
     fmus = fmus or ensure_fmus()
     plant = plant or PlantParameters()
-    cache = open_loop if open_loop is not None else {}
-    missing = [float(a) for a in grid if float(a) not in cache]
+    cache = open_loop or PassiveResults(fmus=fmus, plant=plant, step=step,
+                                        stop_time=stop_time, early_stop=early_stop)
+    if cache.key != (plant.as_dict(), step, stop_time, early_stop):
+        raise ValueError("open_loop holds passive results of other settings (plant, step, "
+                         "horizon or early stop) than this sweep's")
+    missing = cache.missing(grid)
     total = len(missing) + (grid.size if design is not None else 0)
     done = 0
 
@@ -245,33 +321,21 @@ def sweep(
         if progress:
             progress(done, total)
 
-    passive = BumpRunner(None, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
-                         early_stop=early_stop)
-    runner = passive
+    cache.fill(missing, on_run=tick)
+    opened = [cache[a] for a in grid]
+    runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
+                        early_stop=early_stop)
     try:
-        if design is not None:
-            runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
-                                early_stop=early_stop)
-        for a in missing:
-            cache[a] = passive.run(a)
-            tick()
-        opened = [cache[float(a)] for a in grid]
         closed = opened
         if design is not None:
             closed = []
             for a in grid:
                 closed.append(runner.run(float(a)))
                 tick()
-        hits = [i for i, r in enumerate(closed) if r.limit_hit]
-        if hits:
-            i = hits[0]
-            below = float(grid[i - 1]) if i > 0 else 0.0
-            bracket = find_a_star(runner.run, below, float(grid[i]), a_star_tol)
-            found = True
-        else:
-            bracket, found = _search_above(runner.run, float(grid[-1]), a_star_tol)
+        bracket, found = bracket_a_star(
+            runner.run, {float(a): r.limit_hit for a, r in zip(grid, closed, strict=True)},
+            a_star_tol)
     finally:
-        passive.close()
         runner.close()
     X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, opened,
                                                                       strict=True)])
@@ -282,14 +346,3 @@ def sweep(
         open_loop=tuple(opened), X=X, a_star=bracket[0], a_star_bracket=bracket,
         X_0_5=X_0_5, a_star_found=found,
     )
-
-
-def _search_above(run, start: float, tol: float, limit: float = 0.5):
-    """No grid amplitude hit: grow the amplitude by 25 % until one hits (up to ``limit``)."""
-    below = start
-    a = start * 1.25
-    while a <= limit:
-        if run(a).limit_hit:
-            return find_a_star(run, below, a, tol), True
-        below, a = a, a * 1.25
-    return (below, math.inf), False

@@ -22,16 +22,11 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
-from fuzzyride.cosim.scenarios import A_STAR_TOL, BumpRunner, find_a_star
+from fuzzyride.cosim.scenarios import A_STAR_TOL, BumpRunner, PassiveResults, bracket_a_star
 from fuzzyride.fmus.parameters import FCMD_DERIVATIVE_OPTIONS, PlantParameters
 from fuzzyride.synthesis.design import RHO_BOUNDS, Design, synthesize_design
 
-#: The paper's X(0,5) and a* [m] per shipped design (Section 6; a* is ">= 11 cm").
-PAPER_RESULTS: dict[str, dict[str, float]] = {
-    "paper-C2fs": {"X_0_5": 0.426, "a_star": 0.11},
-    "paper-C3fs": {"X_0_5": 0.520, "a_star": 0.11},
-    "paper-C4fs": {"X_0_5": 0.397, "a_star": 0.11},
-}
+from .results import PAPER_RESULTS
 
 #: Coarse grid of small bump amplitudes [m] for X(0,5).
 COARSE_AMPLITUDES = (0.005, 0.01, 0.02, 0.03, 0.04, 0.05)
@@ -99,29 +94,6 @@ def apply_reading(design: Design, reading: Reading) -> Design:
     return synthesize_design(changed)
 
 
-class PassivePeaks:
-    """Cache of the passive (F = 0) peak |x_b''| [m/s^2] per bump amplitude [m]."""
-
-    def __init__(self, runner_factory: RunnerFactory | None = None):
-        self._factory = runner_factory or BumpRunner
-        self._peaks: dict[float, float] = {}
-
-    def __call__(self, amplitude: float) -> float:
-        a = float(amplitude)
-        if a not in self._peaks:
-            with self._factory(None) as runner:
-                self._peaks[a] = runner.run(a).peak_body_acc
-        return self._peaks[a]
-
-    def fill(self, amplitudes: Iterable[float]) -> None:
-        """Compute the missing amplitudes with one passive runner."""
-        todo = [float(a) for a in amplitudes if float(a) not in self._peaks]
-        if todo:
-            with self._factory(None) as runner:
-                for a in todo:
-                    self._peaks[a] = runner.run(a).peak_body_acc
-
-
 def _error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
@@ -136,7 +108,7 @@ def evaluate_reading(
     a_star_tol: float = 5 * A_STAR_TOL,
     refine: int = 0,
     runner_factory: RunnerFactory | None = None,
-    passive: PassivePeaks | None = None,
+    passive: PassiveResults | None = None,
 ) -> dict[str, Any]:
     """X(0,5) and the travel check of ``design`` under ``reading``.
 
@@ -161,7 +133,7 @@ def evaluate_reading(
     """
     t0 = time.perf_counter()
     factory = runner_factory or BumpRunner
-    passive = passive or PassivePeaks(factory)
+    passive = passive or PassiveResults(runner_factory=lambda: factory(None))
     out: dict[str, Any] = {
         "design": design.name, "reading": reading.to_dict(), "label": reading.label,
         "gains": None, "curve": [], "X_0_5": None, "a_at_max": None, "a_star_check": a_star_check,
@@ -185,7 +157,7 @@ def evaluate_reading(
             def point(a: float) -> dict[str, Any]:
                 if a not in curve:
                     r = runner.run(a)
-                    curve[a] = {"amplitude": a, "X": r.peak_body_acc / passive(a),
+                    curve[a] = {"amplitude": a, "X": r.peak_body_acc / passive.peak(a),
                                 "peak_travel": r.peak_travel, "limit_hit": r.limit_hit}
                 return curve[a]
 
@@ -215,20 +187,13 @@ def evaluate_reading(
 
 
 def _bracket_a_star(run, grid, curve, check, a_check, tol) -> list[float] | None:
-    """(no hit, hit) bracket of a* [m], or None if nothing up to the search limit hits."""
-    if check.limit_hit:
-        ok = [a for a in grid if not curve[a]["limit_hit"] and a < a_check]
-        hits = [a for a in grid if curve[a]["limit_hit"]]
-        if hits:
-            return list(find_a_star(run, max([0.0] + [a for a in ok if a < hits[0]]),
-                                    hits[0], tol))
-        return list(find_a_star(run, max(ok, default=0.0), a_check, tol))
-    below, a = a_check, a_check + 0.01
-    while a <= A_STAR_SEARCH_LIMIT + 1e-12:
-        if run(a).limit_hit:
-            return list(find_a_star(run, below, a, tol))
-        below, a = a, a + 0.01
-    return None
+    """(no hit, hit) bracket of a* [m] from the grid and the check amplitude, or None if
+    nothing up to the search limit hits (amplitudes tried 1 cm apart above the check)."""
+    hits = {a: curve[a]["limit_hit"] for a in grid}
+    hits[a_check] = check.limit_hit
+    bracket, found = bracket_a_star(run, hits, tol, next_above=lambda a: a + 0.01,
+                                    limit=A_STAR_SEARCH_LIMIT)
+    return list(bracket) if found else None
 
 
 def readings_table(
@@ -238,7 +203,7 @@ def readings_table(
     *,
     on_row: Callable[[dict[str, Any]], None] | None = None,
     runner_factory: RunnerFactory | None = None,
-    passive: PassivePeaks | None = None,
+    passive: PassiveResults | None = None,
     **kw,
 ) -> list[dict[str, Any]]:
     """:func:`evaluate_reading` for every (reading, design) pair, readings outermost.
@@ -247,7 +212,7 @@ def readings_table(
     further keywords (``a_star_check``, ``a_star``, ``refine`` ...) go to
     :func:`evaluate_reading`. Each row also gets ``paper_X_0_5`` and ``gap`` (X_0_5 minus
     the paper's value) when the design is one of :data:`PAPER_RESULTS`."""
-    passive = passive or PassivePeaks(runner_factory)
+    passive = passive or PassiveResults(runner_factory=lambda: (runner_factory or BumpRunner)(None))
     rows = []
     for reading in readings:
         for design in designs:

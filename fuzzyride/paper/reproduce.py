@@ -21,7 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
-from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, SweepResult, parse_amplitudes, sweep
+from fuzzyride.cosim.scenarios import (
+    BumpRunner,
+    PassiveResults,
+    SweepResult,
+    parse_amplitudes,
+    sweep,
+)
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis.design import (
@@ -32,14 +38,8 @@ from fuzzyride.synthesis.design import (
 )
 from fuzzyride.synthesis.stability import common_lyapunov
 
-#: The paper's reported results (Section 6): X(0,5) and a* >= 11 cm for all three.
-PAPER_RESULTS = {
-    "paper-C2fs": {"X_0_5": 0.426, "a_star_at_least": 0.11},
-    "paper-C3fs": {"X_0_5": 0.520, "a_star_at_least": 0.11},
-    "paper-C4fs": {"X_0_5": 0.397, "a_star_at_least": 0.11},
-}
-PAPER_OPEN_LOOP_A_STAR = 0.093
-PAPER_DESIGNS = tuple(PAPER_RESULTS)
+from .results import PAPER_DESIGNS, PAPER_OPEN_LOOP_A_STAR, PAPER_RESULTS
+
 #: Grid of the sweeps: 1 mm steps up to 5 cm (where X(0,5) is taken), 2.5 mm beyond.
 DEFAULT_GRID = ("0.001:0.05:0.001", "0.0525:0.12:0.0025")
 
@@ -148,7 +148,7 @@ def reproduce(
                  for d in base]
     results: dict = {"plant": plant.as_dict(), "step": step, "stop_time": stop_time,
                      "grid": grid.tolist(), "designs": {}, "open_loop": {}}
-    open_cache: dict[float, BumpResult] = {}
+    open_cache = PassiveResults(fmus=fmus, plant=plant, step=step, stop_time=stop_time)
     sweeps: dict[str, SweepResult] = {}
 
     def tick(label):

@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
-from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, scenario_amplitude
+from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, PassiveResults, scenario_amplitude
 from fuzzyride.errors import FMUError, SynthesisError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
@@ -135,8 +135,9 @@ def open_loop_peaks(
 ) -> tuple[float, ...]:
     """Passive peak |x_b''| [m/s^2] at the bumps [m] (default 5 cm and 11 cm), one passive
     runner for all."""
-    with BumpRunner(None, fmus=fmus, plant=plant, step=step, stop_time=stop_time) as r:
-        return tuple(r.run(a).peak_body_acc for a in amplitudes)
+    passive = PassiveResults(fmus=fmus, plant=plant, step=step, stop_time=stop_time)
+    passive.fill(amplitudes)
+    return tuple(passive.peak(a) for a in amplitudes)
 
 
 # ------------------------------------------------------------------------- evaluation

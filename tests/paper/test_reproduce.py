@@ -2,7 +2,8 @@
 
 import json
 
-from fuzzyride.paper.reproduce import PAPER_RESULTS, reproduce
+from fuzzyride.paper.reproduce import reproduce
+from fuzzyride.paper.results import PAPER_RESULTS
 
 
 def test_reproduce_writes_report_results_and_figures(tmp_path, fmus):
