@@ -28,6 +28,7 @@ from the bound sets) and needs ``stop_time`` and ``step_size`` given.
 
 from __future__ import annotations
 
+import io
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -37,6 +38,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from fuzzyride.errors import FMUFileError
+from fuzzyride.files import atomic_write
 from fuzzyride.fmus import interface
 from fuzzyride.fmus.interface import CONTROLLER, PLANT
 
@@ -178,17 +180,14 @@ def write_ssp(out: str | Path, controller_fmu: str | Path, plant_fmu: str | Path
                            start_time=start_time, stop_time=stop_time, step=step)
     ctrl_ssv = _parameter_set(design_name, controller_values, ctrl_vars, controller_fmu)
     plant_ssv = _parameter_set("plant", plant_values, plant_vars, plant_fmu)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    buffer = io.BytesIO()  # the archive is a few MB: built in memory, written atomically
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr(SSD_NAME, ssd)
         z.writestr("resources/controller.ssv", ctrl_ssv)
         z.writestr("resources/plant.ssv", plant_ssv)
-        z.write(plant_fmu, "resources/QuarterCarPlant.fmu")
-        z.write(controller_fmu, "resources/SuspensionController.fmu")
-    tmp.replace(out)
-    return out
+        z.write(plant_fmu, f"resources/{interface.PLANT_MODEL}.fmu")
+        z.write(controller_fmu, f"resources/{interface.CONTROLLER_MODEL}.fmu")
+    return atomic_write(out, buffer.getvalue())
 
 
 def _schema(name: str):

@@ -28,6 +28,7 @@ from fuzzyride.cosim.scenarios import (
     parse_amplitudes,
     sweep,
 )
+from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis.design import (
@@ -78,9 +79,7 @@ def tick_rows(progress, total):
 
 
 def _write_json(path: Path, data) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(path)
+    atomic_write(path, json.dumps(data, indent=1))
 
 
 def _save(out: Path, results: dict) -> None:

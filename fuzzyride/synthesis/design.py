@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from fuzzyride.checks import check_int, is_number
 from fuzzyride.errors import DesignError
 from fuzzyride.fmus.interface import abscissa_name, gain_name
 from fuzzyride.fmus.membership import check_abscissas
@@ -166,7 +167,7 @@ def _unknown(key: str, allowed: tuple[str, ...], where: str, source: str) -> Des
 
 
 def _number(v: Any, fld: str, source: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if not is_number(v):
         raise DesignError(f"{v!r} is not a number", field=fld, source=source)
     x = float(v)
     if not math.isfinite(x):
@@ -199,9 +200,11 @@ def design_from_dict(
     if "rules" not in data:
         raise DesignError("missing", field="rules", source=source)
     m = data["rules"]
-    if isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= MAX_RULES:
+    try:
+        check_int("rules", m, 1, MAX_RULES)
+    except ValueError:
         raise DesignError(f"{m!r} must be an integer from 1 to {MAX_RULES}", field="rules",
-                          source=source)
+                          source=source) from None
     for key in ("c", "d"):
         if key not in data and m > 1:
             raise DesignError(f"missing ({m - 1} abscissas in metres)", field=key, source=source)
