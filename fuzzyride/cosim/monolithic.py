@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from fuzzyride.fmus.interface import DEFAULT_STOP_TIME
 from fuzzyride.fmus.membership import normalized_memberships
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design
@@ -87,7 +88,7 @@ def simulate_monolithic(
     amplitude: float,
     *,
     plant: PlantParameters | None = None,
-    stop_time: float = 1.5,
+    stop_time: float = DEFAULT_STOP_TIME,
     sample_step: float = 1e-4,
     rtol: float = 1e-9,
     atol_scale: float = 1e-9,
