@@ -191,12 +191,11 @@ def fmi_call_floor(fmus, calls: int = 20000, repeats: int = 3) -> float:
     costs before the model does anything."""
     from ctypes import c_double, c_size_t, c_uint, c_void_p
 
-    from fuzzyride.cosim.fmu import FMUInstance
-    from fuzzyride.cosim.master import _loop_functions
+    from fuzzyride.cosim.fmu import FMUInstance, loop_functions
 
     with FMUInstance(fmus.controller) as inst:
         inst.initialize({"n_rules": 1}, 0.0, 1.0)
-        get = _loop_functions(inst.fmu)[0]
+        get = loop_functions(inst.fmu)[0]
         comp, one = c_void_p(inst.fmu.component), c_size_t(1)
         vr, val = (c_uint * 1)(inst.vr("lam_t")), (c_double * 1)()
         best = float("inf")

@@ -18,9 +18,9 @@ MAX_LINES = 600
 def test_import_contracts_are_kept():
     """``lint-imports`` with the contracts of pyproject.toml: the floors (fmus <- synthesis
     <- cosim <- plots <- tuning | interop | paper <- cli) and the rooms of cli and tuning."""
-    done = subprocess.run([sys.executable, "-c", "from importlinter.cli import lint_imports_command;"
-                           "lint_imports_command()"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+    code = "from importlinter.cli import lint_imports_command; lint_imports_command()"
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
     assert "broken" in done.stdout and " 0 broken" in done.stdout
 

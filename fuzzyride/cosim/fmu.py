@@ -1,8 +1,16 @@
-"""One FMU instance driven through fmpy, with errors turned into :class:`FMUError`.
+"""One FMU instance driven through fmpy, with errors turned into :class:`FMUError`, and
+the fast FMI call path a stepping loop uses.
 
 The wrapper extracts each FMU file once per process, keeps the FMU's log messages (the
 instance is created with logging on, so the slaves' error reasons reach us), checks
 variable names before any call, and frees the instance on every path.
+
+The fast path (:meth:`FMUInstance.fast_calls`, :class:`FastCalls`, :func:`loop_functions`)
+is fmi2GetReal, fmi2SetReal and fmi2DoStep with every argument prepared once: no Python
+wrapper per call, the FMI status returned for the caller to check. It is the one place
+that reads fmpy's private attributes: the loaded library's handle and name (for the
+functions without ctypes prototypes) and, failing those, fmpy's table of prototyped
+functions; failing that too, fmpy's public wrapper methods.
 """
 
 from __future__ import annotations
@@ -10,10 +18,13 @@ from __future__ import annotations
 import threading
 import zipfile
 from collections import deque
-from ctypes import byref
+from collections.abc import Callable, Sequence
+from ctypes import CDLL, byref, c_double, c_int, c_size_t, c_uint, c_void_p
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
+import numpy as np
 from fmpy import extract, platform, read_model_description, sharedLibraryExtension
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (
@@ -111,6 +122,94 @@ def load_fmu(path: str | Path) -> tuple[str, Any]:
     return folder, md
 
 
+# -- the fast FMI call path -------------------------------------------------------------------
+#: The FMI functions of the fast path, in the order :func:`loop_functions` returns them.
+LOOP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+
+
+def prototyped_function(fmu: FMU2Slave, name: str):
+    """fmpy's ctypes function ``name`` (with its prototype) of ``fmu``, returning the FMI
+    status unchecked. If this fmpy keeps its functions elsewhere, its wrapper method of
+    that name, the status taken from the exception it raises."""
+    funcs = getattr(fmu, "_functions", None)
+    if isinstance(funcs, dict) and name in funcs:
+        return funcs[name]
+    wrapped = getattr(fmu, name)
+
+    def call(*args):
+        try:
+            return wrapped(*args)
+        except FMICallException as exc:
+            return exc.status
+
+    return call
+
+
+def prototyped_functions(fmu: FMU2Slave) -> tuple:
+    """The :data:`LOOP_FUNCTIONS` of ``fmu`` as fmpy prototypes them (the fallback of
+    :func:`loop_functions`)."""
+    return tuple(prototyped_function(fmu, name) for name in LOOP_FUNCTIONS)
+
+
+def loop_functions(fmu: FMU2Slave) -> tuple:
+    """fmi2GetReal, fmi2SetReal and fmi2DoStep of ``fmu``, each returning the FMI status
+    unchecked: looked up again in the FMU's loaded library without ctypes prototypes, so
+    a call converts no argument (pass ready ctypes objects: c_void_p component, c_size_t
+    counts, c_double times). Without a reachable library handle, fmpy's prototyped
+    functions (:func:`prototyped_functions`), which take the same objects."""
+    dll = getattr(fmu, "dll", None)
+    handle = getattr(dll, "_handle", None)
+    if not isinstance(handle, int):
+        return prototyped_functions(fmu)
+    lib = CDLL(getattr(dll, "_name", None), handle=handle)
+    funcs = tuple(getattr(lib, name) for name in LOOP_FUNCTIONS)
+    for f in funcs:
+        f.restype, f.argtypes = c_int, None
+    return funcs
+
+
+class FastCalls(NamedTuple):
+    """The fast FMI calls of one initialised instance, every argument prepared once (see
+    :meth:`FMUInstance.fast_calls`). Each call returns the FMI status and raises nothing:
+    0 ok, 1 warning, > 1 discard, error or fatal (:meth:`FMUInstance.status_error`).
+
+    Each call is a functools.partial of the ctypes function (a C object, no Python frame);
+    unpacked into locals (``get, set_, step, values, array = calls``) a loop pays one
+    call per FMI call, as if it called the ctypes function itself.
+    """
+
+    #: ``get()``: fmi2GetReal of the outputs into ``values``
+    get: Callable[[], int]
+    #: ``set(buffer)``: fmi2SetReal of the inputs from the first len(inputs) doubles of
+    #: ``buffer``, a ctypes double array (another instance's ``values``)
+    set: Callable[[Any], int]
+    #: ``step()``: fmi2DoStep from ``clock.value`` over the step
+    step: Callable[[], int]
+    #: ctypes double array, the outputs in order, filled by ``get()``
+    values: Any
+    #: numpy view of ``values`` (no copy)
+    array: np.ndarray
+
+    @classmethod
+    def prepare(cls, inst: FMUInstance, outputs: Sequence[str], inputs: Sequence[str],
+                step: float, clock: c_double) -> FastCalls:
+        """The calls of ``inst`` reading ``outputs``, setting ``inputs`` and stepping by
+        ``step`` [s] from the time in ``clock``; FMUError if a name is not a variable."""
+        out_vr = (c_uint * len(outputs))(*[inst.vr(s) for s in outputs])
+        in_vr = (c_uint * len(inputs))(*[inst.vr(s) for s in inputs])
+        values = (c_double * len(outputs))()
+        get_real, set_real, do_step = loop_functions(inst.fmu)
+        comp = c_void_p(inst.fmu.component)
+        return cls(
+            get=partial(get_real, comp, out_vr, c_size_t(len(outputs)), values),
+            set=partial(set_real, comp, in_vr, c_size_t(len(inputs))),
+            # 1: noSetFMUStatePriorToCurrentPoint (no state before t is restored)
+            step=partial(do_step, comp, clock, c_double(step), 1),
+            values=values,
+            array=np.ctypeslib.as_array(values),
+        )
+
+
 class FMUInstance:
     """A co-simulation instance of one FMU, with named access and error context."""
 
@@ -163,6 +262,14 @@ class FMUInstance:
             variable=variable, log=tuple(m for m in self.log if not m.startswith("[ok]")),
         )
 
+    def status_error(self, function: str, status: int, time: float) -> FMUError:
+        """The FMUError for ``status`` > 1 returned by ``function`` through the fast path
+        at ``time`` [s] (a fatal status marks the instance, see free())."""
+        self.time = time
+        if status == 4:
+            self.fatal = True
+        return self.error(FMICallException(function=function, status=status), function)
+
     def call(self, function: str, *args, variable: str | None = None):
         """Call a method of fmpy's FMU2Slave, raising FMUError with context on failure."""
         try:
@@ -205,6 +312,16 @@ class FMUInstance:
 
     def get_integer(self, names: list[str]) -> list[int]:
         return self.call("getInteger", [self.vr(n) for n in names])
+
+    # -- the fast path ------------------------------------------------------------------------
+    def fast_calls(self, outputs: Sequence[str], inputs: Sequence[str], step: float,
+                   clock: c_double | None = None) -> FastCalls:
+        """fmi2GetReal of ``outputs``, fmi2SetReal of ``inputs`` and fmi2DoStep by ``step``
+        [s] from ``clock.value`` (a c_double the caller moves; several instances may share
+        one), prepared once for a stepping loop; see :class:`FastCalls`. They hold this
+        live instance's component: not for use after free()."""
+        return FastCalls.prepare(self, outputs, inputs, step,
+                                 c_double() if clock is None else clock)
 
     # -- life cycle ---------------------------------------------------------------------------
     def initialize(self, start_values: dict, start_time: float = 0.0,

@@ -13,21 +13,22 @@ computes from those inputs (direct feedthrough) -> set u(t) on the plant -> step
 controller and the plant from t to t + h. The plant has no direct feedthrough, so this
 order has no algebraic loop.
 
-Value-reference and value buffers are ctypes arrays built once per run; the loop calls
-the FMI functions' ctypes entry points directly (no Python wrapper per call; it checks
-the status each returns) and writes into a preallocated record.
+The FMI calls of the loop are each instance's fast path (fmu.py,
+:meth:`~fuzzyride.cosim.fmu.FMUInstance.fast_calls`): value references, value buffers and
+the other arguments prepared once per run, the FMI functions' ctypes entry points called
+with no Python wrapper. The loop checks the status each returns and writes into a
+preallocated record.
 """
 
 from __future__ import annotations
 
 import math
 import time as _time
-from ctypes import CDLL, c_double, c_int, c_size_t, c_uint, c_void_p
+from ctypes import c_double
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi1 import FMICallException
 
 from fuzzyride.errors import FMUError
 from fuzzyride.fmus import interface
@@ -89,44 +90,6 @@ class _StopRule:
         self.seen = k + 1
         recent = new[-self.every :].max(axis=0)
         return bool(np.all(recent <= self.fraction * self.peak))
-
-
-def _raw(fmu, name: str):
-    """The ctypes function behind fmpy's wrapper ``name``; the caller checks the status
-    it returns. (Falls back to the wrapper, status from its exception, if this fmpy keeps
-    its functions elsewhere.)"""
-    funcs = getattr(fmu, "_functions", None)
-    if isinstance(funcs, dict) and name in funcs:
-        return funcs[name]
-    wrapped = getattr(fmu, name)
-
-    def call(*args):
-        try:
-            return wrapped(*args)
-        except FMICallException as exc:
-            return exc.status
-
-    return call
-
-
-_LOOP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
-
-
-def _loop_functions(fmu) -> tuple:
-    """fmi2GetReal, fmi2SetReal and fmi2DoStep of ``fmu`` for the stepping loop, each
-    returning the FMI status: looked up again in the FMU's loaded library without ctypes
-    prototypes, so a call converts no argument (the loop passes ready ctypes objects:
-    c_void_p component, c_size_t counts, c_double times). Without a reachable library
-    handle, fmpy's prototyped functions (through _raw), which take the same objects."""
-    dll = getattr(fmu, "dll", None)
-    handle = getattr(dll, "_handle", None)
-    if not isinstance(handle, int):
-        return tuple(_raw(fmu, name) for name in _LOOP_FUNCTIONS)
-    lib = CDLL(getattr(dll, "_name", None), handle=handle)
-    funcs = tuple(getattr(lib, name) for name in _LOOP_FUNCTIONS)
-    for f in funcs:
-        f.restype, f.argtypes = c_int, None
-    return funcs
 
 
 @dataclass(frozen=True)
@@ -238,58 +201,36 @@ class ClosedLoop:
               early_stop=None, record_controller=True):
         stop_time = t0 + n * h
         plant.initialize(plant_values, t0, stop_time)
-        names = list(PLANT_SIGNALS)
-        c_names: list[str] = []
         if ctrl is not None:
             ctrl.initialize(controller_values, t0, stop_time)
-            etas = [interface.eta_name(i + 1) for i in range(eta_signals)]
-            c_names = [*CONTROLLER_SIGNALS, *etas] if record_controller else ["u"]
-        np_, nc = len(names), len(c_names)
-
-        pf, cf = plant.fmu, ctrl.fmu if ctrl is not None else None
-        p_vr = (c_uint * np_)(*[plant.vr(s) for s in names])
-        p_val = (c_double * np_)()
-        p_arr = np.ctypeslib.as_array(p_val)
-        u_vr = (c_uint * 1)(plant.vr("u"))
+        names = list(PLANT_SIGNALS)
+        c_names = _controller_columns(ctrl, eta_signals, record_controller)
+        clock = c_double(t0)  # the time both steps start from, moved at each point
+        p_get, p_set, p_step, p_val, p_arr = plant.fast_calls(names, ["u"], h, clock)
         if ctrl is not None:
-            ci_vr = (c_uint * 5)(*[ctrl.vr(s) for s in CONTROLLER_INPUTS])
-            co_vr = (c_uint * nc)(*[ctrl.vr(s) for s in c_names])
-            c_val = (c_double * nc)()
-            c_arr = np.ctypeslib.as_array(c_val)
-        rec = np.empty((n + 1, 1 + np_ + nc))
-        rec[:, 0] = t0 + h * np.arange(n + 1)
-        p_get, p_set, p_step = _loop_functions(pf)
-        if cf is not None:
-            c_get, c_set, c_step = _loop_functions(cf)
-            cc = c_void_p(cf.component)
-        # the arguments as the functions take them, made once (tt's value moves with t)
-        pc, np_c, one, five, nc_c = (c_void_p(pf.component), c_size_t(np_), c_size_t(1),
-                                     c_size_t(5), c_size_t(nc))
-        tt, hh = c_double(t0), c_double(h)
+            c_get, c_set, c_step, c_val, c_arr = ctrl.fast_calls(c_names, CONTROLLER_INPUTS,
+                                                                 h, clock)
+        np_ = len(names)
+        rec = _record(t0, h, n, np_ + len(c_names))
         stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
-
-        # The raw ctypes functions return the FMI status; > 1 (discard, error, fatal) ends
-        # the loop and is raised below, naming the FMU, the function and the time.
-        k = 0
-        who, fname, status = plant, "", 0
         check_at = stop_rule.first if stop_rule else n + 1
+
+        # Each call returns the FMI status; > 1 (discard, error, fatal) ends the loop and
+        # is raised below, naming the FMU, the function and the time.
+        k, failed, status = 0, None, 0
         wall = _time.perf_counter()
         for k in range(n + 1):
-            t = t0 + k * h
-            tt.value = t
-            status = p_get(pc, p_vr, np_c, p_val)  # y(t)
-            if status > 1:
-                who, fname = plant, "fmi2GetReal"
+            clock.value = t0 + k * h
+            if (status := p_get()) > 1:  # y(t)
+                failed = plant, "fmi2GetReal"
                 break
             rec[k, 1 : 1 + np_] = p_arr
-            if cf is not None:
-                status = c_set(cc, ci_vr, five, p_val)  # z1..z4, F: the plant's first 5 outputs
-                if status > 1:
-                    who, fname = ctrl, "fmi2SetReal"
+            if ctrl is not None:
+                if (status := c_set(p_val)) > 1:  # z1..z4, F: the plant's first 5 outputs
+                    failed = ctrl, "fmi2SetReal"
                     break
-                status = c_get(cc, co_vr, nc_c, c_val)  # u(t) from y(t), no delay
-                if status > 1:
-                    who, fname = ctrl, "fmi2GetReal"
+                if (status := c_get()) > 1:  # u(t) from y(t), no delay
+                    failed = ctrl, "fmi2GetReal"
                     break
                 rec[k, 1 + np_ :] = c_arr
             if k == n:
@@ -298,37 +239,51 @@ class ClosedLoop:
                 if stop_rule.settled(k):
                     break
                 check_at += stop_rule.every
-            if cf is not None:
-                status = p_set(pc, u_vr, one, c_val)  # u: the controller's first output
-                if status > 1:
-                    who, fname = plant, "fmi2SetReal"
+            if ctrl is not None:
+                if (status := p_set(c_val)) > 1:  # u: the controller's first output
+                    failed = plant, "fmi2SetReal"
                     break
-                status = c_step(cc, tt, hh, 1)
-                if status > 1:
-                    who, fname = ctrl, "fmi2DoStep"
+                if (status := c_step()) > 1:
+                    failed = ctrl, "fmi2DoStep"
                     break
-            status = p_step(pc, tt, hh, 1)
-            if status > 1:
-                who, fname = plant, "fmi2DoStep"
+            if (status := p_step()) > 1:
+                failed = plant, "fmi2DoStep"
                 break
         wall = _time.perf_counter() - wall
-        if fname:
-            who.time = t0 + k * h
-            if status == 4:
-                who.fatal = True
-            raise who.error(FMICallException(function=fname, status=status), fname)
-        rec = rec[: k + 1]
-        contacts = plant.get_integer(["stop_contacts"])[0]
-        for inst in (plant, ctrl):
-            if inst is not None:
-                inst.call("terminate")
+        if failed:
+            who, fname = failed
+            raise who.status_error(fname, status, t0 + k * h)
+        return _finish(plant, ctrl, rec[: k + 1], ["time", *names, *c_names], wall, h, k < n)
 
-        all_names = ["time", *names, *c_names]
-        dtype = np.dtype([(s, np.float64) for s in all_names])
-        data = np.ascontiguousarray(rec).view(dtype).reshape(k + 1)
-        units = {s: UNITS.get(s, "1") for s in all_names}
-        return Trace(data=data, units=units, stop_contacts=int(contacts), cosim_seconds=wall,
-                     step=h, stopped_early=k < n)
+
+def _controller_columns(ctrl, eta_signals: int, record_controller: bool) -> list[str]:
+    """The controller outputs a run reads and records, u first (it feeds the plant)."""
+    if ctrl is None:
+        return []
+    if not record_controller:
+        return ["u"]
+    return [*CONTROLLER_SIGNALS, *(interface.eta_name(i + 1) for i in range(eta_signals))]
+
+
+def _record(t0: float, h: float, n: int, signals: int) -> np.ndarray:
+    """The record of a run of n steps: one row per communication point, the time first
+    (filled here), then ``signals`` columns for the loop to fill."""
+    rec = np.empty((n + 1, 1 + signals))
+    rec[:, 0] = t0 + h * np.arange(n + 1)
+    return rec
+
+
+def _finish(plant, ctrl, rec, all_names, wall, h, stopped_early) -> Trace:
+    """Read the stop count, terminate both instances, and wrap the record in a Trace."""
+    contacts = plant.get_integer(["stop_contacts"])[0]
+    for inst in (plant, ctrl):
+        if inst is not None:
+            inst.call("terminate")
+    dtype = np.dtype([(s, np.float64) for s in all_names])
+    data = np.ascontiguousarray(rec).view(dtype).reshape(len(rec))
+    units = {s: UNITS.get(s, "1") for s in all_names}
+    return Trace(data=data, units=units, stop_contacts=int(contacts), cosim_seconds=wall,
+                 step=h, stopped_early=stopped_early)
 
 
 def simulate(

@@ -119,26 +119,29 @@ def test_one_loop_reused_across_runs_gives_identical_results(fmus):
 
 
 def test_bare_and_prototyped_fmi_calls_give_the_same_trace(fmus, monkeypatch):
-    """The loop calls the FMI functions without ctypes prototypes where it can; fmpy's
-    prototyped functions (its fallback), for both FMUs or for one, must give the very
-    same trace."""
-    from fuzzyride.cosim import master
+    """The fast path calls the FMI functions without ctypes prototypes where it can;
+    fmpy's prototyped functions (its fallback), for both FMUs or for one, must give the
+    very same trace."""
+    from fuzzyride.cosim import fmu as fast_path
 
     values = load_design(EXAMPLE).controller_start_values()
     run = dict(stop_time=0.8, start_time=0.5, eta_signals=2)
     with ClosedLoop(fmus.plant, fmus.controller) as loop:
         bare = loop.run({"bump_amplitude": 0.11}, values, **run)
         seen = []
-        original = master._loop_functions
+        original = fast_path.loop_functions
+        # the bare functions really are not fmpy's prototyped ones
+        assert all(f.argtypes is None for f in original(loop._plant.fmu))
+        assert all(f.argtypes for f in fast_path.prototyped_functions(loop._plant.fmu))
 
         def prototyped(fmu):
             seen.append(fmu)
-            return tuple(master._raw(fmu, f) for f in master._LOOP_FUNCTIONS)
+            return fast_path.prototyped_functions(fmu)
 
-        monkeypatch.setattr(master, "_loop_functions", prototyped)
+        monkeypatch.setattr(fast_path, "loop_functions", prototyped)
         proto = loop.run({"bump_amplitude": 0.11}, values, **run)
         assert len(seen) == 2
-        monkeypatch.setattr(master, "_loop_functions", lambda fmu: (
+        monkeypatch.setattr(fast_path, "loop_functions", lambda fmu: (
             prototyped(fmu) if fmu is loop._ctrl.fmu else original(fmu)))
         mixed = loop.run({"bump_amplitude": 0.11}, values, **run)
     assert len(seen) == 3 and seen[2] is seen[1]
