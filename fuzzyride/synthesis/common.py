@@ -67,6 +67,7 @@ class CommonGH2Result:
     def deltas(self) -> np.ndarray:
         return np.array([r.delta for r in self.rules])
 
+
 def synthesize_common(
     lams: Sequence[float],
     rhos: Sequence[float],
