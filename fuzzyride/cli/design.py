@@ -30,6 +30,8 @@ def cmd_synthesize(args) -> int:
     if args.json:
         print(json.dumps(out))
         return 0
+    if design.description:
+        print(f"about: {design.description}")
     print(f"design {design.name}: {design.rules} rules, road_scale {design.road_scale} m, "
           f"rho bounds the {'squared norm' if design.rho_bounds == 'squared' else 'norm'}"
           f"{', common Q' if design.common_q else ''}")
@@ -39,6 +41,10 @@ def cmd_synthesize(args) -> int:
         print(f"{i:4d} {r.lam:6.4f} {r.rho:8.4g} " + " ".join(f"{x:12.5g}" for x in k)
               + f" {r.delta:11.5g} {r.h2_sq_eF:10.5g}")
     print(f"blend quadratically stable: {'yes' if stab.quadratically_stable else 'no'}")
+    print("  (yes: one Lyapunov matrix serves every rule's closed loop, which proves the blend "
+          "stable\n   for frozen memberships; no proves nothing either way - the test is "
+          "sufficient, not\n   necessary. --common-q synthesizes gains that share one, at "
+          "some cost in each rule's\n   optimum: docs/options.md)")
     return 0
 
 

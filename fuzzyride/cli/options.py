@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+from fuzzyride.cosim.scenarios import check_amplitude
 from fuzzyride.errors import CLIError
 
 EXIT_FAILED = 1
@@ -34,7 +35,10 @@ def amplitude(text: str) -> float:
         raise argparse.ArgumentTypeError(f"amplitude {text!r} is not a number") from None
     if not (x >= 0 and x < float("inf")):
         raise argparse.ArgumentTypeError(f"amplitude {text!r} must be a finite number >= 0 m")
-    return x
+    try:
+        return check_amplitude(x)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def fmus_of(args):

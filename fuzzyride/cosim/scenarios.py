@@ -16,12 +16,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
-from fuzzyride.synthesis.design import Design
+from fuzzyride.synthesis.design import Design, resolve_design
 
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, EarlyStop, Trace
 
@@ -30,6 +31,40 @@ A_STAR_TOL = 5e-5  # m
 SMALL_BUMP_LIMIT = 0.05  # m: the "a <= 5 cm" of X(0,5)
 BUMP_START = RoadBump().start  # s: the plant FMU's default bump_start
 BUMP_END = BUMP_START + RoadBump().duration  # s: where the early stop may begin
+#: Largest bump amplitude a run accepts [m]: far beyond any road bump a quarter car meets
+#: (the stop is hit from 9.4 cm passive); above it the input is taken for a unit mistake.
+MAX_BUMP_AMPLITUDE = 0.5
+
+
+def check_amplitude(amplitude: float) -> float:
+    """``amplitude`` [m] as a float if it is finite and |a| <= MAX_BUMP_AMPLITUDE; else a
+    ValueError with the hint that lengths are in metres."""
+    a = float(amplitude)
+    if not math.isfinite(a):
+        raise ValueError(f"bump amplitude {amplitude!r} m is not finite")
+    if abs(a) > MAX_BUMP_AMPLITUDE:
+        raise ValueError(f"bump amplitude {a:g} m is beyond {MAX_BUMP_AMPLITUDE} m: lengths "
+                         "are in metres (a 5 cm bump is 0.05)")
+    return a
+
+
+def as_design(design) -> Design | None:
+    """A Design from a Design, a shipped design's name or a design file (gains synthesized
+    when the design has none); None stays None (the passive suspension)."""
+    if design is None or isinstance(design, Design):
+        return design
+    if isinstance(design, (str, Path)):
+        return resolve_design(design)
+    raise TypeError(f"design must be a Design, the name of a shipped design or a design "
+                    f"file, or None for the passive suspension; not {type(design).__name__}")
+
+
+def check_bump_horizon(stop_time: float) -> None:
+    """Refuse a horizon [s] that ends before the bump does (its peaks would all be 0)."""
+    if not stop_time > BUMP_END:
+        raise ValueError(f"stop time {stop_time:g} s ends before the bump does ({BUMP_START:g}-"
+                         f"{BUMP_END:g} s): give a stop time > {BUMP_END:g} s (default "
+                         f"{DEFAULT_STOP_TIME:g} s)")
 
 
 def bump_scenario(amplitude: float) -> str:
@@ -99,6 +134,8 @@ class BumpRunner:
         start_at_bump: bool = True,
         early_stop: bool = False,
     ):
+        design = as_design(design)
+        check_bump_horizon(stop_time)
         self.design = design
         self.start_at_bump = start_at_bump
         self.early_stop = EarlyStop(after=BUMP_END) if early_stop else None
@@ -117,9 +154,7 @@ class BumpRunner:
               record_controller: bool = True) -> Trace:
         """Co-simulate one bump of ``amplitude`` [m] from ``start_time`` [s]; the full trace
         (of the controller only u unless ``record_controller``)."""
-        if not math.isfinite(amplitude):
-            raise ValueError(f"bump amplitude {amplitude!r} m is not finite")
-        values = dict(self.plant_values, bump_amplitude=float(amplitude))
+        values = dict(self.plant_values, bump_amplitude=check_amplitude(amplitude))
         return self.loop.run(values, self.controller_values, stop_time=self.stop_time,
                              step=self.step, eta_signals=eta_signals, start_time=start_time,
                              early_stop=self.early_stop, record_controller=record_controller)
@@ -270,6 +305,9 @@ def parse_amplitudes(spec: str) -> np.ndarray:
         raise ValueError(f"amplitudes {spec!r}: need finite START <= STOP and STEP > 0")
     if start < 0:
         raise ValueError(f"amplitudes {spec!r}: START must be >= 0 m")
+    if stop > MAX_BUMP_AMPLITUDE:
+        raise ValueError(f"amplitudes {spec!r}: STOP {stop:g} m is beyond "
+                         f"{MAX_BUMP_AMPLITUDE} m: lengths are in metres (5 cm is 0.05)")
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
     grid = start + step * np.arange(n)
     return grid[grid > 0.0]
@@ -297,12 +335,16 @@ def sweep(
     horizon and early stop (a ValueError otherwise); they are reused instead of simulated
     again, and the ones simulated here are added to it. ``early_stop`` ends each run once
     the response has died out (master.EarlyStop; off by default)."""
+    design = as_design(design)
+    check_bump_horizon(stop_time)
     grid = np.asarray(
         list(amplitudes) if amplitudes is not None else parse_amplitudes(DEFAULT_AMPLITUDES),
         dtype=float,
     )
     if grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(grid <= 0):
         raise ValueError("amplitudes must be a non-empty list of finite values > 0 m")
+    for a in grid:
+        check_amplitude(a)
     grid = np.sort(grid)
     fmus = fmus or ensure_fmus()
     plant = plant or PlantParameters()

@@ -78,6 +78,10 @@ def _corrupt_fmu(tmp_path):
          "corrupt FMU"),
         (["sweep", "--passive", "--amplitudes", "0.1:0.05:0.01"], "START <= STOP"),
         (["simulate", "--amplitude", "0.05"], "one of the arguments --passive --design"),
+        (["simulate", "--amplitude", "5", "--passive"], "lengths are in metres"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--stop-time", "0.3"],
+         "ends before the bump does (0.5-0.75 s)"),
+        (["sweep", "--passive", "--amplitudes", "0.01:5:1"], "lengths are in metres"),
     ],
 )
 def test_bad_input_gives_one_line_and_nonzero_exit(cli_env, tmp_path, args, needle):
@@ -104,3 +108,18 @@ def test_fmpy_command_line_simulates_the_plant_alone(fmus, tmp_path):
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert np.max(np.abs(data["body_acc"])) == pytest.approx(4.07, rel=0.01)
     assert np.max(np.abs(data["z1"])) == pytest.approx(0.0427, rel=0.01)
+
+
+def test_synthesize_says_what_a_design_trades_and_what_the_stability_line_means(cli_env):
+    out = run(["synthesize", "tuned-m2"], cli_env, check=True).stdout
+    assert "trade-off: X(a) up to 10.05 at 9.25 cm" in out
+    assert "sufficient, not\n   necessary" in out and "docs/options.md" in out
+
+
+def test_the_stated_trade_off_of_tuned_m2_holds(fmus):
+    """The figure README, docs/tuning.md and the design's description give: X(9.25 cm)."""
+    from fuzzyride.cosim.scenarios import BumpRunner
+
+    with BumpRunner("tuned-m2", fmus=fmus) as closed, BumpRunner(None, fmus=fmus) as passive:
+        X = closed.run(0.0925).peak_body_acc / passive.run(0.0925).peak_body_acc
+    assert X == pytest.approx(10.05, rel=0.005)

@@ -114,3 +114,32 @@ def test_unknown_design_name(tmp_path):
     broken.write_text("rules = [\n")
     with pytest.raises(DesignError, match="cannot parse"):
         load_design(broken)
+
+
+def test_bump_runs_refuse_unit_mistakes_and_horizons_without_the_bump(fmus):
+    """A 5 m bump (meant 5 cm) and a horizon that ends before the bump are refused before
+    any simulation, naming the fix; the largest accepted amplitude still runs."""
+    from fuzzyride.cosim.scenarios import MAX_BUMP_AMPLITUDE, BumpRunner, sweep
+
+    with BumpRunner(None, fmus=fmus, step=2e-4, stop_time=1.0) as runner:
+        with pytest.raises(ValueError, match="lengths are in metres"):
+            runner.run(5.0)
+        assert runner.run(MAX_BUMP_AMPLITUDE).limit_hit
+    with pytest.raises(ValueError, match="ends before the bump"):
+        BumpRunner(None, fmus=fmus, stop_time=0.3)
+    with pytest.raises(ValueError, match="ends before the bump"):
+        sweep(None, [0.05], fmus=fmus, stop_time=0.75)
+    with pytest.raises(ValueError, match="lengths are in metres"):
+        sweep(None, [0.05, 0.6], fmus=fmus)
+
+
+def test_sweep_and_runner_take_a_design_name_or_say_what_to_pass(fmus):
+    from fuzzyride.cosim.scenarios import BumpRunner, sweep
+    from fuzzyride.synthesis.design import resolve_design
+
+    by_name = sweep("paper-C2fs", [0.05], fmus=fmus, step=2e-4, stop_time=1.0)
+    by_object = sweep(resolve_design("paper-C2fs"), [0.05], fmus=fmus, step=2e-4,
+                      stop_time=1.0)
+    assert by_name.design == "paper-C2fs" and by_name.X.tolist() == by_object.X.tolist()
+    with pytest.raises(TypeError, match="must be a Design, the name of a shipped design"):
+        BumpRunner(42, fmus=fmus)
