@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 
@@ -32,3 +33,37 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
     finally:
         os.close(fd)
     return path
+
+
+def _probe(folder: Path) -> None:
+    """Create ``folder`` (and its parents) and write and remove a probe file in it;
+    ValueError naming the folder and the reason if that fails."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=".fuzzyride-probe-", dir=folder)
+        os.close(fd)
+        os.unlink(name)
+    except OSError as exc:
+        raise ValueError(f"cannot write into {folder}: {exc.strerror or exc}") from None
+
+
+def check_output_file(path: str | Path) -> Path:
+    """``path`` as a Path if a file can be written there: not a folder (nor a name ending
+    in a slash), its folder created if missing and writable. ValueError otherwise, raised
+    before any work is done."""
+    text = str(path)
+    p = Path(text)
+    if text.endswith(("/", os.sep)) or p.is_dir():
+        raise ValueError(f"{text} is a folder: give a file name (e.g. {p / 'out'}.png)")
+    _probe(p.parent if str(p.parent) else Path("."))
+    return p
+
+
+def check_output_dir(path: str | Path) -> Path:
+    """``path`` as a Path if it is (or can be made) a writable folder; ValueError
+    otherwise, raised before any work is done."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{p} is a file, not a folder")
+    _probe(p)
+    return p

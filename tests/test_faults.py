@@ -177,3 +177,21 @@ def test_a_slave_error_never_takes_the_host_down(fmus):
     tr = simulate({"bump_amplitude": 0.01}, passive=True, fmus=fmus, stop_time=0.6)
     assert abs(tr["z1"]).max() > 0.005  # compression of a 1 cm bump
 
+
+
+def test_no_command_leaves_folders_in_tmpdir(cli_env, tmp_path):
+    """simulate, sweep and a tune run with a private TMPDIR: nothing of ours remains there
+    (the FMUs are unpacked once, by content, into the FMU folder's extracted/)."""
+    private = tmp_path / "tmpdir"
+    private.mkdir()
+    env = dict(cli_env, TMPDIR=str(private))
+    runs = [["simulate", "--design", "paper-C2fs", "--amplitude", "0.05", "--json"],
+            ["sweep", "--passive", "--amplitudes", "0.05:0.1:0.05", "--json"],
+            ["tune", "--rules", "2", "--population", "2", "--generations", "1", "--seed", "1",
+             "--workers", "1", "--stop-time", "1.0", "--step", "2e-4", "--quiet",
+             "--out", str(tmp_path / "tuned")]]
+    for args in runs:
+        done = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", *args], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in private.iterdir()) == []

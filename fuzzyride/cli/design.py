@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
+
+from .options import output_file
 
 
 def cmd_synthesize(args) -> int:
@@ -54,6 +55,7 @@ def add_commands(sub) -> None:
     p.add_argument("design", help="a design file or the name of a shipped design")
     p.add_argument("--common-q", action="store_true",
                    help="one Lyapunov matrix for all rules (certified blend)")
-    p.add_argument("--out", type=Path, help="write the design with its gains to this file")
+    p.add_argument("--out", type=output_file,
+                   help="write the design with its gains to this file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_synthesize)

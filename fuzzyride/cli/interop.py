@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
-from .options import CLIError, amplitude
+from .options import CLIError, amplitude, output_dir
 
 
 def cmd_export(args) -> int:
@@ -44,17 +43,18 @@ def add_commands(sub) -> None:
     """Register ``export`` and ``refs``."""
     p = sub.add_parser("refs", help="reference runs of both FMUs in the FMI cross-check "
                        "layout (<model>_in.csv, _ref.csv, _ref.opt)")
-    p.add_argument("--out", type=Path, default=Path("refs"),
+    p.add_argument("--out", type=output_dir, default="refs",
                    help="output folder, one subfolder per FMU (default ./refs)")
-    p.add_argument("--fmu-dir", type=Path, default=None,
+    p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the library's FMUs, built there when missing or stale")
     p.set_defaults(execute=cmd_refs)
 
     p = sub.add_parser("export", help="controller FMU with a design's start values, plus the "
                        "plant FMU, for another tool")
     p.add_argument("design", help="a design file, a shipped design or a `tune` output folder")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    p.add_argument("--fmu-dir", type=Path, default=None,
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
+                   help="output folder")
+    p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the library's FMUs (the plant is copied from there)")
     p.add_argument("--ssp", action="store_true",
                    help="also write closed_loop.ssp (SSP 1.0: both FMUs, connections, "

@@ -8,6 +8,7 @@ from pathlib import Path
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
 from fuzzyride.cosim.scenarios import check_amplitude
 from fuzzyride.errors import CLIError
+from fuzzyride.files import check_output_dir, check_output_file
 
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -37,6 +38,22 @@ def amplitude(text: str) -> float:
         raise argparse.ArgumentTypeError(f"amplitude {text!r} must be a finite number >= 0 m")
     try:
         return check_amplitude(x)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def output_file(text: str) -> Path:
+    """An output file, checked at parsing (before any work): not a folder, writable."""
+    try:
+        return check_output_file(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def output_dir(text: str) -> Path:
+    """An output folder, checked at parsing (before any work): created, writable."""
+    try:
+        return check_output_dir(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -97,7 +114,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
                    help=f"communication step [s] (default {DEFAULT_STEP})")
     p.add_argument("--stop-time", type=positive("stop time"), default=DEFAULT_STOP_TIME,
                    help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")
-    p.add_argument("--fmu-dir", type=Path, default=None,
+    p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the FMUs, built there when missing or stale "
                    "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus)")
     p.add_argument("--plant-fmu", type=Path, default=None,

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-from .options import add_run_options
+from .options import add_run_options, output_dir
 
 
 def cmd_reproduce(args) -> int:
@@ -42,7 +41,7 @@ def cmd_reproduce(args) -> int:
 def add_commands(sub) -> None:
     """Register ``reproduce``."""
     p = sub.add_parser("reproduce", help="the paper's numerical example end to end")
-    p.add_argument("--out", type=Path, default=Path("reproduce"),
+    p.add_argument("--out", type=output_dir, default="reproduce",
                    help="output folder (default ./reproduce)")
     add_run_options(p)
     p.add_argument("--no-common-q", action="store_true",

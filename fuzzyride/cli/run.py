@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES
 
@@ -16,6 +15,8 @@ from .options import (
     amplitude,
     design_of,
     fmus_of,
+    output_dir,
+    output_file,
 )
 
 
@@ -116,7 +117,7 @@ def cmd_sweep(args) -> int:
 def add_commands(sub) -> None:
     """Register ``build``, ``simulate`` and ``sweep``."""
     p = sub.add_parser("build", help="build the plant and controller FMUs")
-    p.add_argument("--out", type=Path, default=None,
+    p.add_argument("--out", type=output_dir, default=None,
                    help="destination folder (default the library's FMU folder)")
     p.set_defaults(execute=cmd_build)
 
@@ -124,8 +125,9 @@ def add_commands(sub) -> None:
     p.add_argument("--amplitude", type=amplitude, required=True, help="bump height a [m]")
     add_controller_choice(p)
     add_run_options(p)
-    p.add_argument("--csv", type=Path, help="write the time traces to this CSV file")
-    p.add_argument("--plot", type=Path, help="write body acc., travel and force to this PNG")
+    p.add_argument("--csv", type=output_file, help="write the time traces to this CSV file")
+    p.add_argument("--plot", type=output_file,
+                   help="write body acc., travel and force to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_simulate)
 
@@ -135,7 +137,7 @@ def add_commands(sub) -> None:
                    help=f"amplitude grid in metres, STOP included (default {DEFAULT_AMPLITUDES})")
     add_run_options(p)
     add_early_stop(p)
-    p.add_argument("--plot", type=Path, help="write the X(a) curve to this PNG")
+    p.add_argument("--plot", type=output_file, help="write the X(a) curve to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--progress", action="store_true", help="progress bar even with --json")

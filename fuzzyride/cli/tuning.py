@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 from fuzzyride.fmus.parameters import MAX_RULES
 from fuzzyride.tuning.space import DEFAULT_RHO_RANGE
@@ -22,6 +21,8 @@ from .options import (
     add_run_options,
     fmus_of,
     int_at_least,
+    output_dir,
+    output_file,
     positive,
     small_bumps,
 )
@@ -138,11 +139,11 @@ def add_commands(sub) -> None:
                    help="evaluate on the Dask cluster of this scheduler address instead")
     p.add_argument("--scheduler-timeout", type=float, default=30.0, metavar="S",
                    help="seconds to wait for the Dask scheduler before giving up (default 30)")
-    p.add_argument("--checkpoint", type=Path, default=None, metavar="F",
+    p.add_argument("--checkpoint", type=output_file, default=None, metavar="F",
                    help="checkpoint written after every generation (default OUT/checkpoint.pkl)")
     p.add_argument("--resume", action="store_true",
                    help="continue the run of the checkpoint (same options)")
-    p.add_argument("--out", type=Path, required=True, metavar="D",
+    p.add_argument("--out", type=output_dir, required=True, metavar="D",
                    help="output folder: best.toml, best.metrics.json, history.json, "
                    "convergence.png")
     p.add_argument("--base", metavar="DESIGN", default=None,

@@ -15,7 +15,12 @@ functions; failing that too, fmpy's public wrapper methods.
 
 from __future__ import annotations
 
+import hashlib
+import os
+import shutil
+import tempfile
 import threading
+import time
 import zipfile
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -36,6 +41,7 @@ from fmpy.fmi2 import (
 )
 
 from fuzzyride.errors import FMUError, FMUFileError
+from fuzzyride.fmus.build import default_fmu_dir
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
@@ -66,6 +72,57 @@ except Exception:  # noqa: BLE001 - the proxy is optional; plain messages still 
     pass
 
 _extracted: dict[tuple[str, int, int], tuple[str, Any]] = {}
+
+#: How many extracted FMUs the extraction folder keeps (least recently used go first).
+KEEP_EXTRACTED = 24
+
+
+def extraction_root() -> Path:
+    """Where FMUs are unpacked, once per content: ``extracted/`` in the library's FMU
+    folder ($FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus), never TMPDIR, so that no run
+    (also one stopped by Ctrl-C or killed) leaves a folder behind there."""
+    return default_fmu_dir() / "extracted"
+
+
+def extract_once(path: Path) -> str:
+    """The folder holding the unpacked FMU ``path``, named by its content hash: unpacked
+    on first use (into a temporary folder beside it, renamed when complete, so processes
+    racing for it each see a whole folder), reused by every later process. The least
+    recently used beyond :data:`KEEP_EXTRACTED` are removed."""
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:20]
+    root = extraction_root()
+    target = root / f"{path.stem}-{digest}"
+    if (target / _COMPLETE).is_file():
+        os.utime(target)  # used now: kept by the pruning
+        return str(target)
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".unpacking-", dir=root))
+    try:
+        extract(str(path), str(tmp))
+        (tmp / _COMPLETE).write_text(str(path) + "\n")
+        try:
+            os.rename(tmp, target)
+        except OSError:  # another process was first: its folder is as good as ours
+            shutil.rmtree(tmp, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    _prune(root, keep=target)
+    return str(target)
+
+
+_COMPLETE = ".fuzzyride-complete"
+
+
+def _prune(root: Path, keep: Path) -> None:
+    now = time.time()
+    for d in root.glob(".unpacking-*"):  # a process killed while unpacking
+        if now - d.stat().st_mtime > 3600:
+            shutil.rmtree(d, ignore_errors=True)
+    done = [d for d in root.iterdir() if (d / _COMPLETE).is_file() and d != keep]
+    done.sort(key=lambda d: d.stat().st_mtime, reverse=True)
+    for old in done[KEEP_EXTRACTED - 1:]:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def _fmi_version(xml: bytes, path: Path) -> str | None:
@@ -117,7 +174,7 @@ def load_fmu(path: str | Path) -> tuple[str, Any]:
     binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
     if binary not in names:
         raise FMUFileError(f"{p}: no binary for this platform ({binary} is missing)")
-    folder = extract(str(p))
+    folder = extract_once(p)
     _extracted[key] = (folder, md)
     return folder, md
 

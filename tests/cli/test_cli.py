@@ -82,11 +82,22 @@ def _corrupt_fmu(tmp_path):
         (["simulate", "--amplitude", "0.05", "--passive", "--stop-time", "0.3"],
          "ends before the bump does (0.5-0.75 s)"),
         (["sweep", "--passive", "--amplitudes", "0.01:5:1"], "lengths are in metres"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--csv", "DIR"], "is a folder"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--plot", "adir/"], "is a folder"),
+        (["sweep", "--passive", "--plot", "/proc/fuzzyride/x.png"], "cannot write into /proc"),
+        (["tune", "--rules", "2", "--out", "/proc/fuzzyride-out"], "cannot write into /proc"),
+        (["reproduce", "--out", "AFILE"], "is a file, not a folder"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--fmu-dir", "AFILE"],
+         "is a file, not a folder"),
+        (["synthesize", "paper-C2fs", "--out", "DIR"], "is a folder"),
     ],
 )
 def test_bad_input_gives_one_line_and_nonzero_exit(cli_env, tmp_path, args, needle):
     args = [str(_bad_design(tmp_path)) if a == "BAD" else a for a in args]
     args = [str(_corrupt_fmu(tmp_path)) if a == "CORRUPT" else a for a in args]
+    afile = tmp_path / "a-file"
+    afile.write_text("")
+    args = [{"DIR": str(tmp_path), "AFILE": str(afile)}.get(a, a) for a in args]
     out = run(args, cli_env)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
