@@ -30,11 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.errors import FMUError
+from fuzzyride.errors import FMUError, FMUFileError
 from fuzzyride.fmus import interface
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 
-from .fmu import FMUInstance
+from .fmu import FMUInstance, load_fmu
 
 #: Plant outputs recorded at every communication point (the first five feed the controller).
 PLANT_SIGNALS = tuple(s.name for s in interface.PLANT_OUTPUTS)
@@ -135,6 +135,10 @@ class ClosedLoop:
     _used: bool = field(default=False, init=False, repr=False)
 
     def _instances(self) -> tuple[FMUInstance, FMUInstance | None]:
+        if not self._used:  # a swapped pair would fail later on a variable it lacks
+            _check_model(self.plant_fmu, interface.PLANT_MODEL, "plant")
+            if self.controller_fmu is not None:
+                _check_model(self.controller_fmu, interface.CONTROLLER_MODEL, "controller")
         if self._plant is None:
             self._plant = FMUInstance(self.plant_fmu, role=interface.PLANT_MODEL)
         if self.controller_fmu is not None and self._ctrl is None:
@@ -254,6 +258,17 @@ class ClosedLoop:
             who, fname = failed
             raise who.status_error(fname, status, t0 + k * h)
         return _finish(plant, ctrl, rec[: k + 1], ["time", *names, *c_names], wall, h, k < n)
+
+
+def _check_model(path: Path, model: str, role: str) -> None:
+    """FMUFileError unless the FMU at ``path`` is a ``model`` (naming a swapped pair)."""
+    found = load_fmu(path)[1].modelName
+    if found != model:
+        swapped = (" (plant and controller swapped?)"
+                   if {found, model} == {interface.PLANT_MODEL, interface.CONTROLLER_MODEL}
+                   else "")
+        raise FMUFileError(f"{path}: a {found} FMU given as the {role}, which must be a "
+                           f"{model}{swapped}")
 
 
 def _controller_columns(ctrl, eta_signals: int, record_controller: bool) -> list[str]:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
 from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, PassiveResults, scenario_amplitude
-from fuzzyride.errors import FMUError, SynthesisError
+from fuzzyride.errors import FMUError, FMUFileError, SynthesisError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import PlantParameters
@@ -263,7 +263,7 @@ class CandidateEvaluator:
         try:
             runner = self._bump_runner(design)
             results = [runner.run(scenario_amplitude(n)) for n in s.scenarios]
-        except FMUError as exc:
+        except (FMUError, FMUFileError) as exc:
             self.close()  # instances in an error state: fresh ones next time
             return penalty(x, "failed", str(exc), time.perf_counter() - t0)
         open_loop = dict(s.open_loop)

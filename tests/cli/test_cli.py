@@ -90,14 +90,18 @@ def _corrupt_fmu(tmp_path):
         (["simulate", "--amplitude", "0.05", "--passive", "--fmu-dir", "AFILE"],
          "is a file, not a folder"),
         (["synthesize", "paper-C2fs", "--out", "DIR"], "is a folder"),
+        (["simulate", "--amplitude", "0.05", "--design", "paper-C2fs", "--plant-fmu",
+          "CTRLFMU", "--controller-fmu", "PLANTFMU"], "(plant and controller swapped?)"),
     ],
 )
-def test_bad_input_gives_one_line_and_nonzero_exit(cli_env, tmp_path, args, needle):
+def test_bad_input_gives_one_line_and_nonzero_exit(cli_env, fmus, tmp_path, args, needle):
     args = [str(_bad_design(tmp_path)) if a == "BAD" else a for a in args]
     args = [str(_corrupt_fmu(tmp_path)) if a == "CORRUPT" else a for a in args]
     afile = tmp_path / "a-file"
     afile.write_text("")
-    args = [{"DIR": str(tmp_path), "AFILE": str(afile)}.get(a, a) for a in args]
+    names = {"DIR": str(tmp_path), "AFILE": str(afile), "PLANTFMU": str(fmus.plant),
+             "CTRLFMU": str(fmus.controller)}
+    args = [names.get(a, a) for a in args]
     out = run(args, cli_env)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
