@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
@@ -134,3 +135,56 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class PlainProgress:
+    """Progress for a stderr that is not a terminal (a log file, a pipe): a plain line at
+    most every ``every`` seconds and one at the end, no carriage-return redraws. Takes the
+    part of tqdm's interface the commands use."""
+
+    def __init__(self, total=None, initial=0, desc="", unit="it", every=10.0, **_):
+        import time
+
+        self._clock = time.monotonic
+        self.total, self.n, self.desc, self.unit = total, initial, desc.strip(), unit
+        self.every, self.postfix = every, ""
+        self._last = self._clock()
+        self._closed = False
+
+    def _line(self) -> None:
+        of = f"/{self.total}" if self.total else ""
+        extra = f" ({self.postfix})" if self.postfix else ""
+        print(f"{self.desc}: {self.n}{of} {self.unit}{extra}", file=sys.stderr, flush=True)
+        self._last = self._clock()
+
+    def update(self, n=1) -> None:
+        self.n += n
+        if self._clock() - self._last >= self.every:
+            self._line()
+
+    def set_postfix_str(self, text: str) -> None:
+        self.postfix = text
+
+    def refresh(self) -> None:
+        if self._clock() - self._last >= self.every:
+            self._line()
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            if self.n:
+                self._line()
+
+
+def progress_bar(**kw):
+    """A tqdm bar on a terminal, :class:`PlainProgress` lines otherwise (keywords: tqdm's;
+    ``disable`` True gives no output at all)."""
+    if kw.pop("disable", False):
+        from tqdm import tqdm
+
+        return tqdm(disable=True)
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        return tqdm(file=sys.stderr, **kw)
+    return PlainProgress(**kw)

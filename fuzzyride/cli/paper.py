@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import sys
-
-from .options import add_run_options, output_dir
+from .options import add_run_options, output_dir, progress_bar
 
 
 def cmd_reproduce(args) -> int:
-    from tqdm import tqdm
-
     from fuzzyride.paper.reproduce import reproduce
 
     bars: dict = {}
@@ -19,8 +15,8 @@ def cmd_reproduce(args) -> int:
         if bar is None:
             for b in bars.values():
                 b.close()
-            bar = bars[label] = tqdm(total=total, desc=f"{label:>22}", unit="run",
-                                     file=sys.stderr, disable=args.quiet)
+            bar = bars[label] = progress_bar(total=total, desc=f"{label:>22}", unit="run",
+                                             disable=args.quiet)
         bar.total = total
         bar.update(done - bar.n)
 

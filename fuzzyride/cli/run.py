@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 
 from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES
 
@@ -17,6 +16,7 @@ from .options import (
     fmus_of,
     output_dir,
     output_file,
+    progress_bar,
 )
 
 
@@ -80,9 +80,7 @@ def cmd_sweep(args) -> int:
     fmus = fmus_of(args)
     bar = None
     if not args.json and not args.quiet or args.progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=None, unit="run", desc="sweep", file=sys.stderr, leave=False)
+        bar = progress_bar(total=None, unit="run", desc="sweep", leave=False)
 
     def progress(done, total):
         if bar is not None:

@@ -10,7 +10,6 @@ tuned and on what) or of :func:`fuzzyride.tuning.driver.tune` (how the run goes)
 from __future__ import annotations
 
 import json
-import sys
 
 from fuzzyride.fmus.parameters import MAX_RULES
 from fuzzyride.tuning.space import DEFAULT_RHO_RANGE
@@ -24,6 +23,7 @@ from .options import (
     output_dir,
     output_file,
     positive,
+    progress_bar,
     small_bumps,
 )
 
@@ -55,11 +55,9 @@ def cmd_tune(args) -> int:
 
     def bar():
         if state["bar"] is None and not args.quiet:
-            from tqdm import tqdm
-
-            state["bar"] = tqdm(total=args.population * args.generations,
-                                initial=state["evals"], unit="eval", desc="tune",
-                                file=sys.stderr, dynamic_ncols=True)
+            state["bar"] = progress_bar(total=args.population * args.generations,
+                                        initial=state["evals"], unit="eval", desc="tune",
+                                        dynamic_ncols=True)
         return state["bar"]
 
     def postfix(b, gen):

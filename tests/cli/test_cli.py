@@ -138,3 +138,13 @@ def test_the_stated_trade_off_of_tuned_m2_holds(fmus):
     with BumpRunner("tuned-m2", fmus=fmus) as closed, BumpRunner(None, fmus=fmus) as passive:
         X = closed.run(0.0925).peak_body_acc / passive.run(0.0925).peak_body_acc
     assert X == pytest.approx(10.05, rel=0.005)
+
+
+def test_progress_on_a_stderr_that_is_not_a_terminal_is_plain_lines(cli_env):
+    """``sweep --progress`` into a pipe (a log): no carriage-return redraws, a final count."""
+    out = run(["sweep", "--passive", "--amplitudes", "0.02:0.1:0.02", "--progress", "--json"],
+              cli_env, check=True)
+    assert "\r" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert lines and len(lines) <= 3 and lines[-1].startswith("sweep: ")
+    assert lines[-1].split()[1].split("/")[0] == lines[-1].split()[1].split("/")[1]
