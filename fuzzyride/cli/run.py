@@ -107,6 +107,9 @@ def cmd_sweep(args) -> int:
         print(f"X(0,5)   {result.X_0_5:.4f}")
         print("   a [m]      X   peak|acc| [m/s^2]  peak|z1| [m]  hit")
         for row in data["curve"]:
+            if row.get("error"):
+                print(f"  {row['amplitude']:.4f}  failed: {row['error']}")
+                continue
             print(f"  {row['amplitude']:.4f}  {row['X']:.4f}  {row['peak_body_acc']:14.4f}"
                   f"  {row['peak_travel']:12.5f}  {'yes' if row['limit_hit'] else 'no'}")
     return 0

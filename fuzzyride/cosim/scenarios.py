@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fuzzyride.errors import FMUError
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design, resolve_design
@@ -96,14 +97,32 @@ class BumpResult:
     limit_hit: bool
     stop_contacts: int
     cosim_seconds: float
+    #: why the run has no metrics (an FMU refused it: the state diverged, ...); "" if it ran
+    error: str = ""
+
+    @classmethod
+    def failed(cls, amplitude: float, error: str) -> BumpResult:
+        """A run that ended in an FMU error: no peaks (NaN); counted as hitting the limit
+        in the a* search, since its state left every bound."""
+        nan = math.nan
+        return cls(amplitude=amplitude, peak_body_acc=nan, peak_travel=nan, peak_force=nan,
+                   limit_hit=True, stop_contacts=0, cosim_seconds=0.0, error=error)
 
     def to_dict(self) -> dict:
-        return {
-            "amplitude": self.amplitude, "peak_body_acc": self.peak_body_acc,
-            "peak_travel": self.peak_travel, "peak_force": self.peak_force,
+        out = {
+            "amplitude": self.amplitude, "peak_body_acc": _finite(self.peak_body_acc),
+            "peak_travel": _finite(self.peak_travel), "peak_force": _finite(self.peak_force),
             "limit_hit": self.limit_hit, "stop_contacts": self.stop_contacts,
             "cosim_seconds": self.cosim_seconds,
         }
+        if self.error:
+            out["error"] = self.error
+        return out
+
+
+def _finite(x: float) -> float | None:
+    """x, or None (JSON null) for NaN."""
+    return None if math.isnan(x) else x
 
 
 def bump_metrics(trace: Trace, amplitude: float, z1_max: float) -> BumpResult:
@@ -286,12 +305,15 @@ class SweepResult:
             "a_star_found": self.a_star_found,
             "X_0_5": self.X_0_5,
             "curve": [
-                {"amplitude": float(a), "X": float(x), "peak_body_acc": c.peak_body_acc,
-                 "open_loop_peak_body_acc": o.peak_body_acc, "peak_travel": c.peak_travel,
-                 "peak_force": c.peak_force, "limit_hit": c.limit_hit}
+                {"amplitude": float(a), "X": _finite(float(x)),
+                 "peak_body_acc": _finite(c.peak_body_acc),
+                 "open_loop_peak_body_acc": o.peak_body_acc,
+                 "peak_travel": _finite(c.peak_travel), "peak_force": _finite(c.peak_force),
+                 "limit_hit": c.limit_hit, **({"error": c.error} if c.error else {})}
                 for a, x, c, o in zip(self.amplitudes, self.X, self.closed, self.open_loop,
                                       strict=True)
             ],
+            "failed": [float(c.amplitude) for c in self.closed if c.error],
         }
 
 
@@ -367,21 +389,29 @@ def sweep(
     opened = [cache[a] for a in grid]
     runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
                         early_stop=early_stop)
+    def run(a: float) -> BumpResult:
+        """A closed-loop run; one an FMU refuses (a diverged state) is recorded as failed
+        and the sweep goes on (the runner makes fresh instances for the next run)."""
+        try:
+            return runner.run(a)
+        except FMUError as exc:
+            return BumpResult.failed(a, str(exc))
+
     try:
         closed = opened
         if design is not None:
             closed = []
             for a in grid:
-                closed.append(runner.run(float(a)))
+                closed.append(run(float(a)))
                 tick()
         bracket, found = bracket_a_star(
-            runner.run, {float(a): r.limit_hit for a, r in zip(grid, closed, strict=True)},
+            run, {float(a): r.limit_hit for a, r in zip(grid, closed, strict=True)},
             a_star_tol)
     finally:
         runner.close()
     X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, opened,
                                                                       strict=True)])
-    small = grid <= SMALL_BUMP_LIMIT + 1e-12
+    small = (grid <= SMALL_BUMP_LIMIT + 1e-12) & np.isfinite(X)
     X_0_5 = float(np.max(X[small])) if np.any(small) else float("nan")
     return SweepResult(
         design=design.name if design else "passive", amplitudes=grid, closed=tuple(closed),

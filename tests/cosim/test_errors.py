@@ -143,3 +143,20 @@ def test_sweep_and_runner_take_a_design_name_or_say_what_to_pass(fmus):
     assert by_name.design == "paper-C2fs" and by_name.X.tolist() == by_object.X.tolist()
     with pytest.raises(TypeError, match="must be a Design, the name of a shipped design"):
         BumpRunner(42, fmus=fmus)
+
+
+def test_a_diverged_run_is_recorded_and_the_sweep_goes_on(fmus):
+    """tuned-m2 diverges at a 30 cm bump (its state blows up: the plant refuses the step);
+    the sweep keeps every other point and marks that one as failed (JSON-able)."""
+    import json
+
+    from fuzzyride.cosim.scenarios import sweep
+
+    result = sweep("tuned-m2", [0.05, 0.3], fmus=fmus)
+    data = result.to_dict()
+    assert data["failed"] == [0.3]
+    good, bad = data["curve"]
+    assert good["X"] > 0 and "error" not in good
+    assert bad["X"] is None and "state diverged" in bad["error"]
+    assert result.X_0_5 == good["X"]
+    json.dumps(data, allow_nan=False)  # no NaN in the output
