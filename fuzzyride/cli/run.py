@@ -16,6 +16,7 @@ from .options import (
     fmus_of,
     output_dir,
     output_file,
+    positive,
     progress_bar,
 )
 
@@ -41,7 +42,7 @@ def cmd_simulate(args) -> int:
         trace = runner.trace(args.amplitude, eta_signals=eta)
     result = bump_metrics(trace, args.amplitude, z1_max)
     if args.csv:
-        trace.to_csv(args.csv)
+        trace.to_csv(args.csv, interval=args.csv_interval)
     if args.plot:
         from fuzzyride.plots import plot_bump
 
@@ -127,6 +128,8 @@ def add_commands(sub) -> None:
     add_controller_choice(p)
     add_run_options(p)
     p.add_argument("--csv", type=output_file, help="write the time traces to this CSV file")
+    p.add_argument("--csv-interval", type=positive("csv interval"), default=None, metavar="S",
+                   help="one CSV row every S seconds (default: every communication point)")
     p.add_argument("--plot", type=output_file,
                    help="write body acc., travel and force to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -44,6 +44,9 @@ CONTROLLER_INPUTS = interface.STATE_SIGNALS
 UNITS = interface.units()
 DEFAULT_STEP = interface.DEFAULT_STEP  # s
 DEFAULT_STOP_TIME = interface.DEFAULT_STOP_TIME  # s
+#: Largest record a run may allocate [bytes] (one float64 per signal and communication
+#: point): 2 GiB holds 15 min of a closed loop at the default step; refused above.
+MAX_RECORD_BYTES = 2 * 2**30
 
 
 @dataclass(frozen=True)
@@ -116,11 +119,19 @@ class Trace:
     def names(self) -> tuple[str, ...]:
         return self.data.dtype.names
 
-    def to_csv(self, path: str | Path) -> None:
-        """Write the trace as CSV with a header line of names and units."""
+    def to_csv(self, path: str | Path, interval: float | None = None) -> None:
+        """Write the trace as CSV with a header line of names and units: every
+        communication point, or one row every ``interval`` [s] (a multiple of the step,
+        rounded; the first and the last point always)."""
         header = ",".join(f"{n} [{self.units.get(n, '')}]" for n in self.names)
-        np.savetxt(path, self.data.view((np.float64, len(self.names))), delimiter=",",
-                   header=header, comments="", fmt="%.10g")
+        rows = self.data.view((np.float64, len(self.names)))
+        if interval is not None:
+            if not (math.isfinite(interval) and interval > 0):
+                raise ValueError(f"output interval {interval!r} s must be a finite number > 0")
+            every = max(1, int(round(interval / self.step)))
+            keep = np.unique(np.r_[np.arange(0, len(rows), every), len(rows) - 1])
+            rows = rows[keep]
+        np.savetxt(path, rows, delimiter=",", header=header, comments="", fmt="%.10g")
 
 
 @dataclass
@@ -191,6 +202,15 @@ class ClosedLoop:
         n = int(round((stop_time - start_time) / step))
         if n < 1:
             raise ValueError(f"stop time {stop_time} s gives no step of {step} s")
+        columns = 1 + len(PLANT_SIGNALS) + (len(CONTROLLER_SIGNALS) + eta_signals
+                                            if self.controller_fmu is not None else 0)
+        size = (n + 1) * columns * 8
+        if size > MAX_RECORD_BYTES:
+            raise ValueError(
+                f"{stop_time - start_time:g} s at a step of {step:g} s is {n + 1:.3g} "
+                f"communication points: their record would take {size / 2**30:.3g} GiB, "
+                f"more than the {MAX_RECORD_BYTES / 2**30:g} GiB a run may hold; shorten "
+                "the horizon (the bump's response is over by 1.5 s)")
         try:
             plant, ctrl = self._instances()
             return self._loop(plant, ctrl, plant_values or {}, controller_values or {},

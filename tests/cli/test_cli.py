@@ -90,6 +90,8 @@ def _corrupt_fmu(tmp_path):
         (["simulate", "--amplitude", "0.05", "--passive", "--fmu-dir", "AFILE"],
          "is a file, not a folder"),
         (["synthesize", "paper-C2fs", "--out", "DIR"], "is a folder"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--stop-time", "1e6"],
+         "more than the 2 GiB a run may hold"),
         (["simulate", "--amplitude", "0.05", "--design", "paper-C2fs", "--plant-fmu",
           "CTRLFMU", "--controller-fmu", "PLANTFMU"], "(plant and controller swapped?)"),
     ],
@@ -148,3 +150,16 @@ def test_progress_on_a_stderr_that_is_not_a_terminal_is_plain_lines(cli_env):
     lines = out.stderr.strip().splitlines()
     assert lines and len(lines) <= 3 and lines[-1].startswith("sweep: ")
     assert lines[-1].split()[1].split("/")[0] == lines[-1].split()[1].split("/")[1]
+
+
+def test_csv_interval_thins_the_rows(cli_env, tmp_path):
+    full, thin = tmp_path / "full.csv", tmp_path / "thin.csv"
+    base = ["simulate", "--amplitude", "0.05", "--passive", "--json"]
+    run([*base, "--csv", str(full)], cli_env, check=True)
+    run([*base, "--csv", str(thin), "--csv-interval", "0.01"], cli_env, check=True)
+    import numpy as np
+
+    a = np.loadtxt(full, delimiter=",", skiprows=1)
+    b = np.loadtxt(thin, delimiter=",", skiprows=1)
+    assert len(a) == 30001 and len(b) == 151  # 1.5 s at 5e-5 s; one row per 10 ms
+    np.testing.assert_array_equal(b, a[::200])  # the same rows, not resampled
