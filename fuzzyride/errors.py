@@ -62,3 +62,12 @@ class TuningError(FuzzyrideError, ValueError):
 
 class CLIError(FuzzyrideError, ValueError):
     """Bad command-line input."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a run that had finished some of its work: ``partial`` holds it
+    (JSON-able), for the caller to write or print before it stops."""
+
+    def __init__(self, message: str, partial: dict):
+        self.partial = partial
+        super().__init__(message)

@@ -2,8 +2,10 @@
 that make the state diverge, FMU files of another kind, damaged checkpoints, a scheduler
 that cannot be reached. Each must give a clear error, never a crash or a silent NaN."""
 
+import json
 import math
 import pickle
+import signal
 import subprocess
 import sys
 import time
@@ -195,3 +197,72 @@ def test_no_command_leaves_folders_in_tmpdir(cli_env, tmp_path):
                               capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in private.iterdir()) == []
+
+
+def test_ctrl_c_stops_a_sweep_between_fmi_calls_and_keeps_the_finished_points(fmus):
+    """A SIGINT during a sweep (sent by its own progress callback after 3 closed-loop
+    runs) is deferred to the master loop's next safe point: no FMU is cut off inside its
+    code (no fatal), the sweep raises Interrupted with the 3 finished points, and the
+    same process runs again afterwards."""
+    import os
+    import signal
+
+    from fuzzyride.cosim import interrupts
+    from fuzzyride.cosim.scenarios import sweep
+    from fuzzyride.errors import Interrupted
+
+    grid = [0.01, 0.02, 0.03, 0.04, 0.05, 0.06]
+    previous = signal.getsignal(signal.SIGINT)
+    interrupts.install()
+    try:
+        def progress(done, total):
+            if done == len(grid) + 3:  # the passive runs, then 3 closed-loop runs
+                os.kill(os.getpid(), signal.SIGINT)
+
+        with pytest.raises(Interrupted) as info:
+            sweep("paper-C2fs", grid, fmus=fmus, step=2e-4, progress=progress)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        interrupts.REQUEST.requested = False
+    partial = info.value.partial
+    assert partial["interrupted"] is True
+    assert [p["amplitude"] for p in partial["curve"]] == grid[:3]
+    again = sweep("paper-C2fs", grid[:3], fmus=fmus, step=2e-4)
+    assert [p["X"] for p in partial["curve"]] == again.X.tolist()
+
+
+def test_ctrl_c_ends_a_command_with_exit_130_and_one_line(cli_env):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fuzzyride.cli.main", "sweep", "--design", "paper-C2fs",
+         "--amplitudes", "0.0025:0.12:0.0025", "--json"], env=cli_env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(5)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip() == "fuzzyride: interrupted"
+    if out.strip():  # interrupted in the closed-loop runs: the finished points printed
+        assert json.loads(out)["interrupted"] is True
+
+
+def test_ctrl_c_during_tune_keeps_the_checkpoint_and_leaves_no_half_outputs(cli_env,
+                                                                            tmp_path):
+    """SIGINT to the process group (as a terminal sends it) of ``tune --workers 2`` once a
+    checkpoint exists: exit 130 with one line, the checkpoint there and none of the
+    outputs of a finished run (the workers ignore the signal; the parent stops the pool)."""
+    import os
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fuzzyride.cli.main", "tune", "--rules", "2", "--population",
+         "6", "--generations", "200", "--seed", "1", "--workers", "2", "--stop-time", "1.0",
+         "--step", "2e-4", "--out", str(out), "--quiet"], env=cli_env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not (out / "checkpoint.pkl").exists():
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and err.strip() == "fuzzyride: interrupted", err
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pkl"]

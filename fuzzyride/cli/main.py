@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from fuzzyride.cosim import interrupts
 from fuzzyride.errors import DesignError, FMUError, FMUFileError, FuzzyrideError, SynthesisError
 
 from . import design, interop, paper, run, tuning
@@ -36,8 +37,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    interrupts.install()  # Ctrl-C stops at the next safe point, not inside an FMU
     try:
-        return args.execute(args)
+        code = args.execute(args)
+        interrupts.check()  # a Ctrl-C during the last writes: still an interrupted run
+        return code
     except KeyboardInterrupt:
         print("fuzzyride: interrupted", file=sys.stderr)
         return 130

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES
+from fuzzyride.errors import Interrupted
 
 from .options import (
     CLIError,
@@ -91,6 +92,17 @@ def cmd_sweep(args) -> int:
     try:
         result = sweep(design, grid, fmus=fmus, step=args.step, stop_time=args.stop_time,
                        progress=progress, early_stop=args.early_stop)
+    except Interrupted as stop:  # keep what was finished: printed before the exit code 130
+        if bar is not None:
+            bar.close()
+            bar = None
+        if args.json:
+            print(json.dumps(stop.partial))
+        else:
+            print(f"{stop} (finished points below)")
+            for row in stop.partial["curve"]:
+                print(f"  {row['amplitude']:.4f}  X {row['X']}")
+        raise
     finally:
         if bar is not None:
             bar.close()

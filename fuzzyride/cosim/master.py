@@ -35,6 +35,7 @@ from fuzzyride.fmus import interface
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 
 from .fmu import FMUInstance, load_fmu
+from .interrupts import POLL_EVERY, REQUEST
 
 #: Plant outputs recorded at every communication point (the first five feed the controller).
 PLANT_SIGNALS = tuple(s.name for s in interface.PLANT_OUTPUTS)
@@ -238,6 +239,7 @@ class ClosedLoop:
         rec = _record(t0, h, n, np_ + len(c_names))
         stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
         check_at = stop_rule.first if stop_rule else n + 1
+        poll_at = POLL_EVERY  # a deferred Ctrl-C is raised here, between FMI calls
 
         # Each call returns the FMI status; > 1 (discard, error, fatal) ends the loop and
         # is raised below, naming the FMU, the function and the time.
@@ -263,6 +265,10 @@ class ClosedLoop:
                 if stop_rule.settled(k):
                     break
                 check_at += stop_rule.every
+            if k == poll_at:
+                poll_at += POLL_EVERY
+                if REQUEST.requested:
+                    raise KeyboardInterrupt
             if ctrl is not None:
                 if (status := p_set(c_val)) > 1:  # u: the controller's first output
                     failed = plant, "fmi2SetReal"

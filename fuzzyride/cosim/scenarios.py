@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.errors import FMUError
+from fuzzyride.errors import FMUError, Interrupted
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design, resolve_design
@@ -397,16 +397,21 @@ def sweep(
         except FMUError as exc:
             return BumpResult.failed(a, str(exc))
 
+    closed = list(opened) if design is None else []
     try:
-        closed = opened
         if design is not None:
-            closed = []
             for a in grid:
                 closed.append(run(float(a)))
                 tick()
         bracket, found = bracket_a_star(
             run, {float(a): r.limit_hit for a, r in zip(grid, closed, strict=True)},
             a_star_tol)
+    except KeyboardInterrupt:
+        done = [{"amplitude": r.amplitude, "X": _finite(r.peak_body_acc / o.peak_body_acc),
+                 **r.to_dict()} for r, o in zip(closed, opened, strict=False)]
+        raise Interrupted(f"sweep interrupted after {len(done)} of {grid.size} amplitudes",
+                          {"design": design.name if design else "passive",
+                           "interrupted": True, "curve": done}) from None
     finally:
         runner.close()
     X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, opened,

@@ -30,6 +30,7 @@ import hashlib
 import multiprocessing
 import os
 import shutil
+import signal
 import threading
 import time
 from abc import ABC, abstractmethod
@@ -42,6 +43,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from fuzzyride.checks import check_int
+from fuzzyride.cosim import interrupts
 from fuzzyride.files import atomic_write
 
 OnResult = Callable[[int, Any], None]
@@ -132,6 +134,9 @@ _worker_task: Task | None = None
 def _init_process_worker(task: Task, parent: int | None = None) -> None:
     global _worker_task
     _worker_task = task
+    # Ctrl-C reaches the whole process group: the parent stops the run, a worker must
+    # not die inside an FMU call
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if parent is not None:
         threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True,
                          name="fuzzyride-parent-watch").start()
@@ -210,6 +215,7 @@ class ProcessExecutor(Executor):
                         results[i] = ev
                         if on_result is not None:
                             on_result(i, ev)
+                    interrupts.check()
             except BaseException:
                 self._shutdown()
                 raise
@@ -366,6 +372,7 @@ class DaskExecutor(Executor):
                 results[i] = ev
                 if on_result is not None:
                     on_result(i, ev)
+                interrupts.check()
         except BaseException:
             self.client.cancel(futures)
             raise
