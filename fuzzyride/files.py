@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -67,3 +68,32 @@ def check_output_dir(path: str | Path) -> Path:
         raise ValueError(f"{p} is a file, not a folder")
     _probe(p)
     return p
+
+
+LOCK_NAME = ".fuzzyride.lock"
+
+
+@contextmanager
+def folder_lock(folder: str | Path):
+    """Hold ``folder`` for one run: a second run that asks for it while this one holds it
+    gets a ValueError at once (an advisory lock, released however the run ends)."""
+    import fcntl
+
+    folder = check_output_dir(folder)
+    path = folder / LOCK_NAME
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
+            raise ValueError(f"{folder} is in use by another run (process {holder}): give "
+                             "another output folder or wait for it") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        try:
+            yield folder
+        finally:
+            path.unlink(missing_ok=True)
+    finally:
+        os.close(fd)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 
+from fuzzyride.files import folder_lock
 from fuzzyride.fmus.parameters import MAX_RULES
 from fuzzyride.tuning.space import DEFAULT_RHO_RANGE
 
@@ -80,17 +81,18 @@ def cmd_tune(args) -> int:
             postfix(b, rec.generation)
             b.refresh()
 
-    try:
-        result = tune(
-            settings, population=args.population, generations=args.generations,
-            seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-            scheduler_timeout=args.scheduler_timeout, checkpoint=checkpoint,
-            resume=args.resume, initial=initial, fmus=fmus, on_start=on_start,
-            on_evaluation=on_evaluation, on_generation=on_generation)
-    finally:
-        if state["bar"] is not None:
-            state["bar"].close()
-    files = save_tuning(result, args.out)
+    with folder_lock(args.out):  # a second run into the same folder is refused
+        try:
+            result = tune(
+                settings, population=args.population, generations=args.generations,
+                seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                scheduler_timeout=args.scheduler_timeout, checkpoint=checkpoint,
+                resume=args.resume, initial=initial, fmus=fmus, on_start=on_start,
+                on_evaluation=on_evaluation, on_generation=on_generation)
+        finally:
+            if state["bar"] is not None:
+                state["bar"].close()
+        files = save_tuning(result, args.out)
     metrics = result.metrics()
     if args.json:
         print(json.dumps({**metrics, "files": {k: str(v) for k, v in vars(files).items()},

@@ -11,7 +11,11 @@
 * ``design.toml``: the design with its gains;
 * with ``ssp=True``, ``closed_loop.ssp``: both FMUs, every connection, the design's and
   the plant's parameters as parameter sets and a default experiment
-  (:mod:`fuzzyride.interop.ssp`), validated against the SSP 1.0 schemas.
+  (:mod:`fuzzyride.interop.ssp`), validated against the SSP 1.0 schemas;
+* ``export.json``: the design's name and the files above.
+
+A folder holds one export: the files of an earlier export that this one does not write
+(an earlier ``closed_loop.ssp``) are removed.
 
 The start values in modelDescription.xml are written so that they round-trip (Python's
 repr), so the description, the FMU's defaults and the design agree to the last bit: a tool
@@ -20,6 +24,7 @@ that sets the described start values and one that sets none simulate the same.
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import zipfile
@@ -29,8 +34,12 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from fuzzyride.errors import FMUFileError
+from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import DEFAULTS_FILE, FMUPaths, build_controller_fmu, ensure_fmus
 from fuzzyride.synthesis.design import Design, resolve_design
+
+#: What an export folder holds: the design's name and the files of that export.
+MANIFEST = "export.json"
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,11 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
     d = resolve_export_design(design)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    from fuzzyride.interop.ssp import SSP_FILE
+
+    old_ssp = out / SSP_FILE
+    if not ssp and old_ssp.is_file():  # an earlier export's: the folder holds one design
+        old_ssp.unlink()
     values = d.controller_start_values()
     controller = build_controller_fmu(out, values)
     src = (fmus or ensure_fmus()).plant
@@ -80,11 +94,14 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
         raise FMUFileError(f"{controller}: start values differ from the design: {wrong}")
     ssp_file = None
     if ssp:
-        from fuzzyride.interop.ssp import SSP_FILE, plant_start_values, validate_ssp, write_ssp
+        from fuzzyride.interop.ssp import plant_start_values, validate_ssp, write_ssp
 
         ssp_file = write_ssp(out / SSP_FILE, controller, plant, values,
                              plant_start_values(bump_amplitude), design_name=d.name)
         validate_ssp(ssp_file)
+    files = [p.name for p in (controller, plant, design_file, ssp_file) if p is not None]
+    atomic_write(out / MANIFEST, json.dumps({"design": d.name, "files": files}, indent=2)
+                 + "\n")
     return ExportResult(controller=controller, plant=plant, design_file=design_file,
                         start_values=values, ssp=ssp_file)
 

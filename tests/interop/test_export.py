@@ -135,3 +135,20 @@ def test_export_cli(cli_env, tmp_path):
                           "--out", str(out)], env=cli_env, capture_output=True, text=True,
                          timeout=300)
     assert bad.returncode == 2 and "no-such" in bad.stderr
+
+
+def test_an_export_folder_holds_one_design(fmus, tmp_path):
+    """An export without --ssp into the folder of an earlier --ssp export of another design
+    leaves no closed_loop.ssp of the old design beside the new one; export.json names the
+    design and its files."""
+    import json
+
+    from fuzzyride.interop.export import MANIFEST, export_design
+
+    export_design("paper-C2fs", tmp_path, fmus=fmus, ssp=True)
+    assert (tmp_path / "closed_loop.ssp").is_file()
+    export_design("paper-C3fs", tmp_path, fmus=fmus)
+    manifest = json.loads((tmp_path / MANIFEST).read_text())
+    assert manifest == {"design": "paper-C3fs", "files": [
+        "SuspensionController.fmu", "QuarterCarPlant.fmu", "design.toml"]}
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*manifest["files"], MANIFEST])

@@ -423,3 +423,15 @@ def test_tune_cli_refuses_bad_input(args, message, cli_env, tmp_path):
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, **kw)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
     assert proc.stderr.count("\n") == 1  # one line, no traceback
+
+
+def test_a_second_tune_into_a_folder_in_use_is_refused(cli_env, tmp_path):
+    from fuzzyride.files import folder_lock
+
+    out = tmp_path / "busy"
+    with folder_lock(out):  # another run holds the folder
+        cmd, kw = _cli(["tune", "--rules", "2", "--out", str(out), "--quiet"], cli_env)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, **kw)
+    assert proc.returncode == 2 and "is in use by another run" in proc.stderr, proc.stderr
+    assert proc.stderr.count("\n") == 1
+    assert list(out.iterdir()) == []  # released: the lock file is gone with the run
