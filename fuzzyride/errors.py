@@ -71,3 +71,9 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, message: str, partial: dict):
         self.partial = partial
         super().__init__(message)
+
+
+class StepAccuracyWarning(UserWarning):
+    """A communication step coarser than the measured accuracy table allows for the
+    stated error, or a run whose force command jumps so far in one step that its peaks
+    are not step-converged (docs/cosim.md)."""

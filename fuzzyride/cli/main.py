@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from fuzzyride.cosim import interrupts
 from fuzzyride.errors import DesignError, FMUError, FMUFileError, FuzzyrideError, SynthesisError
@@ -38,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     interrupts.install()  # Ctrl-C stops at the next safe point, not inside an FMU
+    warnings.showwarning = _warn_one_line
     try:
         code = args.execute(args)
         interrupts.check()  # a Ctrl-C during the last writes: still an interrupted run
@@ -54,6 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"fuzzyride: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+
+
+def _warn_one_line(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"fuzzyride: warning: {message}", file=sys.stderr)
 
 
 def _one_line(exc: Exception) -> str:

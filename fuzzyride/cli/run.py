@@ -32,7 +32,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from fuzzyride.cosim.scenarios import BumpRunner, bump_metrics
+    from fuzzyride.cosim.scenarios import BumpRunner, bump_metrics, warn_coarse
     from fuzzyride.fmus.parameters import PlantParameters
 
     design = design_of(args)
@@ -42,6 +42,8 @@ def cmd_simulate(args) -> int:
     with BumpRunner(design, fmus=fmus, step=args.step, stop_time=args.stop_time) as runner:
         trace = runner.trace(args.amplitude, eta_signals=eta)
     result = bump_metrics(trace, args.amplitude, z1_max)
+    if runner.coarse(result):
+        warn_coarse([args.amplitude], [result], design, args.step)
     if args.csv:
         trace.to_csv(args.csv, interval=args.csv_interval)
     if args.plot:

@@ -185,15 +185,15 @@ class ClosedLoop:
         start_time: float = 0.0,
         eta_signals: int = 0,
         early_stop: EarlyStop | None = None,
-        record_controller: bool = True,
+        record_controller: bool | tuple[str, ...] = True,
     ) -> Trace:
         """Co-simulate from ``start_time`` to ``stop_time`` [s] with communication step
         ``step`` [s]. ``plant_values`` / ``controller_values`` are start values by variable
         name. Without a controller FMU the plant's input u stays 0. ``eta_signals`` records
         the first that many normalised memberships eta[i] too. ``early_stop`` may end the
         run before ``stop_time`` once the response has died out (see EarlyStop).
-        ``record_controller`` False reads only u from the controller (the metric runs
-        need no more), one FMI value instead of five per step."""
+        ``record_controller`` False reads only u from the controller, a tuple of names u
+        and those outputs (the metric runs read u and F_cmd), True all of them."""
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"communication step {step!r} s must be a finite number > 0")
         if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
@@ -203,7 +203,7 @@ class ClosedLoop:
         n = int(round((stop_time - start_time) / step))
         if n < 1:
             raise ValueError(f"stop time {stop_time} s gives no step of {step} s")
-        columns = 1 + len(PLANT_SIGNALS) + (len(CONTROLLER_SIGNALS) + eta_signals
+        columns = 1 + len(PLANT_SIGNALS) + (len(CONTROLLER_SIGNALS) + max(eta_signals, 0)
                                             if self.controller_fmu is not None else 0)
         size = (n + 1) * columns * 8
         if size > MAX_RECORD_BYTES:
@@ -297,10 +297,12 @@ def _check_model(path: Path, model: str, role: str) -> None:
                            f"{model}{swapped}")
 
 
-def _controller_columns(ctrl, eta_signals: int, record_controller: bool) -> list[str]:
+def _controller_columns(ctrl, eta_signals: int, record_controller) -> list[str]:
     """The controller outputs a run reads and records, u first (it feeds the plant)."""
     if ctrl is None:
         return []
+    if isinstance(record_controller, tuple):
+        return ["u", *(s for s in record_controller if s != "u")]
     if not record_controller:
         return ["u"]
     return [*CONTROLLER_SIGNALS, *(interface.eta_name(i + 1) for i in range(eta_signals))]

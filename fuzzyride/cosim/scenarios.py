@@ -14,13 +14,14 @@ Definitions (SPEC §8-9):
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping
+import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.errors import FMUError, Interrupted
+from fuzzyride.errors import FMUError, Interrupted, StepAccuracyWarning
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design, resolve_design
@@ -58,6 +59,51 @@ def as_design(design) -> Design | None:
         return resolve_design(design)
     raise TypeError(f"design must be a Design, the name of a shipped design or a design "
                     f"file, or None for the passive suspension; not {type(design).__name__}")
+
+
+#: Measured error of the peaks against the continuous-time reference (paper-C2fs, the
+#: worse of 5 and 11 cm; docs/cosim.md, benchmarks/results/step_study.json): step [s] ->
+#: (peak body acceleration, peak force), relative.
+STEP_ACCURACY = ((5e-5, 0.0012, 0.0026), (1e-4, 0.058, 0.117), (2e-4, 0.126, 0.228),
+                 (5e-4, 0.96, 0.37), (1e-3, 1.77, 0.82))
+#: Largest step whose peaks are within 0.3 % (the default).
+ACCURATE_STEP = STEP_ACCURACY[0][0]
+#: A bump is sampled at least this many times, or the run is refused.
+MIN_SAMPLES_PER_BUMP = 20
+#: A force command that moves by more than this fraction of F1 in one communication step
+#: marks a run whose peaks are not step-converged (tuned-m2 at 9 and 11 cm: 0.55-0.68 F1,
+#: peaks +22-33 % against 1e-5 s; every other shipped design <= 0.36 F1 and <= 1.7 %).
+COARSE_FCMD_JUMP = 0.5
+
+
+def check_step(step: float, lam_t: float | None) -> None:
+    """Refuse a step [s] no bump run can be trusted with, warn beyond the accuracy table.
+
+    Refused (ValueError): a step that samples the bump fewer than MIN_SAMPLES_PER_BUMP
+    times, and for a controller (its inner-loop pole ``lam_t`` [1/s]; None: the passive
+    suspension) a step at or beyond the stability limit of its sampled force-tracking
+    loop, h * lam_t >= 2. Warned (StepAccuracyWarning): a controller step beyond
+    ACCURATE_STEP, with the error the table gives for it."""
+    duration = RoadBump().duration
+    if not (math.isfinite(step) and 0 < step <= duration / MIN_SAMPLES_PER_BUMP):
+        raise ValueError(f"step {step:g} s samples the {duration:g} s bump fewer than "
+                         f"{MIN_SAMPLES_PER_BUMP} times: the peaks would be missed; the "
+                         f"largest accurate step is {ACCURATE_STEP:g} s")
+    if lam_t is None or step <= ACCURATE_STEP:
+        return
+    if step * lam_t >= 2.0:
+        raise ValueError(f"step {step:g} s is beyond the stability limit of the sampled "
+                         f"force-tracking loop (h * lam_t = {step * lam_t:.3g} >= 2, "
+                         f"h < {2.0 / lam_t:.3g} s): the largest accurate step is "
+                         f"{ACCURATE_STEP:g} s (peaks within 0.3 %)")
+    worse = [row for row in STEP_ACCURACY if row[0] >= step]
+    acc, force = worse[0][1:] if worse else STEP_ACCURACY[-1][1:]
+    more = "" if worse else "more than "
+    warnings.warn(StepAccuracyWarning(
+        f"step {step:g} s is beyond {ACCURATE_STEP:g} s, the largest step whose peaks are "
+        f"within 0.3 %: expect errors up to {more}{100 * acc:.3g} % on the peak "
+        f"acceleration and {more}{100 * force:.3g} % on the peak force once the actuator "
+        "saturates (docs/cosim.md)"), stacklevel=3)
 
 
 def check_bump_horizon(stop_time: float) -> None:
@@ -99,6 +145,9 @@ class BumpResult:
     cosim_seconds: float
     #: why the run has no metrics (an FMU refused it: the state diverged, ...); "" if it ran
     error: str = ""
+    #: largest change of the force command F_cmd over one communication step [N] (NaN:
+    #: passive, or not recorded); beyond COARSE_FCMD_JUMP * F1 the step is too coarse
+    max_fcmd_step: float = math.nan
 
     @classmethod
     def failed(cls, amplitude: float, error: str) -> BumpResult:
@@ -117,6 +166,8 @@ class BumpResult:
         }
         if self.error:
             out["error"] = self.error
+        if not math.isnan(self.max_fcmd_step):
+            out["max_fcmd_step"] = self.max_fcmd_step
         return out
 
 
@@ -135,6 +186,8 @@ def bump_metrics(trace: Trace, amplitude: float, z1_max: float) -> BumpResult:
         limit_hit=bool(peak_travel >= z1_max * (1.0 - HIT_TOLERANCE)),
         stop_contacts=trace.stop_contacts,
         cosim_seconds=trace.cosim_seconds,
+        max_fcmd_step=(float(np.max(np.abs(np.diff(trace["F_cmd"]))))
+                       if "F_cmd" in trace.names and len(trace.data) > 1 else math.nan),
     )
 
 
@@ -155,6 +208,7 @@ class BumpRunner:
     ):
         design = as_design(design)
         check_bump_horizon(stop_time)
+        check_step(step, design.inner.lam_t if design is not None else None)
         self.design = design
         self.start_at_bump = start_at_bump
         self.early_stop = EarlyStop(after=BUMP_END) if early_stop else None
@@ -184,8 +238,15 @@ class BumpRunner:
         commands nothing, so plant and controller are exactly at rest and the peaks are
         those of the full horizon (tests/cosim/test_closed_loop.py)."""
         start = BUMP_START if self.start_at_bump and self.stop_time > BUMP_START else 0.0
-        return bump_metrics(self.trace(amplitude, start_time=start, record_controller=False),
+        return bump_metrics(self.trace(amplitude, start_time=start,
+                                       record_controller=("F_cmd",)),
                             amplitude, self.plant.z1_max)
+
+    def coarse(self, result: BumpResult) -> bool:
+        """Whether ``result`` (a run of this runner) is not step-converged: its force
+        command moved by more than COARSE_FCMD_JUMP * F1 in one step."""
+        return (self.design is not None
+                and result.max_fcmd_step > COARSE_FCMD_JUMP * self.design.inner.F1)
 
     def close(self) -> None:
         self.loop.close()
@@ -253,6 +314,18 @@ def find_a_star(
     return below, above
 
 
+def warn_coarse(amplitudes: Sequence[float], results: Sequence[BumpResult], design: Design,
+                step: float) -> None:
+    """One StepAccuracyWarning for the runs of ``design`` that are not step-converged."""
+    jump = max(r.max_fcmd_step for r in results)
+    at = ", ".join(f"{100 * a:.4g}" for a in amplitudes)
+    warnings.warn(StepAccuracyWarning(
+        f"{design.name} at {at} cm: the force command moved by up to {jump:.0f} N "
+        f"({jump / design.inner.F1:.2f} F1) in one step of {step:g} s, so these peaks are "
+        "not step-converged (tuned-m2 at 11 cm: +33 % against 1e-5 s); a smaller --step "
+        "(1e-5 s) gives them (docs/cosim.md)"), stacklevel=3)
+
+
 def bracket_a_star(
     run: Callable[[float], BumpResult],
     hits: Mapping[float, bool],
@@ -296,6 +369,8 @@ class SweepResult:
     a_star_bracket: tuple[float, float]
     X_0_5: float
     a_star_found: bool
+    #: amplitudes [m] whose runs are not step-converged (see BumpRunner.coarse)
+    coarse: tuple[float, ...] = ()
 
     def to_dict(self) -> dict:
         return {
@@ -314,6 +389,7 @@ class SweepResult:
                                       strict=True)
             ],
             "failed": [float(c.amplitude) for c in self.closed if c.error],
+            "step_too_coarse_at": list(self.coarse),
         }
 
 
@@ -418,7 +494,11 @@ def sweep(
                                                                       strict=True)])
     small = (grid <= SMALL_BUMP_LIMIT + 1e-12) & np.isfinite(X)
     X_0_5 = float(np.max(X[small])) if np.any(small) else float("nan")
+    coarse = tuple(float(a) for a, c in zip(grid, closed, strict=True) if runner.coarse(c))
+    if coarse:
+        warn_coarse(coarse, [c for c in closed if runner.coarse(c)], design, step)
     return SweepResult(
+        coarse=coarse,
         design=design.name if design else "passive", amplitudes=grid, closed=tuple(closed),
         open_loop=tuple(opened), X=X, a_star=bracket[0], a_star_bracket=bracket,
         X_0_5=X_0_5, a_star_found=found,

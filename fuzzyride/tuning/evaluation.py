@@ -17,15 +17,22 @@ import dataclasses
 import math
 import threading
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
-from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, PassiveResults, scenario_amplitude
-from fuzzyride.errors import FMUError, FMUFileError, SynthesisError
+from fuzzyride.cosim.scenarios import (
+    BumpResult,
+    BumpRunner,
+    PassiveResults,
+    check_step,
+    scenario_amplitude,
+)
+from fuzzyride.errors import FMUError, FMUFileError, StepAccuracyWarning, SynthesisError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
-from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
 from fuzzyride.synthesis.design import Design
 
 from .fitness import Fitness, PaperFitness
@@ -74,6 +81,8 @@ class TuningSettings:
                              f"{self.stop_time!r} s must be after the end of the bump (0.75 s)")
         for name in self.scenarios:
             scenario_amplitude(name)  # only bump scenarios run here so far
+        # refused or warned here, once; the workers' runners are quiet about it
+        check_step(self.step, (self.base.inner if self.base else InnerLoopParameters()).lam_t)
         if self.open_loop and {n for n, _ in self.open_loop} != set(self.scenarios):
             raise ValueError(f"open_loop needs one passive peak per scenario "
                              f"{list(self.scenarios)}, has {[n for n, _ in self.open_loop]}")
@@ -236,8 +245,11 @@ class CandidateEvaluator:
     def _bump_runner(self, design: Design) -> BumpRunner:
         s = self.settings
         if self._runner is None:
-            self._runner = BumpRunner(design, fmus=self.fmus, plant=s.plant, step=s.step,
-                                      stop_time=s.stop_time, early_stop=s.early_stop)
+            with warnings.catch_warnings():  # the settings have warned once already
+                warnings.simplefilter("ignore", StepAccuracyWarning)
+                self._runner = BumpRunner(design, fmus=self.fmus, plant=s.plant,
+                                          step=s.step, stop_time=s.stop_time,
+                                          early_stop=s.early_stop)
         else:  # same FMU instances (reset between runs), the candidate's start values
             self._runner.design = design
             self._runner.controller_values = design.controller_start_values()

@@ -90,6 +90,10 @@ def _corrupt_fmu(tmp_path):
         (["simulate", "--amplitude", "0.05", "--passive", "--fmu-dir", "AFILE"],
          "is a file, not a folder"),
         (["synthesize", "paper-C2fs", "--out", "DIR"], "is a folder"),
+        (["simulate", "--amplitude", "0.11", "--design", "paper-C2fs", "--step", "0.01"],
+         "beyond the stability limit of the sampled force-tracking loop"),
+        (["simulate", "--amplitude", "0.05", "--passive", "--step", "2"],
+         "samples the 0.25 s bump fewer than 20 times"),
         (["simulate", "--amplitude", "0.05", "--passive", "--stop-time", "1e6"],
          "more than the 2 GiB a run may hold"),
         (["simulate", "--amplitude", "0.05", "--design", "paper-C2fs", "--plant-fmu",
@@ -163,3 +167,24 @@ def test_csv_interval_thins_the_rows(cli_env, tmp_path):
     b = np.loadtxt(thin, delimiter=",", skiprows=1)
     assert len(a) == 30001 and len(b) == 151  # 1.5 s at 5e-5 s; one row per 10 ms
     np.testing.assert_array_equal(b, a[::200])  # the same rows, not resampled
+
+
+def test_a_step_beyond_the_accuracy_table_runs_with_the_expected_error_said(cli_env):
+    out = run(["simulate", "--amplitude", "0.11", "--design", "paper-C2fs", "--step", "2e-4",
+               "--json"], cli_env, check=True)
+    assert out.stderr.strip().splitlines() == [
+        "fuzzyride: warning: step 0.0002 s is beyond 5e-05 s, the largest step whose peaks "
+        "are within 0.3 %: expect errors up to 12.6 % on the peak acceleration and 22.8 % "
+        "on the peak force once the actuator saturates (docs/cosim.md)"]
+    json.loads(out.stdout)
+
+
+@pytest.mark.parametrize("design, step, warned", [("tuned-m2", "5e-5", True),
+                                                  ("tuned-m2", "1e-5", False),
+                                                  ("paper-C2fs", "5e-5", False)])
+def test_a_run_that_is_not_step_converged_says_so(cli_env, design, step, warned):
+    """tuned-m2 at 11 cm: 86.3 m/s^2 at 5e-5 s against 64.9 at 1e-5 s (+33 %): warned at
+    the default step, not at 1e-5 s; paper-C2fs (0.0 % apart) is not warned."""
+    out = run(["simulate", "--amplitude", "0.11", "--design", design, "--step", step,
+               "--json"], cli_env, check=True)
+    assert ("not step-converged" in out.stderr) is warned, out.stderr
