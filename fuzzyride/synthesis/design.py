@@ -321,7 +321,30 @@ def load_design(ref: str | Path, plant: PlantParameters | None = None) -> Design
             data = tomllib.loads(text.decode("utf-8"))
     except (json.JSONDecodeError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DesignError(f"cannot parse: {exc}", source=str(path)) from None
-    return design_from_dict(data, source=str(path), plant=plant)
+    design = design_from_dict(data, source=str(path), plant=plant)
+    if design.gains is not None and design.lam is not None and design.rho is not None:
+        check_gains_agree(design, plant, source=str(path))
+    return design
+
+
+#: Largest relative difference between a file's gains and those its lam and rho give.
+GAINS_RTOL = 1e-6
+
+
+def check_gains_agree(design: Design, plant: PlantParameters | None = None,
+                      source: str = "design") -> None:
+    """A design with gains and with lam and rho is ambiguous unless the gains are the
+    ones lam and rho synthesize (as ``fuzzyride tune`` and ``synthesize --out`` write
+    them): DesignError naming the difference otherwise."""
+    fresh = synthesize_design(replace(design, gains=None), plant).gains
+    worst = max(abs(k - f) / max(abs(f), 1e-12)
+                for row, frow in zip(design.gains, fresh, strict=True)
+                for k, f in zip(row, frow, strict=True))
+    if worst > GAINS_RTOL:
+        raise DesignError(
+            f"the gains differ from those lam and rho synthesize (by up to {worst:.3g} "
+            "relative): remove gains to synthesize them from lam and rho, or remove lam "
+            "and rho to use the gains as given", field="gains", source=source)
 
 
 def synthesize_rule_gains(design: Design, plant: PlantParameters | None = None):

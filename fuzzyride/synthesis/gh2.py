@@ -517,6 +517,40 @@ def synthesize_rules(
     lams, rhos = check_rules(lams, rhos)
     road_scale = check_options(road_scale, rho_bounds, DEFAULT_MARGIN, DEFAULT_RTOL)
     synth = _cached_synthesizer(plant or PlantParameters(), road_scale, rho_bounds)
-    return [synth.solve(lam, rho) for lam, rho in zip(lams, rhos, strict=True)]
+    out = []
+    for i, (lam, rho) in enumerate(zip(lams, rhos, strict=True), start=1):
+        try:
+            out.append(synth.solve(lam, rho))
+        except SynthesisError as exc:
+            least = smallest_feasible_rho(synth, lam, rho)
+            if least is None:
+                raise
+            raise SynthesisError(
+                f"rule {i}: rho = {rho:g} is below what lam = {lam:g} allows: the smallest "
+                f"feasible rho is about {least:.4g} (solver: {exc})") from None
+    return out
+
+
+def smallest_feasible_rho(synth: GH2Synthesizer, lam: float, rho: float,
+                          rtol: float = 0.01) -> float | None:
+    """The smallest rho > ``rho`` (within ``rtol``) for which rule ``lam`` solves, found by
+    doubling and then bisection on log rho (each solve ~10 ms); None if rho up to 1e8
+    times larger does not solve either (the rule fails for another reason)."""
+    def solves(r: float) -> bool:
+        try:
+            synth.solve(lam, r)
+            return True
+        except SynthesisError:
+            return False
+
+    low, high = rho, rho * 2.0
+    while not solves(high):
+        low, high = high, high * 2.0
+        if high > rho * 1e8:
+            return None
+    while high / low > 1.0 + rtol:
+        mid = math.sqrt(low * high)
+        low, high = (low, mid) if solves(mid) else (mid, high)
+    return high
 
 

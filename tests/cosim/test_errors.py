@@ -160,3 +160,20 @@ def test_a_diverged_run_is_recorded_and_the_sweep_goes_on(fmus):
     assert bad["X"] is None and "state diverged" in bad["error"]
     assert result.X_0_5 == good["X"]
     json.dumps(data, allow_nan=False)  # no NaN in the output
+
+
+def test_a_design_with_gains_that_lam_and_rho_do_not_give_is_refused(tmp_path):
+    """Both gains and lam/rho: accepted when the gains are those lam and rho synthesize
+    (a tuned design as written), refused naming the difference when they are not."""
+    import tomllib
+
+    from fuzzyride.synthesis.design import DESIGN_DIR
+
+    text = (DESIGN_DIR / "tuned-m2.toml").read_text()
+    assert load_design("tuned-m2").gains is not None  # as shipped: consistent
+    data = tomllib.loads(text)
+    k = data["gains"][0][0]
+    edited = tmp_path / "edited.toml"
+    edited.write_text(text.replace(repr(k), repr(k * 1.01), 1))
+    with pytest.raises(DesignError, match=r"gains: the gains differ .*by up to 0.01 relative"):
+        load_design(edited)

@@ -352,3 +352,16 @@ def test_common_q_objectives():
     assert m.deltas.max() <= s.deltas.max() * (1.0 + 1e-6)
     with pytest.raises(ValueError):
         synthesize_common(lams, rhos, objective="mean", rho_bounds="squared")
+
+
+def test_an_infeasible_rho_names_the_smallest_feasible_one():
+    """rho = 0.01 (norm reading) is below the effort margin: the error gives the smallest
+    feasible rho, and the LMI indeed solves just above it and not just below."""
+    from fuzzyride.errors import SynthesisError
+
+    with pytest.raises(SynthesisError, match=r"rule 1: rho = 0.01 is below .* about ") as info:
+        synthesize_rules([1.0, 0.0], [0.01, 37.0], rho_bounds="norm")
+    least = float(str(info.value).split("about ")[1].split(" ")[0])
+    synthesize_rules([1.0], [least * 1.01], rho_bounds="norm")
+    with pytest.raises(SynthesisError):
+        synthesize_rules([1.0], [least / 1.02], rho_bounds="norm")
