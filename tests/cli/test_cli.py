@@ -188,3 +188,18 @@ def test_a_run_that_is_not_step_converged_says_so(cli_env, design, step, warned)
     out = run(["simulate", "--amplitude", "0.11", "--design", design, "--step", step,
                "--json"], cli_env, check=True)
     assert ("not step-converged" in out.stderr) is warned, out.stderr
+
+
+def test_fmpy_shows_a_refusal_with_debug_logging(fmus, tmp_path):
+    """What docs/elsewhere.md says of bad start values in ``fmpy simulate``: quiet without
+    ``--debug-logging`` (a CSV of the start point, exit 0), the reason with it."""
+    fmpy = str(Path(sys.executable).with_name("fmpy"))
+    out = tmp_path / "refused.csv"
+    base = [fmpy, "simulate", str(fmus.plant), "--start-values", "Mb", "-290",
+            "--output-file", str(out)]
+    quiet = subprocess.run(base, capture_output=True, text=True, timeout=300)
+    assert quiet.returncode == 0 and len(out.read_text().splitlines()) <= 3
+    loud = subprocess.run([*base, "--debug-logging"], capture_output=True, text=True,
+                          timeout=300)
+    assert ("QuarterCarPlant refuses its parameters: Mb = -290.0 kg must be a finite number"
+            in loud.stdout + loud.stderr)
