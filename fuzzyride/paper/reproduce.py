@@ -104,6 +104,8 @@ def _entry(design: Design, rules, stab, sw: SweepResult, seconds: float) -> dict
         "paper_a_star_at_least": paper.get("a_star_at_least"),
         "rules": [r.bounds() for r in rules],
         "quadratically_stable": bool(stab.quadratically_stable),
+        # amplitudes whose runs are not step-converged (the force command jumps > 0.5 F1)
+        "step_too_coarse_at": list(sw.coarse),
         "curve": {"amplitude": sw.amplitudes.tolist(), "X": sw.X.tolist(),
                   "peak_travel": [c.peak_travel for c in sw.closed]},
         "seconds": seconds,
@@ -253,6 +255,13 @@ def report_markdown(results: dict, figures: list[str] = ()) -> str:
             f"| {name} | {e['kind']} | {e['X_0_5']:.3f} | "
             f"{px if px is not None else '–'} | {gap} | {a_star} | {pa} | "
             f"{'yes' if e['quadratically_stable'] else 'no'} |")
+    coarse = {n: e["step_too_coarse_at"] for n, e in results["designs"].items()
+              if e.get("step_too_coarse_at")}
+    for name, amps in coarse.items():
+        lines += ["", f"Not step-converged at this step: {name} from {_cm(min(amps))} to "
+                  f"{_cm(max(amps))} ({len(amps)} grid points; its force command jumps by more "
+                  "than 0.5 F1 in one step, docs/cosim.md): its curve there is not the "
+                  "continuous-time answer."]
     d0 = next(iter(results["designs"].values()), None)
     if d0:
         syn = d0["design"]["synthesis"]
