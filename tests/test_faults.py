@@ -264,5 +264,7 @@ def test_ctrl_c_during_tune_keeps_the_checkpoint_and_leaves_no_half_outputs(cli_
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130 and err.strip() == "fuzzyride: interrupted", err
+    lines = err.strip().splitlines()  # the step warning of these short runs, then the stop
+    assert proc.returncode == 130 and lines[-1] == "fuzzyride: interrupted", err
+    assert all(line.startswith("fuzzyride: warning: step") for line in lines[:-1]), err
     assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pkl"]
