@@ -15,13 +15,15 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from fuzzyride.cosim.fmu import extract_once
 from fuzzyride.cosim.scenarios import BumpRunner
 from fuzzyride.interop.export import carries_defaults, export_design, exported_start_values
 from fuzzyride.synthesis.design import load_design, resolve_design
@@ -36,7 +38,7 @@ def plain_fmpy_loop(plant_fmu, controller_fmu, amplitude, stop_time=STOP, step=S
     slaves = []
     for path in (plant_fmu, controller_fmu):
         md = read_model_description(str(path))
-        s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+        s = FMU2Slave(guid=md.guid, unzipDirectory=extract_once(Path(path)),
                       modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=f"plain_{md.modelName}")
         s.instantiate()
@@ -110,7 +112,7 @@ def test_plain_fmpy_loop_reproduces_the_design(exported, design, fmus, amplitude
 def test_reset_returns_to_the_designs_values(exported, design):
     md = read_model_description(str(exported.controller))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(exported.controller)),
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract_once(Path(exported.controller)),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reset")
     s.instantiate()
     try:
