@@ -40,6 +40,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
+from fuzzyride.checks import is_number
 from fuzzyride.errors import FMUError, FMUFileError
 from fuzzyride.fmus.build import default_fmu_dir
 
@@ -345,7 +346,7 @@ class FMUInstance:
             if v is None:
                 raise FMUError(f"has no variable {name!r}", fmu=self.label, variable=name)
             if v.type == "Real":
-                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                if not is_number(value):
                     raise FMUError(f"{name} = {value!r} is not a number", fmu=self.label,
                                    variable=name)
                 value = float(value)
