@@ -20,6 +20,8 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from .interface import output_dependencies
+
 
 class RealWithUnit(Real):
     """pythonfmu Real with a ``unit`` attribute (declared in UnitDefinitions)."""
@@ -125,12 +127,31 @@ class SlaveBase(Fmi2Slave):
 
     def to_xml(self, model_options=None):  # noqa: D401 - pythonfmu hook
         root = super().to_xml(model_options or {})
+        self._declare_dependencies(root)
         if self._units:
             units = Element("UnitDefinitions")
             for u in self._units:
                 SubElement(units, "Unit", attrib={"name": u})
             root.insert(1, units)  # right after <CoSimulation>, as the schema orders it
         return root
+
+    #: The slave's model name in interface.OUTPUT_DEPENDENCIES (None: pythonfmu's
+    #: default, no dependencies declared).
+    interface_model: str | None = None
+
+    def _declare_dependencies(self, root: Element) -> None:
+        """Give every output's Unknown in ModelStructure its ``dependencies`` (1-based
+        indices of the inputs it depends on directly; "" for none), so that a master
+        sees no algebraic loop in the closed loop."""
+        if self.interface_model is None:
+            return
+        variables = root.find("ModelVariables")
+        names = [v.get("name") for v in variables.findall("ScalarVariable")]
+        index = {n: i for i, n in enumerate(names, start=1)}
+        for unknown in root.iterfind("ModelStructure/Outputs/Unknown"):
+            name = names[int(unknown.get("index")) - 1]
+            deps = output_dependencies(self.interface_model, name)
+            unknown.set("dependencies", " ".join(str(index[d]) for d in deps))
 
     # -- errors -------------------------------------------------------------------------
     def error(self, reason: str) -> None:

@@ -52,6 +52,29 @@ CONTROLLER_OUTPUTS = (
     Signal("h", "m", "Scheduling variable (suspension travel amplitude)"),
     Signal("zc", "N", "Anti-saturation state z_c of the inner loop"),
 )
+#: Direct feedthrough (ModelStructure): the inputs each output depends on within one
+#: communication point; an output not listed depends on the state only. The plant has
+#: none but ``road`` (road_in plus the built-in bump); the controller computes from its
+#: inputs at once (sampled law, no delay), except z_c, its state.
+OUTPUT_DEPENDENCIES = {
+    PLANT_MODEL: {"road": ("road_in",)},
+    CONTROLLER_MODEL: {
+        "u": STATE_SIGNALS,
+        "F_cmd": STATE_SIGNALS[:4],
+        "dF_cmd": STATE_SIGNALS[:4],
+        "h": ("z1",),
+        "eta": ("z1",),  # every eta[i]: memberships of h
+    },
+}
+
+
+def output_dependencies(model: str, output: str) -> tuple[str, ...]:
+    """The inputs ``output`` of ``model`` depends on directly (see OUTPUT_DEPENDENCIES)."""
+    deps = OUTPUT_DEPENDENCIES.get(model, {})
+    return tuple(deps.get(output, deps.get(output.split("[", 1)[0], ()))
+                 if output.endswith("]") else deps.get(output, ()))
+
+
 #: Units of the state-feedback gains on z1..z4.
 GAIN_UNITS = ("N/m", "N.s/m", "N/m", "N.s/m")
 

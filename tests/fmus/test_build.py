@@ -22,3 +22,23 @@ def test_fmus_of_two_builds_in_one_process_keep_their_own_code(fmus, tmp_path, m
         assert b.get_real(["bump_duration"]) == [0.3]
         with FMUInstance(fmus.plant) as c:
             assert c.get_real(["bump_duration"]) == [0.25]
+
+
+def test_model_structure_declares_the_direct_feedthrough(fmus):
+    """The plant's outputs depend on no input but road on road_in; the controller's u on
+    z1..z4 and F, F_cmd on z1..z4, h and the memberships on z1, z_c on none: a master sees
+    no algebraic loop (plant -> controller -> plant goes through the plant's state)."""
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    def deps(path):
+        md = read_model_description(str(path))
+        return {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
+
+    plant = deps(fmus.plant)
+    assert plant.pop("road") == ["road_in"] and all(v == [] for v in plant.values())
+    ctrl = deps(fmus.controller)
+    assert ctrl["u"] == ["z1", "z2", "z3", "z4", "F"]
+    assert ctrl["F_cmd"] == ctrl["dF_cmd"] == ["z1", "z2", "z3", "z4"]
+    assert ctrl["h"] == ctrl["eta[1]"] == ctrl["eta[8]"] == ["z1"] and ctrl["zc"] == []
+    assert validate_fmu(str(fmus.plant)) == [] and validate_fmu(str(fmus.controller)) == []

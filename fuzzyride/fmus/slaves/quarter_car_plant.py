@@ -68,6 +68,7 @@ _DESCRIPTIONS = {
 
 class QuarterCarPlant(Fmi2Slave):
     author = "fuzzyride"
+    interface_model = _iface.PLANT_MODEL
     description = (
         "Quarter car with nonlinear hydraulic actuator, bump stop at the rattle-space limit "
         "and a built-in (1 - cos) road bump (D'Amato & Viassolo 2000)"

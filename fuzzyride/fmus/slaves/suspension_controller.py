@@ -57,6 +57,7 @@ DEFAULTS_FILE = "controller_defaults.json"
 
 class SuspensionController(Fmi2Slave):
     author = "fuzzyride"
+    interface_model = _iface.CONTROLLER_MODEL
     description = (
         f"Fuzzy parallel distributed compensator of up to {M} locally optimal state-feedback "
         "gains plus feedback-linearising force-tracking inner loop (D'Amato & Viassolo 2000)"
