@@ -11,7 +11,7 @@ from fmpy.validation import validate_fmu
 from fuzzyride.cosim.master import ClosedLoop, simulate
 from fuzzyride.cosim.monolithic import simulate_monolithic
 from fuzzyride.cosim.scenarios import BumpRunner, find_a_star, sweep
-from fuzzyride.synthesis.design import load_design
+from fuzzyride.synthesis.design import load_design, resolve_design
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "designs" / "lqr-two-rule.toml"
 PASSIVE_PEAK_PER_M = 81.496  # m/s^2 per metre of bump: SPEC §3 (0.815 per cm), refined here
@@ -70,14 +70,31 @@ def test_closed_loop_agrees_with_the_monolithic_simulation(fmus, amplitude):
 
 
 def test_closed_loop_converges_to_the_reference_as_the_step_shrinks(fmus):
+    """First order in the step (the controller is sampled, u held): halving the step
+    halves the error of the peak acceleration (measured ratios 2.04, 2.02)."""
     design = load_design(EXAMPLE)
     ref = simulate_monolithic(design, 0.05, stop_time=1.0).peak_body_acc
     errs = []
     for h in (2e-4, 1e-4, 5e-5):
         with BumpRunner(design, fmus=fmus, step=h, stop_time=1.0) as r:
             errs.append(abs(r.run(0.05).peak_body_acc / ref - 1))
-    assert errs[0] > errs[1] > errs[2]
+    assert errs[0] / errs[1] == pytest.approx(2.0, abs=0.15)
+    assert errs[1] / errs[2] == pytest.approx(2.0, abs=0.15)
     assert errs[2] < 0.005
+
+
+def test_the_saturated_closed_loop_agrees_with_the_monolithic_simulation(fmus):
+    """paper-C2fs at 11 cm drives the actuator past F1, where the anti-saturation state
+    z_c acts: peaks within 0.2 % of the continuous-time reference (measured at 5e-5 s:
+    +0.035 %, +0.065 %, -0.011 %); a sign slip in z_c's target gives -6.6 % on the force."""
+    design = resolve_design("paper-C2fs")
+    with BumpRunner(design, fmus=fmus) as r:
+        co = r.run(0.11)
+    ref = simulate_monolithic(design, 0.11)
+    assert ref.peak_force > 1.1 * design.inner.F1  # the saturated regime is exercised
+    assert co.peak_body_acc == pytest.approx(ref.peak_body_acc, rel=0.002)
+    assert co.peak_travel == pytest.approx(ref.peak_travel, rel=0.002)
+    assert co.peak_force == pytest.approx(ref.peak_force, rel=0.002)
 
 
 def test_stop_is_engaged_beyond_the_limit_and_counted(fmus):
