@@ -190,3 +190,13 @@ def test_starting_at_the_bump_gives_the_peaks_of_the_full_horizon(fmus, amplitud
     assert a.peak_travel == pytest.approx(b.peak_travel, rel=1e-9)
     assert a.peak_force == pytest.approx(b.peak_force, rel=1e-9)
     assert a.limit_hit == b.limit_hit and a.stop_contacts == b.stop_contacts
+
+
+def test_a_star_takes_the_first_hit_of_a_grid_with_several(fmus):
+    """Grid [5, 10, 11, 12] cm for the passive car: 10, 11 and 12 cm hit; a* is bisected
+    between 5 and 10 cm, to the 9.37 cm of SPEC §3 (not between later hits)."""
+    from fuzzyride.cosim.scenarios import sweep
+
+    result = sweep(None, [0.05, 0.10, 0.11, 0.12], fmus=fmus)
+    assert [c.limit_hit for c in result.closed] == [False, True, True, True]
+    assert result.a_star == pytest.approx(0.0937, abs=1e-4)

@@ -75,3 +75,13 @@ def test_check_abscissas_accepts_paper_designs():
     assert check_abscissas(*C3, 0.08) is None
     assert check_abscissas([0.014864, 0.050585, 0.073383], [0.030646, 0.065626, 0.076669],
                            0.08) is None
+
+
+def test_abscissas_may_end_at_the_limit_and_not_beyond():
+    """d_(m-1) = z1_max is allowed (the universe is [0, z1_max]); a hair beyond is not."""
+    from fuzzyride.fmus.membership import check_abscissas
+
+    assert check_abscissas((0.01,), (0.08,), 0.08) is None
+    assert check_abscissas((0.01, 0.05), (0.03, 0.08), 0.08) is None
+    assert "must be <= z1_max" in check_abscissas((0.01,), (0.0800001,), 0.08)
+    assert check_abscissas((0.0,), (0.01,), 0.08) is None  # c1 = 0 allowed

@@ -90,3 +90,17 @@ def test_bump_road_shape():
     t = 0.55
     expected = 0.05 * (1 - math.cos(8 * math.pi * t)) / 2
     assert bump_road(t, 0.05, 0.5, 0.25) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("z1, z2, expected", [
+    (0.081, 0.3, 1e6 * 0.001 + 2e3 * 0.3),     # compressing above: spring + damper
+    (0.081, -0.3, 1e6 * 0.001 - 2e3 * 0.3),    # rebounding above: the damper pulls less
+    (-0.081, -0.3, -(1e6 * 0.001 + 2e3 * 0.3)),  # compressing below
+    (0.0805, -0.5, 0.0),                        # would pull: a stop only pushes
+    (0.079, 0.3, 0.0),                          # inside the rattle space
+])
+def test_stop_force_while_compressing_and_rebounding(z1, z2, expected):
+    """Closed form of the stop: ks (|z1| - zmax) + cs z2 beyond the limit, pushing only."""
+    from fuzzyride.fmus.quarter_car import stop_force
+
+    assert stop_force(z1, z2, 0.08, 1e6, 2e3) == pytest.approx(expected, rel=1e-12, abs=1e-9)
