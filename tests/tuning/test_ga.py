@@ -383,6 +383,15 @@ def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, t
     assert load_design(out / "best.toml").to_dict() == result.design.to_dict()
 
 
+def _cmdline(process, psutil) -> str:
+    """The command line of a child, "" for one that ended meanwhile (a zombie not yet
+    reaped, or gone)."""
+    try:
+        return " ".join(process.cmdline())
+    except (psutil.ZombieProcess, psutil.NoSuchProcess):
+        return ""
+
+
 def test_workers_of_a_killed_run_do_not_outlive_it(cli_env, tmp_path):
     """SIGKILL of ``fuzzyride tune --workers 2``: no shutdown reaches the worker
     processes, which end by themselves once re-parented (no orphans left running)."""
@@ -397,7 +406,7 @@ def test_workers_of_a_killed_run_do_not_outlive_it(cli_env, tmp_path):
         while len(workers) < 2:  # the two spawned workers (beside spawn's own helper)
             assert proc.poll() is None and time.monotonic() < deadline
             kids = psutil.Process(proc.pid).children(recursive=True)
-            workers = [k for k in kids if "spawn_main" in " ".join(k.cmdline())]
+            workers = [k for k in kids if "spawn_main" in _cmdline(k, psutil)]
             time.sleep(0.1)
         time.sleep(1.0)  # evaluating now
         proc.kill()
