@@ -365,3 +365,51 @@ def test_an_infeasible_rho_names_the_smallest_feasible_one():
     synthesize_rules([1.0], [least * 1.01], rho_bounds="norm")
     with pytest.raises(SynthesisError):
         synthesize_rules([1.0], [least / 1.02], rho_bounds="norm")
+
+
+def _norms(K, lam, road_scale=1.0):
+    """(J1, J2, JF) of gain K from Gramians, and whether A + B2 K is stable."""
+    po = performance_outputs(lam, MODEL)
+    Kr = np.asarray(K).reshape(1, -1)
+    Acl = MODEL.A + MODEL.B2 @ Kr
+    B = MODEL.B1 * road_scale
+    return (h2_norm_sq(Acl, B, po.C1 + po.D1 @ Kr), h2_norm_sq(Acl, B, po.C2 + po.D2 @ Kr),
+            h2_norm_sq(Acl, B, po.DF @ Kr))
+
+
+def test_an_intermediate_lambda_gain_is_locally_optimal():
+    """lam = 0.5 (no Riccati equivalent): no gain near the LMI's K, in 400 random
+    directions at 0.1-3 % of |K| per component, meets the effort bound with a smaller
+    max(J1, J2) than 1e-4 below the LMI's (the independent oracle: the definition of the
+    problem, evaluated from Gramians)."""
+    lam, rho = 0.5, 40.0
+    r = synthesize_gh2(lam, rho, rho_bounds="squared")
+    best = max(r.h2_sq_e1, r.h2_sq_e2)
+    rng = np.random.default_rng(7)
+    K = np.asarray(r.K)
+    better = []
+    for _ in range(400):
+        step = rng.choice([1e-3, 1e-2, 3e-2]) * rng.standard_normal(4) * np.abs(K)
+        j1, j2, jF = _norms(K + step, lam)
+        if jF <= rho and max(j1, j2) < best * (1 - 1e-4):
+            better.append((max(j1, j2) / best - 1, step))
+    assert not better, better[:3]
+    assert r.h2_sq_eF == pytest.approx(rho, rel=1e-3)  # the effort bound is active
+
+
+def test_the_verification_refuses_a_solution_whose_norms_exceed_its_bounds():
+    """The check behind every returned gain, fed a real gain with bounds set below what it
+    achieves: delta between J1 and J2 (the larger counts), rho below its effort."""
+    lam, rho = 0.5, 40.0
+    r = synthesize_gh2(lam, rho, rho_bounds="squared")
+    j1, j2, jF = r.h2_sq_e1, r.h2_sq_e2, r.h2_sq_eF
+    assert abs(j1 - j2) > 1e-3 * max(j1, j2)  # the two norms differ, so min/max matters
+    ok, _ = gh2._verify(MODEL, np.asarray(r.K), lam, rho, r.delta, 1.0, 1e-5, "ok")
+    np.testing.assert_allclose(ok, (j1, j2, jF), rtol=1e-9)
+    between = 0.5 * (j1 + j2)
+    with pytest.raises(SynthesisError, match="exceeds delta"):
+        gh2._verify(MODEL, np.asarray(r.K), lam, rho, between, 1.0, 1e-5, "forced")
+    with pytest.raises(SynthesisError, match="exceeds rho_eff"):
+        gh2._verify(MODEL, np.asarray(r.K), lam, 0.99 * jF, r.delta, 1.0, 1e-5, "forced")
+    with pytest.raises(SynthesisError, match="does not stabilise"):
+        gh2._verify(MODEL, np.array([0.0, 0.0, 0.0, 1e9]), lam, rho, r.delta, 1.0, 1e-5, "x")
