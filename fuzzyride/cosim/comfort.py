@@ -1,0 +1,92 @@
+"""Ride comfort per ISO 2631-1:1997: the Wk frequency weighting (vertical, seated), the
+weighted RMS acceleration a_w, the vibration dose value VDV and the crest factor.
+
+Wk = Hh * Hl * Ht * Hs (SPEC §11): band limiting high- and low-pass (f1 = 0.4 Hz,
+f2 = 100 Hz, Q = 1/sqrt(2)), acceleration-velocity transition Ht (f3 = f4 = 12.5 Hz,
+Q4 = 0.63) and upward step Hs (f5 = 2.37 Hz, Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91). The
+analog filter is realised digitally by the bilinear transform of its poles and zeros and
+run as second-order sections (stable at the 20 kHz of the default step, where the 0.4 Hz
+poles would make a direct polynomial form ill-conditioned). Units: accelerations in m/s^2,
+a_w in m/s^2, VDV in m/s^1.75.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import signal
+
+F1, F2 = 0.4, 100.0  # Hz: band limits
+F3 = F4 = 12.5  # Hz
+Q4 = 0.63
+F5, Q5, F6, Q6 = 2.37, 0.91, 3.35, 0.91
+Q_BAND = 1.0 / math.sqrt(2.0)
+
+#: The standard's tabulated Wk factors (one-third-octave centres [Hz] -> factor), SPEC §11.
+WK_TABLE = {1.0: 0.482, 2.0: 0.531, 4.0: 0.967, 5.0: 1.039, 8.0: 1.036, 16.0: 0.768,
+            31.5: 0.405, 63.0: 0.186}
+
+
+def _w(f: float) -> float:
+    return 2.0 * math.pi * f
+
+
+def wk_zpk() -> tuple[np.ndarray, np.ndarray, float]:
+    """Zeros, poles [rad/s] and gain of the analog Wk weighting."""
+    w1, w2, w3, w4, w5, w6 = (_w(f) for f in (F1, F2, F3, F4, F5, F6))
+    factors = [  # (numerator, denominator) polynomials in s, highest power first
+        ([1.0, 0.0, 0.0], [1.0, w1 / Q_BAND, w1**2]),          # Hh
+        ([w2**2], [1.0, w2 / Q_BAND, w2**2]),                   # Hl
+        ([1.0 / w3, 1.0], [1.0 / w4**2, 1.0 / (Q4 * w4), 1.0]),  # Ht
+        ([1.0 / w5**2, 1.0 / (Q5 * w5), 1.0],
+         [1.0 / w6**2, 1.0 / (Q6 * w6), 1.0]),                   # Hs without (w5/w6)^2
+    ]
+    zeros, poles, gain = [], [], (w5 / w6) ** 2
+    for num, den in factors:
+        zeros += list(np.roots(num)) if len(num) > 1 else []
+        poles += list(np.roots(den))
+        gain *= num[0] / den[0]
+    return np.array(zeros), np.array(poles), float(gain)
+
+
+def wk_gain(f: float | np.ndarray) -> np.ndarray:
+    """|Wk(j 2 pi f)| of the analog weighting at frequency f [Hz]."""
+    z, p, k = wk_zpk()
+    _, h = signal.freqs_zpk(z, p, k, worN=2.0 * np.pi * np.atleast_1d(f))
+    return np.abs(h)
+
+
+def wk_sos(fs: float) -> np.ndarray:
+    """The Wk weighting as a digital filter at sampling rate ``fs`` [Hz] (second-order
+    sections, bilinear transform)."""
+    if not (math.isfinite(fs) and fs > 2.0 * F2):
+        raise ValueError(f"sampling rate {fs!r} Hz must be above {2 * F2:g} Hz for Wk")
+    z, p, k = wk_zpk()
+    zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
+    return signal.zpk2sos(zd, pd, kd)
+
+
+def weighted(acc: np.ndarray, fs: float) -> np.ndarray:
+    """The Wk-weighted acceleration [m/s^2] of ``acc`` sampled at ``fs`` [Hz]."""
+    return signal.sosfilt(wk_sos(fs), np.asarray(acc, dtype=float))
+
+
+def a_w(acc: np.ndarray, fs: float) -> float:
+    """ISO 2631-1 frequency-weighted RMS acceleration [m/s^2]."""
+    aw = weighted(acc, fs)
+    return float(np.sqrt(np.mean(aw**2)))
+
+
+def vdv(acc: np.ndarray, fs: float) -> float:
+    """Vibration dose value (integral of a_w(t)^4 dt)^(1/4) [m/s^1.75]."""
+    aw = weighted(acc, fs)
+    return float((np.sum(aw**4) / fs) ** 0.25)
+
+
+def crest_factor(acc: np.ndarray, fs: float) -> float:
+    """Peak over RMS of the weighted acceleration (ISO 2631-1 asks for more than the
+    basic method above 9)."""
+    aw = weighted(acc, fs)
+    rms = float(np.sqrt(np.mean(aw**2)))
+    return float(np.max(np.abs(aw)) / rms) if rms > 0 else math.nan
