@@ -203,8 +203,8 @@ class ClosedLoop:
         n = int(round((stop_time - start_time) / step))
         if n < 1:
             raise ValueError(f"stop time {stop_time} s gives no step of {step} s")
-        columns = 1 + len(PLANT_SIGNALS) + (len(CONTROLLER_SIGNALS) + max(eta_signals, 0)
-                                            if self.controller_fmu is not None else 0)
+        columns = 1 + len(PLANT_SIGNALS) + len(
+            _controller_columns(self.controller_fmu, eta_signals, record_controller))
         size = (n + 1) * columns * 8
         if size > MAX_RECORD_BYTES:
             raise ValueError(
@@ -240,6 +240,7 @@ class ClosedLoop:
         stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
         check_at = stop_rule.first if stop_rule else n + 1
         poll_at = POLL_EVERY  # a deferred Ctrl-C is raised here, between FMI calls
+        next_look = min(check_at, poll_at)  # one comparison per step for both
 
         # Each call returns the FMI status; > 1 (discard, error, fatal) ends the loop and
         # is raised below, naming the FMU, the function and the time.
@@ -261,14 +262,16 @@ class ClosedLoop:
                 rec[k, 1 + np_ :] = c_arr
             if k == n:
                 break
-            if k == check_at:
-                if stop_rule.settled(k):
-                    break
-                check_at += stop_rule.every
-            if k == poll_at:
-                poll_at += POLL_EVERY
-                if REQUEST.requested:
-                    raise KeyboardInterrupt
+            if k == next_look:
+                if k == poll_at:
+                    poll_at += POLL_EVERY
+                    if REQUEST.requested:
+                        raise KeyboardInterrupt
+                if k == check_at:
+                    if stop_rule.settled(k):
+                        break
+                    check_at += stop_rule.every
+                next_look = min(check_at, poll_at)
             if ctrl is not None:
                 if (status := p_set(c_val)) > 1:  # u: the controller's first output
                     failed = plant, "fmi2SetReal"
@@ -298,7 +301,8 @@ def _check_model(path: Path, model: str, role: str) -> None:
 
 
 def _controller_columns(ctrl, eta_signals: int, record_controller) -> list[str]:
-    """The controller outputs a run reads and records, u first (it feeds the plant)."""
+    """The controller outputs a run reads and records, u first (it feeds the plant);
+    ``ctrl`` the controller instance or FMU path, None for the plant alone."""
     if ctrl is None:
         return []
     if isinstance(record_controller, tuple):

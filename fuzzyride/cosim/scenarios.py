@@ -494,9 +494,10 @@ def sweep(
                                                                       strict=True)])
     small = (grid <= SMALL_BUMP_LIMIT + 1e-12) & np.isfinite(X)
     X_0_5 = float(np.max(X[small])) if np.any(small) else float("nan")
-    coarse = tuple(float(a) for a, c in zip(grid, closed, strict=True) if runner.coarse(c))
+    too_coarse = [c for c in closed if runner.coarse(c)]
+    coarse = tuple(float(c.amplitude) for c in too_coarse)
     if coarse:
-        warn_coarse(coarse, [c for c in closed if runner.coarse(c)], design, step)
+        warn_coarse(coarse, too_coarse, design, step)
     return SweepResult(
         coarse=coarse,
         design=design.name if design else "passive", amplitudes=grid, closed=tuple(closed),
