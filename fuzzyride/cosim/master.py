@@ -186,6 +186,9 @@ class ClosedLoop:
         eta_signals: int = 0,
         early_stop: EarlyStop | None = None,
         record_controller: bool | tuple[str, ...] = True,
+        road=None,
+        sink=None,
+        chunk: int = 1 << 16,
     ) -> Trace:
         """Co-simulate from ``start_time`` to ``stop_time`` [s] with communication step
         ``step`` [s]. ``plant_values`` / ``controller_values`` are start values by variable
@@ -193,7 +196,17 @@ class ClosedLoop:
         the first that many normalised memberships eta[i] too. ``early_stop`` may end the
         run before ``stop_time`` once the response has died out (see EarlyStop).
         ``record_controller`` False reads only u from the controller, a tuple of names u
-        and those outputs (the metric runs read u and F_cmd), True all of them."""
+        and those outputs (the metric runs read u and F_cmd), True all of them.
+
+        ``road``: an object with ``at(t)`` (a :class:`~fuzzyride.cosim.roads.Road`) driving
+        the plant's ``road_in``: its value at t0 as the start value, then over each step
+        from t to t + h its value at the midpoint t + h/2 (held over the step, as FMI 2.0
+        inputs are; the midpoint makes the hold second-order accurate).
+
+        ``sink``: stream the record instead of holding it: ``sink(rows, names)`` gets every
+        ``chunk`` rows as a (rows, 1 + signals) array (time first, columns ``names``) the
+        moment they are filled, and the rest at the end; the returned Trace then holds only
+        the last chunk. Not with ``early_stop``."""
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"communication step {step!r} s must be a finite number > 0")
         if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
@@ -205,7 +218,12 @@ class ClosedLoop:
             raise ValueError(f"stop time {stop_time} s gives no step of {step} s")
         columns = 1 + len(PLANT_SIGNALS) + len(
             _controller_columns(self.controller_fmu, eta_signals, record_controller))
-        size = (n + 1) * columns * 8
+        if sink is not None:
+            if early_stop is not None:
+                raise ValueError("a streamed run (sink) cannot stop early")
+            if not (isinstance(chunk, int) and chunk >= 1):
+                raise ValueError(f"chunk {chunk!r} must be a whole number of rows >= 1")
+        size = (n + 1 if sink is None else min(n + 1, chunk)) * columns * 8
         if size > MAX_RECORD_BYTES:
             raise ValueError(
                 f"{stop_time - start_time:g} s at a step of {step:g} s is {n + 1:.3g} "
@@ -214,16 +232,25 @@ class ClosedLoop:
                 "the horizon (the bump's response is over by 1.5 s)")
         try:
             plant, ctrl = self._instances()
-            return self._loop(plant, ctrl, plant_values or {}, controller_values or {},
+            plant_values = dict(plant_values or {})
+            road_in = None
+            if road is not None:
+                plant_values["road_in"] = float(road.at(start_time))
+                road_in = np.asarray(road.at(start_time + step * (np.arange(n) + 0.5)),
+                                     dtype=float)
+                if not np.all(np.isfinite(road_in)):
+                    raise ValueError("the road has values that are not finite numbers")
+            return self._loop(plant, ctrl, plant_values, controller_values or {},
                               start_time, step, n, eta_signals, early_stop,
-                              record_controller)
+                              record_controller, road_in, sink, chunk)
         except BaseException:
             self.close()  # an instance after an error is in an unknown state
             raise
 
     # The explicit loop: everything the master does, in order.
     def _loop(self, plant, ctrl, plant_values, controller_values, t0, h, n, eta_signals,
-              early_stop=None, record_controller=True):
+              early_stop=None, record_controller=True, road_in=None, sink=None,
+              chunk=None):
         stop_time = t0 + n * h
         plant.initialize(plant_values, t0, stop_time)
         if ctrl is not None:
@@ -235,12 +262,19 @@ class ClosedLoop:
         if ctrl is not None:
             c_get, c_set, c_step, c_val, c_arr = ctrl.fast_calls(c_names, CONTROLLER_INPUTS,
                                                                  h, clock)
+        if road_in is not None:
+            r_set = plant.fast_calls([], ["road_in"], h, clock).set
+            r_val = (c_double * 1)()
         np_ = len(names)
-        rec = _record(t0, h, n, np_ + len(c_names))
+        all_names = ["time", *names, *c_names]
+        rows = n + 1 if sink is None else min(n + 1, chunk)
+        rec = _record(t0, h, rows - 1, np_ + len(c_names))
+        base = 0  # the step of the record's first row (moves on as chunks are streamed)
         stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
         check_at = stop_rule.first if stop_rule else n + 1
         poll_at = POLL_EVERY  # a deferred Ctrl-C is raised here, between FMI calls
-        next_look = min(check_at, poll_at)  # one comparison per step for both
+        flush_at = rows - 1 if sink is not None else n + 1  # the last row of a chunk
+        next_look = min(check_at, poll_at, flush_at)  # one comparison per step for all
 
         # Each call returns the FMI status; > 1 (discard, error, fatal) ends the loop and
         # is raised below, naming the FMU, the function and the time.
@@ -251,7 +285,7 @@ class ClosedLoop:
             if (status := p_get()) > 1:  # y(t)
                 failed = plant, "fmi2GetReal"
                 break
-            rec[k, 1 : 1 + np_] = p_arr
+            rec[k - base, 1 : 1 + np_] = p_arr
             if ctrl is not None:
                 if (status := c_set(p_val)) > 1:  # z1..z4, F: the plant's first 5 outputs
                     failed = ctrl, "fmi2SetReal"
@@ -259,7 +293,7 @@ class ClosedLoop:
                 if (status := c_get()) > 1:  # u(t) from y(t), no delay
                     failed = ctrl, "fmi2GetReal"
                     break
-                rec[k, 1 + np_ :] = c_arr
+                rec[k - base, 1 + np_ :] = c_arr
             if k == n:
                 break
             if k == next_look:
@@ -271,7 +305,17 @@ class ClosedLoop:
                     if stop_rule.settled(k):
                         break
                     check_at += stop_rule.every
-                next_look = min(check_at, poll_at)
+                if k == flush_at:  # a full chunk: streamed, the record reused
+                    sink(rec, all_names)
+                    base = k + 1
+                    flush_at = base + rows - 1
+                    rec[:, 0] = t0 + h * (base + np.arange(rows))
+                next_look = min(check_at, poll_at, flush_at)
+            if road_in is not None:
+                r_val[0] = road_in[k]
+                if (status := r_set(r_val)) > 1:  # road_in over the step from t
+                    failed = plant, "fmi2SetReal"
+                    break
             if ctrl is not None:
                 if (status := p_set(c_val)) > 1:  # u: the controller's first output
                     failed = plant, "fmi2SetReal"
@@ -286,7 +330,10 @@ class ClosedLoop:
         if failed:
             who, fname = failed
             raise who.status_error(fname, status, t0 + k * h)
-        return _finish(plant, ctrl, rec[: k + 1], ["time", *names, *c_names], wall, h, k < n)
+        rec = rec[: k + 1 - base]
+        if sink is not None and len(rec):
+            sink(rec, all_names)
+        return _finish(plant, ctrl, rec, all_names, wall, h, k < n)
 
 
 def _check_model(path: Path, model: str, role: str) -> None:

@@ -1,24 +1,35 @@
-"""Road profiles for the plant's ``road_in`` input: ISO 8608 random roads and simple
-shapes, as displacement [m] against time [s] at a vehicle speed.
+"""Road profiles for the plant's ``road_in`` input: ISO 8608 random roads, simple shapes and
+recorded profiles, as displacement [m] against time [s] at a vehicle speed.
 
 ISO 8608:2016 (SPEC §11): displacement PSD Gd(n) = Gd(n0) (n / n0)^-w, n0 = 0.1 cycles/m,
 waviness w = 2, the classes' geometric-mean Gd(n0) below (class bounds at half and double),
-spatial band 0.011-2.83 cycles/m by default. A profile is generated as a sum of harmonics
-with random phases (the harmonic superposition method): N spatial frequencies n_i evenly
-spaced over the band, amplitudes A_i = sqrt(2 Gd(n_i) dn), phases uniform from a
+spatial band 0.011-2.83 cycles/m by default. A profile is a sum of harmonics with random
+phases (the harmonic superposition method): N spatial frequencies n_i evenly spaced over
+the band, amplitudes A_i = sqrt(2 Gd(n_i) dn), phases uniform from a
 ``numpy.random.Generator`` seeded by the caller, so the same seed gives the same road on
-every machine. Its variance is sum A_i^2 / 2 = sum Gd(n_i) dn, the midpoint rule of the
-integral of Gd over the band.
+every machine (to rounding). Its variance is sum A_i^2 / 2 = sum Gd(n_i) dn, the midpoint
+rule of the integral of Gd over the band. The sum is exp(i 2 pi n_1 x) times an envelope
+of period 1/dn, which one inverse FFT gives exactly on a fine distance grid (<= 2 mm); the
+envelope is interpolated linearly at the sample distances, the carrier evaluated exactly
+(max error 2e-5 of the road's RMS against the direct sum). N is chosen (by default) so
+that the envelope's period is at least twice the road.
+
+A random road is driven after a lead-in (default 1 s): the same profile faded in by a
+half cosine over the lead-in, so the car starts at rest on a flat road and the metrics,
+which start after the lead-in (``Road.measure_from``), see no start transient.
 
 Spec strings (``road_from_spec``): ``iso8608:C`` (a class A-H), ``sine:0.01@2`` (amplitude
-[m] @ frequency [Hz]), ``bump:0.05`` / ``pothole:0.03`` (the paper's (1 - cos) bump up or
-down at 0.5-0.75 s).
+[m] @ frequency [Hz]), ``sweep:0.01@0.5-20`` (a linear sine sweep [m] @ from-to [Hz] over
+the duration), ``bump:0.05`` / ``pothole:0.03`` (the paper's (1 - cos) bump up or down at
+0.5-0.75 s), ``csv:FILE`` (a CSV with a header: ``time`` [s] or ``distance`` [m], then the
+road displacement [m]).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -30,21 +41,43 @@ WAVINESS = 2.0
 ISO8608_CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
 BAND = (0.011, 2.83)  # cycles/m
 DEFAULT_HARMONICS = 2000
+#: Lead-in of a random road [s]: faded in over it, and not measured (module docstring).
+DEFAULT_LEAD_IN = 1.0
+_GRID = 2e-3  # m: the largest spacing of the distance grid the harmonic sum is evaluated on
+SPECS = ("iso8608:CLASS", "sine:A@HZ", "sweep:A@HZ-HZ", "bump:A", "pothole:A", "csv:FILE")
 
 
 @dataclass(frozen=True)
 class Road:
-    """A road displacement record [m] at times [s] (a uniform grid), with its spec."""
+    """A road displacement record [m] at times [s] (increasing), with its spec, the speed
+    [m/s], the seed of a random road and the time from which a run is measured [s]."""
 
     time: np.ndarray
     displacement: np.ndarray
     spec: str
     speed: float | None = None
     seed: int | None = None
+    measure_from: float = 0.0
 
     def at(self, t: float | np.ndarray) -> np.ndarray:
-        """Displacement [m] at ``t`` [s] (linear between samples, 0 outside)."""
-        return np.interp(t, self.time, self.displacement, left=0.0, right=0.0)
+        """Displacement [m] at ``t`` [s] (linear between samples, the end values held)."""
+        return np.interp(t, self.time, self.displacement)
+
+    @property
+    def duration(self) -> float:
+        return float(self.time[-1])
+
+    @property
+    def length(self) -> float | None:
+        """Distance travelled while measured [m] (None without a speed)."""
+        if self.speed is None:
+            return None
+        return self.speed * (self.duration - self.measure_from)
+
+    def describe(self) -> dict:
+        return {"spec": self.spec, "speed": self.speed, "length": self.length,
+                "seed": self.seed, "duration": self.duration,
+                "measure_from": self.measure_from}
 
 
 def iso8608_psd(n: np.ndarray, road_class: str) -> np.ndarray:
@@ -67,52 +100,144 @@ def iso8608_variance(road_class: str, band: tuple[float, float] = BAND) -> float
     return _class_gd0(road_class) * N0**2 * (1.0 / lo - 1.0 / hi)
 
 
-def iso8608_road(road_class: str, *, speed: float, length: float, step: float,
-                 seed: int, band: tuple[float, float] = BAND,
-                 harmonics: int = DEFAULT_HARMONICS) -> Road:
-    """A random ISO 8608 road of ``length`` [m] driven at ``speed`` [m/s], sampled every
-    ``step`` [s] (see the module docstring for the method)."""
-    for name, v in (("speed", speed), ("length", length), ("step", step)):
-        if not (math.isfinite(v) and v > 0):
+def _positive(**values: float) -> None:
+    for name, v in values.items():
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f"{name} = {v!r} must be a finite number > 0")
+
+
+def harmonics_for(length: float, band: tuple[float, float] = BAND) -> int:
+    """The default number of harmonics: DEFAULT_HARMONICS, or more so that the profile's
+    period 1/dn is at least twice ``length`` [m]."""
+    return max(DEFAULT_HARMONICS, math.ceil(2.0 * length * (band[1] - band[0])))
+
+
+def iso8608_profile(road_class: str, distance: np.ndarray, *, seed: int,
+                    band: tuple[float, float] = BAND, harmonics: int | None = None,
+                    ) -> np.ndarray:
+    """The random profile [m] of a class at ``distance`` [m] (>= 0; module docstring)."""
     lo, hi = band
     if not 0 < lo < hi:
         raise ValueError(f"band {band!r} must be 0 < low < high cycles/m")
+    distance = np.asarray(distance, dtype=float)
+    span = float(distance.max(initial=0.0))
+    harmonics = harmonics_for(span, band) if harmonics is None else int(harmonics)
     rng = np.random.default_rng(seed)
     dn = (hi - lo) / harmonics
     n = lo + dn * (np.arange(harmonics) + 0.5)
     amp = np.sqrt(2.0 * iso8608_psd(n, road_class) * dn)
     phase = rng.uniform(0.0, 2.0 * np.pi, harmonics)
-    t = step * np.arange(int(round(length / speed / step)) + 1)
-    x = speed * t
-    z = np.zeros_like(x)
-    for chunk in range(0, harmonics, 200):  # bounded memory: 200 harmonics at a time
-        k = slice(chunk, chunk + 200)
-        z += np.cos(2.0 * np.pi * np.outer(x, n[k]) + phase[k]) @ amp[k]
+    # z(x) = Re(exp(i 2 pi n_1 x) S(x)), S(x) = sum_i c_i exp(i 2 pi i dn x), c_i = A_i
+    # exp(i phi_i): S has the period 1/dn and on the grid x_j = j / (M dn) it is M ifft(c),
+    # exact for M >= harmonics; S is interpolated, the carrier evaluated exactly
+    period = 1.0 / dn
+    m = 1 << max(int(math.ceil(math.log2(max(harmonics, period / _GRID)))), 1)
+    spectrum = np.zeros(m, dtype=complex)
+    spectrum[:harmonics] = amp * np.exp(1j * phase)
+    s = m * np.fft.ifft(spectrum)
+    s = np.append(s, s[0])  # one period and its first point again
+    grid = np.arange(m + 1) * (period / m)
+    xm = np.mod(distance, period)
+    envelope = np.interp(xm, grid, s.real) + 1j * np.interp(xm, grid, s.imag)
+    return np.real(envelope * np.exp(2j * np.pi * n[0] * distance))
+
+
+def iso8608_road(road_class: str, *, speed: float, length: float, step: float,
+                 seed: int, band: tuple[float, float] = BAND,
+                 harmonics: int | None = None, lead_in: float = DEFAULT_LEAD_IN) -> Road:
+    """A random ISO 8608 road of ``length`` [m] driven at ``speed`` [m/s] after a lead-in
+    of ``lead_in`` [s], sampled every ``step`` [s] (the module docstring)."""
+    _positive(speed=speed, length=length, step=step)
+    if not (math.isfinite(lead_in) and lead_in >= 0):
+        raise ValueError(f"lead_in = {lead_in!r} s must be a finite number >= 0")
+    t = step * np.arange(int(round((lead_in + length / speed) / step)) + 1)
+    z = iso8608_profile(road_class, speed * t, seed=seed, band=band, harmonics=harmonics)
+    if lead_in > 0:
+        ramp = np.clip(t / lead_in, 0.0, 1.0)
+        z = (z - z[0]) * 0.5 * (1.0 - np.cos(np.pi * ramp))
     return Road(time=t, displacement=z, spec=f"iso8608:{road_class.upper()}", speed=speed,
-                seed=seed)
+                seed=seed, measure_from=t[int(round(lead_in / step))] if lead_in else 0.0)
+
+
+def read_csv_road(path: str | Path, *, speed: float | None = None) -> Road:
+    """A road from a CSV file with a header line: the first column ``time`` [s] or
+    ``distance`` [m] (then ``speed`` [m/s] turns it into time), increasing, its first row
+    the start of the run; the second the road displacement [m]. ValueError (one line) for a file that is not such a table."""
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8") as f:
+            header = f.readline().strip().lower().split(",")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: {exc.strerror if isinstance(exc, OSError) else exc}"
+                         ) from None
+    except ValueError as exc:
+        raise ValueError(f"{path}: not a table of numbers after the header ({exc})") from None
+    axis = header[0].split("[")[0].strip() if header else ""
+    if axis not in ("time", "distance") or data.shape[1] < 2:
+        raise ValueError(f"{path}: needs a header 'time,<road>' or 'distance,<road>' and two "
+                         "columns")
+    if data.shape[0] < 2:
+        raise ValueError(f"{path}: needs at least two rows, has {data.shape[0]}")
+    if not np.all(np.isfinite(data[:, :2])):
+        raise ValueError(f"{path}: has values that are not finite numbers")
+    x, z = data[:, 0], data[:, 1]
+    if np.any(np.diff(x) <= 0):
+        raise ValueError(f"{path}: the {axis} column must increase from row to row")
+    if axis == "distance":
+        if speed is None:
+            raise ValueError(f"{path}: a distance-based road needs a speed")
+        _positive(speed=speed)
+        x = x / speed
+    x = x - x[0]  # the table's first row is the start of the run, t = 0
+    return Road(time=x, displacement=z, spec=f"csv:{path}", speed=speed)
 
 
 def road_from_spec(spec: str, *, speed: float = 20.0, length: float = 200.0,
-                   step: float = 5e-5, seed: int = 1, duration: float = 1.5) -> Road:
-    """The road of a spec string (module docstring); ``duration`` [s] for the shapes."""
-    kind, _, arg = spec.partition(":")
+                   step: float = 5e-5, seed: int = 1, duration: float = 1.5,
+                   lead_in: float = DEFAULT_LEAD_IN) -> Road:
+    """The road of a spec string (module docstring); ``duration`` [s] for the shapes;
+    ValueError (one line) for a spec or value that is not one."""
+    kind, _, arg = str(spec).partition(":")
     try:
         if kind == "iso8608":
-            return iso8608_road(arg, speed=speed, length=length, step=step, seed=seed)
+            return iso8608_road(arg, speed=speed, length=length, step=step, seed=seed,
+                                lead_in=lead_in)
+        if kind == "csv":
+            return read_csv_road(arg, speed=speed)
+        if kind not in ("sine", "sweep", "bump", "pothole"):
+            raise LookupError
+        _positive(step=step, duration=duration)
         t = step * np.arange(int(round(duration / step)) + 1)
         if kind == "sine":
             amp, _, freq = arg.partition("@")
             a, f = float(amp), float(freq)
-            return Road(time=t, displacement=a * np.sin(2 * np.pi * f * t), spec=spec)
-        if kind in ("bump", "pothole"):
-            a = float(arg) * (1.0 if kind == "bump" else -1.0)
-            bump = RoadBump()
-            x = np.clip(t - bump.start, 0.0, bump.duration)
-            z = np.where((t >= bump.start) & (t <= bump.start + bump.duration),
-                         0.5 * a * (1 - np.cos(2 * np.pi * x / bump.duration)), 0.0)
-            return Road(time=t, displacement=z, spec=spec)
+            _finite_amplitude(a)
+            _positive(frequency=f)
+            return Road(time=t, displacement=a * np.sin(2 * np.pi * f * t), spec=spec,
+                        speed=speed)
+        if kind == "sweep":
+            amp, _, freqs = arg.partition("@")
+            f0, _, f1 = freqs.partition("-")
+            a, f0, f1 = float(amp), float(f0), float(f1)
+            _finite_amplitude(a)
+            _positive(start_frequency=f0, end_frequency=f1)
+            phase = 2 * np.pi * (f0 * t + 0.5 * (f1 - f0) / duration * t**2)
+            return Road(time=t, displacement=a * np.sin(phase), spec=spec, speed=speed)
+        a = float(arg) * (1.0 if kind == "bump" else -1.0)
+        _finite_amplitude(a)
+        bump = RoadBump()
+        x = np.clip(t - bump.start, 0.0, bump.duration)
+        z = np.where((t >= bump.start) & (t <= bump.start + bump.duration),
+                     0.5 * a * (1 - np.cos(2 * np.pi * x / bump.duration)), 0.0)
+        return Road(time=t, displacement=z, spec=spec, speed=speed)
+    except LookupError:
+        pass
     except ValueError as exc:
         raise ValueError(f"road {spec!r}: {exc}") from None
-    raise ValueError(f"road {spec!r} must be iso8608:CLASS, sine:AMPLITUDE@HZ, bump:A or "
-                     "pothole:A (metres)")
+    raise ValueError(f"road {spec!r} must be one of {', '.join(SPECS)} (metres, Hz)")
+
+
+def _finite_amplitude(a: float) -> None:
+    if not math.isfinite(a) or abs(a) > 0.5:
+        raise ValueError(f"amplitude {a!r} m must be finite and at most 0.5 m")

@@ -34,6 +34,11 @@ PLANT_OUTPUTS = (
     Signal("body_acc", "m/s2", "Body acceleration x_b''"),
     Signal("road", "m", "Total road displacement r"),
     Signal("stop_force", "N", "Force of the bump stop (0 inside the rattle space)"),
+    Signal("tire_force", "N", "Dynamic tire load Kt (r - x_w), positive compressing the "
+           "tire (more load on the ground); with tire_lift_off never below minus the "
+           "static load"),
+    Signal("tire_load", "N", "Total tire load on the ground: static (Mb + Mw) g plus "
+           "tire_force (<= 0: the wheel would leave the ground, or has with tire_lift_off)"),
 )
 #: The plant's Real inputs.
 PLANT_INPUTS = (
@@ -54,10 +59,11 @@ CONTROLLER_OUTPUTS = (
 )
 #: Direct feedthrough (ModelStructure): the inputs each output depends on within one
 #: communication point; an output not listed depends on the state only. The plant has
-#: none but ``road`` (road_in plus the built-in bump); the controller computes from its
+#: none but ``road`` (road_in plus the built-in bump) and the tire loads; the controller computes from its
 #: inputs at once (sampled law, no delay), except z_c, its state.
 OUTPUT_DEPENDENCIES = {
-    PLANT_MODEL: {"road": ("road_in",)},
+    PLANT_MODEL: {"road": ("road_in",), "tire_force": ("road_in",),
+                  "tire_load": ("road_in",)},
     CONTROLLER_MODEL: {
         "u": STATE_SIGNALS,
         "F_cmd": STATE_SIGNALS[:4],

@@ -14,6 +14,11 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 
 
+#: Gravity [m/s^2] for the static loads (the states are deviations from them); 9.81 as in
+#: SPEC §11's static tire load of 3424 N.
+GRAVITY = 9.81
+
+
 @dataclass(frozen=True)
 class PlantParameters:
     """Quarter car with hydraulic actuator and rattle-space stop.
@@ -55,6 +60,11 @@ class PlantParameters:
     def M(self) -> float:
         """Reduced mass 1/(1/Mb + 1/Mw) [kg] (the paper's M = 49 kg)."""
         return 1.0 / (1.0 / self.Mb + 1.0 / self.Mw)
+
+    @property
+    def static_tire_load(self) -> float:
+        """Static load of the tire on the ground, (Mb + Mw) g [N] (SPEC §11: 3424 N)."""
+        return (self.Mb + self.Mw) * GRAVITY
 
     @property
     def max_force(self) -> float:

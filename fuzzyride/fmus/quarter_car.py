@@ -24,10 +24,10 @@ class PlantConstants:
 
     __slots__ = (
         "Ka", "Ca", "Kt", "inv_Mb", "inv_Mw", "zmax", "ks", "cs",
-        "alpha_Ap2", "beta", "gamma_Ap", "Ps", "inv_Ap", "passive",
+        "alpha_Ap2", "beta", "gamma_Ap", "Ps", "inv_Ap", "passive", "ft_min",
     )
 
-    def __init__(self, p: PlantParameters, passive: bool):
+    def __init__(self, p: PlantParameters, passive: bool, lift_off: bool = False):
         self.Ka = p.Ka
         self.Ca = p.Ca
         self.Kt = p.Kt
@@ -42,6 +42,9 @@ class PlantConstants:
         self.Ps = p.Ps
         self.inv_Ap = 1.0 / p.A_p
         self.passive = passive
+        # the least dynamic tire load: minus the static load when the tire can leave the
+        # ground (it cannot pull), unbounded for the paper's linear tire
+        self.ft_min = -p.static_tire_load if lift_off else -math.inf
 
 
 def stop_force(z1: float, z2: float, zmax: float, ks: float, cs: float) -> float:
@@ -67,6 +70,14 @@ def valve_flow(F: float, u: float, Ps: float, inv_Ap: float) -> float:
     return math.sqrt(dp) if dp >= 0.0 else -math.sqrt(-dp)
 
 
+def tire_force(z3: float, r: float, c: PlantConstants) -> float:
+    """Dynamic tire load Kt (r - z3) [N]: positive when the tire is compressed beyond its
+    static deflection (more load on the ground), never below ``c.ft_min`` (minus the
+    static load with the lift-off tire: the wheel is then off the ground)."""
+    ft = c.Kt * (r - z3)
+    return ft if ft > c.ft_min else c.ft_min
+
+
 def body_acceleration(z1: float, z2: float, F: float, c: PlantConstants,
                       fs: float | None = None) -> float:
     """Body acceleration x_b'' [m/s^2] = (-Ka z1 - Ca z2 + F - F_stop) / Mb (``fs``: the
@@ -84,7 +95,10 @@ def derivatives(
     fs = stop_force(z1, z2, zmax, c.ks, c.cs) if z1 > zmax or z1 < -zmax else 0.0
     f_susp = -c.Ka * z1 - c.Ca * z2 + F - fs  # force on the body, reaction on the wheel
     acc_b = f_susp * c.inv_Mb
-    acc_w = (-f_susp - c.Kt * (z3 - r)) * c.inv_Mw
+    ft = c.Kt * (r - z3)  # the dynamic tire load (tire_force, inlined)
+    if ft < c.ft_min:
+        ft = c.ft_min
+    acc_w = (-f_susp + ft) * c.inv_Mw
     if c.passive:
         dF = 0.0
     else:

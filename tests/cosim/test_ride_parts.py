@@ -59,7 +59,8 @@ def test_an_iso8608_road_has_the_class_spectrum_and_variance():
     Gd(n0) n0^2 (1/n_lo - 1/n_hi) and the Welch estimate of Gd(n0) (over distance, fitted
     with slope -2 over 0.05-2 cycles/m) inside the class bounds [Gd/2, 2 Gd] - in fact
     within 15 % of the class's geometric mean."""
-    road = iso8608_road("C", speed=20.0, length=2000.0, step=1e-3, seed=1, harmonics=500)
+    road = iso8608_road("C", speed=20.0, length=2000.0, step=1e-3, seed=1, harmonics=500,
+                        lead_in=0.0)
     assert np.var(road.displacement) == pytest.approx(iso8608_variance("C"), rel=0.03)
     dx = 20.0 * 1e-3
     n, psd = signal.welch(road.displacement, fs=1.0 / dx, nperseg=2**14)
@@ -84,7 +85,7 @@ def test_road_specs_and_their_refusals():
     sine = road_from_spec("sine:0.01@2", step=1e-3, duration=2.0)
     assert sine.displacement.max() == pytest.approx(0.01, rel=1e-4)
     for bad, why in (("iso8608:Z", "not one of A-H"), ("sine:x@2", "road 'sine:x@2'"),
-                     ("gravel:1", "must be iso8608:CLASS")):
+                     ("gravel:1", "must be one of iso8608:CLASS")):
         with pytest.raises(ValueError, match=why):
             road_from_spec(bad, step=1e-3)
     with pytest.raises(ValueError, match="speed"):

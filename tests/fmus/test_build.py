@@ -25,7 +25,8 @@ def test_fmus_of_two_builds_in_one_process_keep_their_own_code(fmus, tmp_path, m
 
 
 def test_model_structure_declares_the_direct_feedthrough(fmus):
-    """The plant's outputs depend on no input but road on road_in; the controller's u on
+    """The plant's outputs depend on no input but road and the tire loads on road_in (the
+    controller's inputs, z1..z4 and F, on none); the controller's u on
     z1..z4 and F, F_cmd on z1..z4, h and the memberships on z1, z_c on none: a master sees
     no algebraic loop (plant -> controller -> plant goes through the plant's state)."""
     from fmpy import read_model_description
@@ -36,7 +37,9 @@ def test_model_structure_declares_the_direct_feedthrough(fmus):
         return {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
 
     plant = deps(fmus.plant)
-    assert plant.pop("road") == ["road_in"] and all(v == [] for v in plant.values())
+    for name in ("road", "tire_force", "tire_load"):
+        assert plant.pop(name) == ["road_in"]
+    assert all(v == [] for v in plant.values()) and len(plant) == 8
     ctrl = deps(fmus.controller)
     assert ctrl["u"] == ["z1", "z2", "z3", "z4", "F"]
     assert ctrl["F_cmd"] == ctrl["dF_cmd"] == ["z1", "z2", "z3", "z4"]

@@ -85,6 +85,8 @@ class QuarterCarPlant(Fmi2Slave):
         self.bump_start = _params.RoadBump().start
         self.bump_duration = _params.RoadBump().duration
         self.passive = False
+        self.tire_lift_off = False
+        self._static_load = defaults.static_tire_load
         self.max_substep = 1e-4
         self.u = 0.0
         self.road_in = 0.0
@@ -109,6 +111,13 @@ class QuarterCarPlant(Fmi2Slave):
             Boolean(
                 "passive", causality=PAR, variability=Fmi2Variability.fixed,
                 description="True: actuator removed, F = 0 (the paper's open loop)",
+            )
+        )
+        self.register_variable(
+            Boolean(
+                "tire_lift_off", causality=PAR, variability=Fmi2Variability.fixed,
+                description="True: the tire can leave the ground (its total load stays >= 0); "
+                "False: the paper's linear tire, which also pulls",
             )
         )
         self.real(
@@ -165,7 +174,8 @@ class QuarterCarPlant(Fmi2Slave):
             self.refuse_initialisation(f"QuarterCarPlant refuses its parameters: {reason}")
             return
         p = _params.PlantParameters(**self.par)
-        self.c = _qc.PlantConstants(p, bool(self.passive))
+        self.c = _qc.PlantConstants(p, bool(self.passive), bool(self.tire_lift_off))
+        self._static_load = p.static_tire_load
         self._bump = (self.bump_amplitude, self.bump_start, self.bump_duration)
         self._substeps = (None, 1)
         self._t = getattr(self, "_start_time", 0.0)
@@ -178,11 +188,12 @@ class QuarterCarPlant(Fmi2Slave):
         c = self.c
         z1, z2, z3, z4, F = self.x
         fs = _qc.stop_force(z1, z2, c.zmax, c.ks, c.cs)
+        r = self.road_in + _params.bump_road(t, *self._bump)
+        ft = _qc.tire_force(z3, r, c)
         self._vector[:] = (
             z1, z2, z3, z4, F,
             _qc.body_acceleration(z1, z2, F, c, fs),
-            self.road_in + _params.bump_road(t, *self._bump),
-            fs,
+            r, fs, ft, self._static_load + ft,
         )
         contact = abs(z1) >= c.zmax
         if contact and not self.in_contact:
