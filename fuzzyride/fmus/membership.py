@@ -20,7 +20,10 @@ def smoothstep7(h: float, q: float, s: float) -> float:
         return 1.0
     x = (h - q) / (s - q)
     x4 = x * x * x * x
-    return x4 * (35.0 + x * (-84.0 + x * (70.0 - 20.0 * x)))
+    p = x4 * (35.0 + x * (-84.0 + x * (70.0 - 20.0 * x)))
+    # rounding lifts the polynomial above 1 for some x near 1 (by up to ~5e-15): clamped,
+    # or 1 - p would make a membership negative
+    return p if p < 1.0 else 1.0
 
 
 def memberships(h: float, c: Sequence[float], d: Sequence[float]) -> list[float]:

@@ -85,3 +85,13 @@ def test_abscissas_may_end_at_the_limit_and_not_beyond():
     assert check_abscissas((0.01, 0.05), (0.03, 0.08), 0.08) is None
     assert "must be <= z1_max" in check_abscissas((0.01,), (0.0800001,), 0.08)
     assert check_abscissas((0.0,), (0.01,), 0.08) is None  # c1 = 0 allowed
+
+
+def test_the_smoothstep_never_exceeds_one_near_the_end_of_a_transition():
+    """Rounding lifted p(x) to 1 + 4.4e-15 for x just below 1 (found by hypothesis:
+    c = [0, ...], d = [1.18e-38, ...], h just below d1), making mu_1 = -4.4e-15."""
+    c, d = [0.0, 0.03125, 0.0546875], [1.175494351e-38, 0.046875, 0.0625]
+    mu = memberships(1.1754943508222875e-38, c, d)
+    assert min(mu) >= 0.0 and math.fsum(mu) == 1.0
+    xs = [1.0 - k * 1e-8 for k in range(100_000)]
+    assert max(smoothstep7(x, 0.0, 1.0) for x in xs) <= 1.0
