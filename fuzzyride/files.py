@@ -36,6 +36,24 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
     return path
 
 
+@contextmanager
+def atomic_open(path: str | Path):
+    """A text file to write a large output into as it is made: a temp file in the same
+    folder, renamed to ``path`` when the block ends without error, removed otherwise (a
+    stopped or failed run leaves no half-written file)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def _probe(folder: Path) -> None:
     """Create ``folder`` (and its parents) and write and remove a probe file in it;
     ValueError naming the folder and the reason if that fails."""

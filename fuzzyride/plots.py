@@ -122,3 +122,112 @@ def plot_convergence(history: Sequence, path: str | Path,
     path = Path(path)
     fig.savefig(path, dpi=120)
     return path
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def plot_ride(ride, path: str | Path, passive=None, title: str = "") -> Path:
+    """A ride (cosim.ride.RideMetrics): the road, body acceleration and tire load ratio
+    against time (the measured part, 1 kHz block means), and the body acceleration's PSD
+    (Welch, log-log) with the passive car's when given."""
+    fig = Figure(figsize=(7.5, 9.0))
+    axes = fig.subplots(4, 1)
+    series = ride.series or {}
+    static = ride.static_tire_load
+    rows = (("road", "road [cm]", 100.0), ("body_acc", "body acceleration [m/s²]", 1.0),
+            ("tire_force", "tire load ratio [-]", 1.0 / static))
+    for ax, (name, label, scale) in zip(axes[:3], rows, strict=True):
+        if passive is not None and passive.series and name != "road":
+            ax.plot(passive.series["time"], scale * passive.series[name], color="0.6",
+                    lw=0.6, label="passive")
+        if series:
+            ax.plot(series["time"], scale * series[name], color="C0", lw=0.6,
+                    label=ride.design)
+        ax.set_ylabel(label)
+        ax.set_xlabel("time [s]")
+        ax.grid(True, alpha=0.3)
+    axes[2].axhline(-1.0, color="C3", lw=0.8, ls=":", label="wheel leaves the ground")
+    axes[2].legend(loc="upper right", fontsize=7)
+    _psd_axes(axes[3], [r for r in (passive, ride) if r is not None], "body_acc_psd",
+              "body acceleration PSD [(m/s²)²/Hz]")
+    if title:
+        axes[0].set_title(title)
+    return _save(fig, path)
+
+
+def _colors(rides) -> list[str]:
+    """Grey for the passive car, C0, C1, ... for the designs in order."""
+    out, k = [], 0
+    for r in rides:
+        if r.design == "passive":
+            out.append("0.45")
+        else:
+            out.append(f"C{k}")
+            k += 1
+    return out
+
+
+def _psd_axes(ax, rides, attr: str, label: str) -> None:
+    top = 0.0
+    for r, color in zip(rides, _colors(rides), strict=True):
+        spec = getattr(r, attr)
+        if spec is None:
+            continue
+        keep = spec.freq > 0
+        ax.loglog(spec.freq[keep], spec.psd[keep], lw=0.9, label=r.design, color=color,
+                  ls="--" if r.design == "passive" else "-")
+        top = max(top, float(spec.psd[keep].max(initial=0.0)))
+    if top > 0:  # six decades: beyond the road's band the spectra drop by many more
+        ax.set_ylim(top * 1e-6, top * 3.0)
+    ax.set_xlim(0.25, 100.0)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(label)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def plot_compare(rides, path: str | Path, title: str = "") -> Path:
+    """Several designs on one road: body-acceleration and tire-load PSDs overlaid, and bars
+    of a_w and of the RMS tire load ratio."""
+    import numpy as np
+
+    fig = Figure(figsize=(9.0, 7.5))
+    axes = fig.subplots(2, 2)
+    _psd_axes(axes[0, 0], rides, "body_acc_psd", "body acceleration PSD [(m/s²)²/Hz]")
+    _psd_axes(axes[0, 1], rides, "tire_force_psd", "dynamic tire load PSD [N²/Hz]")
+    names = [r.design for r in rides]
+    x = np.arange(len(rides))
+    for ax, key, label in ((axes[1, 0], "aw_body_acc", "a_w (ISO 2631-1 Wk) [m/s²]"),
+                           (axes[1, 1], "rms_tire_load_ratio", "RMS dynamic / static tire load")):
+        ax.bar(x, [getattr(r, key) for r in rides], color=_colors(rides))
+        ax.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
+        ax.set_ylabel(label)
+        ax.grid(True, axis="y", alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_transmissibility(curves, path: str | Path, title: str = "") -> Path:
+    """Bode magnitudes (synthesis.frequency.Transmissibility): body acceleration and tire
+    load per metre of road against frequency [Hz], one line per loop."""
+    fig = Figure(figsize=(7.5, 7.0))
+    axes = fig.subplots(2, 1, sharex=True)
+    for i, c in enumerate(curves):
+        style = {"color": "0.45", "ls": "--"} if c.label == "passive" else {"color": f"C{i}"}
+        axes[0].loglog(c.freq, c.body_acc, label=c.label, **style)
+        axes[1].loglog(c.freq, c.tire_load, label=c.label, **style)
+    axes[0].set_ylabel("|body acc. / road| [(m/s²)/m]")
+    axes[1].set_ylabel("|dynamic tire load / road| [N/m]")
+    axes[1].set_xlabel("frequency [Hz]")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    if title:
+        axes[0].set_title(title)
+    return _save(fig, path)

@@ -110,11 +110,12 @@ def add_controller_choice(p: argparse.ArgumentParser) -> None:
                    help="a design file (TOML/JSON) or the name of a shipped design")
 
 
-def add_run_options(p: argparse.ArgumentParser) -> None:
+def add_run_options(p: argparse.ArgumentParser, stop_time: bool = True) -> None:
     p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
                    help=f"communication step [s] (default {DEFAULT_STEP})")
-    p.add_argument("--stop-time", type=positive("stop time"), default=DEFAULT_STOP_TIME,
-                   help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")
+    if stop_time:
+        p.add_argument("--stop-time", type=positive("stop time"), default=DEFAULT_STOP_TIME,
+                       help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")
     p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the FMUs, built there when missing or stale "
                    "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus)")

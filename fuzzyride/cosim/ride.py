@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import signal
@@ -46,7 +46,7 @@ SEGMENT = 4.0
 METRICS = ("rms_body_acc", "aw_body_acc", "vdv", "crest_factor", "rms_tire_load_ratio",
            "max_tire_load_ratio", "lift_off_fraction", "rms_travel", "max_travel",
            "stop_contacts", "rms_force")
-UNITS = {"rms_body_acc": "m/s2", "aw_body_acc": "m/s2", "vdv": "m/s1.75",
+METRIC_UNITS = {"rms_body_acc": "m/s2", "aw_body_acc": "m/s2", "vdv": "m/s1.75",
          "crest_factor": "1", "rms_tire_load_ratio": "1", "max_tire_load_ratio": "1",
          "lift_off_fraction": "1", "rms_travel": "m", "max_travel": "m",
          "stop_contacts": "1", "rms_force": "N", "cosim_seconds": "s"}
@@ -84,10 +84,14 @@ class RideMetrics:
     design: str = "passive"
     body_acc_psd: Spectrum | None = None
     tire_force_psd: Spectrum | None = None
+    #: the measured part at SPECTRUM_RATE for plots (RideMeter.series)
+    series: dict | None = field(default=None, repr=False)
 
     def as_dict(self) -> dict:
-        out = {k: v for k, v in asdict(self).items() if not k.endswith("_psd")}
-        return out
+        """The metrics, road and timings (no spectra, no series): JSON-ready."""
+        return {k: getattr(self, k) for k in (*METRICS, "static_tire_load",
+                                              "measured_seconds", "cosim_seconds",
+                                              "wall_seconds", "design", "road")}
 
 
 class RideMeter:
@@ -106,7 +110,7 @@ class RideMeter:
         self.lift = 0
         self.static = math.nan
         self.block = max(1, int(round(self.fs / SPECTRUM_RATE))) if spectra else 0
-        self._carry = np.empty((0, 2))
+        self._carry = np.empty((0, 4))
         self._decimated: list[np.ndarray] = []
 
     def __call__(self, rows: np.ndarray, names) -> None:
@@ -137,22 +141,32 @@ class RideMeter:
         self.lift += int(np.count_nonzero(rows[keep, col["tire_load"]] <= 0.0))
         self.n += len(acc)
         if self.block:
-            self._decimate(np.column_stack([acc, ft]))
+            self._decimate(np.column_stack([t[keep], rows[keep, col["road"]], acc, ft]))
 
-    def _decimate(self, pair: np.ndarray) -> None:
-        """Block means of ``block`` rows (a mild anti-alias filter) into the spectra's
-        record, the rows of an unfinished block carried to the next chunk."""
-        pair = np.concatenate([self._carry, pair]) if len(self._carry) else pair
-        whole = len(pair) // self.block * self.block
+    def _decimate(self, cols: np.ndarray) -> None:
+        """Block means of ``block`` rows (a mild anti-alias filter) of time, road, body
+        acceleration and tire force into the record of the spectra and the plots, the rows
+        of an unfinished block carried to the next chunk."""
+        cols = np.concatenate([self._carry, cols]) if len(self._carry) else cols
+        whole = len(cols) // self.block * self.block
         if whole:
-            self._decimated.append(pair[:whole].reshape(-1, self.block, 2).mean(axis=1))
-        self._carry = pair[whole:]
+            self._decimated.append(cols[:whole].reshape(-1, self.block, 4).mean(axis=1))
+        self._carry = cols[whole:]
 
-    def spectra(self) -> tuple[Spectrum, Spectrum] | None:
+    def series(self) -> dict[str, np.ndarray] | None:
+        """The measured part at SPECTRUM_RATE: time [s], road [m], body_acc [m/s^2],
+        tire_force [N] (block means); None without spectra."""
         if not self._decimated:
             return None
         data = np.concatenate(self._decimated)
+        return dict(zip(("time", "road", "body_acc", "tire_force"), data.T, strict=True))
+
+    def spectra(self) -> tuple[Spectrum, Spectrum] | None:
+        series = self.series()
+        if series is None:
+            return None
         fs = self.fs / self.block
+        data = np.column_stack([series["body_acc"], series["tire_force"]])
         nper = min(len(data), int(SEGMENT * fs))
         f, p = signal.welch(data, fs=fs, nperseg=nper, axis=0)
         return Spectrum(f, p[:, 0]), Spectrum(f, p[:, 1])
@@ -181,6 +195,7 @@ class RideMeter:
             cosim_seconds=cosim_seconds,
             body_acc_psd=spectra[0] if spectra else None,
             tire_force_psd=spectra[1] if spectra else None,
+            series=self.series(),
         )
 
 

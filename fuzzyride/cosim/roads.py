@@ -27,6 +27,7 @@ road displacement [m]).
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -162,16 +163,22 @@ def iso8608_road(road_class: str, *, speed: float, length: float, step: float,
 def read_csv_road(path: str | Path, *, speed: float | None = None) -> Road:
     """A road from a CSV file with a header line: the first column ``time`` [s] or
     ``distance`` [m] (then ``speed`` [m/s] turns it into time), increasing, its first row
-    the start of the run; the second the road displacement [m]. ValueError (one line) for a file that is not such a table."""
+    the start of the run; the second the road displacement [m]. ValueError (one line) for
+    a file that is not such a table."""
     path = Path(path)
     try:
         with open(path, encoding="utf-8") as f:
             header = f.readline().strip().lower().split(",")
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+            body = f.read()
+        if not body.strip():
+            raise ValueError(f"{path}: has no rows of data after the header")
+        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2)
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: {exc.strerror if isinstance(exc, OSError) else exc}"
                          ) from None
     except ValueError as exc:
+        if str(exc).startswith(str(path)):
+            raise
         raise ValueError(f"{path}: not a table of numbers after the header ({exc})") from None
     axis = header[0].split("[")[0].strip() if header else ""
     if axis not in ("time", "distance") or data.shape[1] < 2:
@@ -182,6 +189,9 @@ def read_csv_road(path: str | Path, *, speed: float | None = None) -> Road:
     if not np.all(np.isfinite(data[:, :2])):
         raise ValueError(f"{path}: has values that are not finite numbers")
     x, z = data[:, 0], data[:, 1]
+    if np.max(np.abs(z)) > 0.5:
+        raise ValueError(f"{path}: road displacement up to {np.max(np.abs(z)):.3g} m; more "
+                         "than 0.5 m is taken for a unit mistake (metres, not mm?)")
     if np.any(np.diff(x) <= 0):
         raise ValueError(f"{path}: the {axis} column must increase from row to row")
     if axis == "distance":
@@ -210,21 +220,22 @@ def road_from_spec(spec: str, *, speed: float = 20.0, length: float = 200.0,
         _positive(step=step, duration=duration)
         t = step * np.arange(int(round(duration / step)) + 1)
         if kind == "sine":
-            amp, _, freq = arg.partition("@")
-            a, f = float(amp), float(freq)
+            a, f = _numbers(arg, "@", "sine:AMPLITUDE@HZ, e.g. sine:0.01@2")
             _finite_amplitude(a)
             _positive(frequency=f)
             return Road(time=t, displacement=a * np.sin(2 * np.pi * f * t), spec=spec,
                         speed=speed)
         if kind == "sweep":
             amp, _, freqs = arg.partition("@")
-            f0, _, f1 = freqs.partition("-")
-            a, f0, f1 = float(amp), float(f0), float(f1)
+            form = "sweep:AMPLITUDE@HZ-HZ, e.g. sweep:0.01@0.5-20"
+            (a,) = _numbers(amp, None, form)
+            f0, f1 = _numbers(freqs, "-", form)
             _finite_amplitude(a)
             _positive(start_frequency=f0, end_frequency=f1)
             phase = 2 * np.pi * (f0 * t + 0.5 * (f1 - f0) / duration * t**2)
             return Road(time=t, displacement=a * np.sin(phase), spec=spec, speed=speed)
-        a = float(arg) * (1.0 if kind == "bump" else -1.0)
+        (a,) = _numbers(arg, None, f"{kind}:AMPLITUDE, e.g. {kind}:0.05")
+        a *= 1.0 if kind == "bump" else -1.0
         _finite_amplitude(a)
         bump = RoadBump()
         x = np.clip(t - bump.start, 0.0, bump.duration)
@@ -236,6 +247,18 @@ def road_from_spec(spec: str, *, speed: float = 20.0, length: float = 200.0,
     except ValueError as exc:
         raise ValueError(f"road {spec!r}: {exc}") from None
     raise ValueError(f"road {spec!r} must be one of {', '.join(SPECS)} (metres, Hz)")
+
+
+def _numbers(text: str, sep: str | None, form: str) -> tuple[float, ...]:
+    """The numbers of ``text`` split at ``sep`` (one number if None); ValueError naming
+    the expected ``form`` otherwise."""
+    parts = [text] if sep is None else text.split(sep)
+    try:
+        if sep is not None and len(parts) != 2:
+            raise ValueError
+        return tuple(float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"{text!r} is not of the form {form} (metres, Hz)") from None
 
 
 def _finite_amplitude(a: float) -> None:

@@ -59,8 +59,8 @@ CONTROLLER_OUTPUTS = (
 )
 #: Direct feedthrough (ModelStructure): the inputs each output depends on within one
 #: communication point; an output not listed depends on the state only. The plant has
-#: none but ``road`` (road_in plus the built-in bump) and the tire loads; the controller computes from its
-#: inputs at once (sampled law, no delay), except z_c, its state.
+#: none but ``road`` (road_in plus the built-in bump) and the tire loads; the controller
+#: computes from its inputs at once (sampled law, no delay), except z_c, its state.
 OUTPUT_DEPENDENCIES = {
     PLANT_MODEL: {"road": ("road_in",), "tire_force": ("road_in",),
                   "tire_load": ("road_in",)},

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields, replace
 
-
 #: Gravity [m/s^2] for the static loads (the states are deviations from them); 9.81 as in
 #: SPEC §11's static tire load of 3424 N.
 GRAVITY = 9.81

@@ -1,0 +1,268 @@
+"""``ride``, ``compare`` and ``bode``: designs on random roads (comfort, road holding),
+several designs side by side, and the frequency view of their linear loops."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from .options import (
+    CLIError,
+    add_controller_choice,
+    add_run_options,
+    design_of,
+    fmus_of,
+    int_at_least,
+    output_file,
+    positive,
+    progress_bar,
+)
+
+#: The metrics' rows of the text output and the Markdown table: key, header, scale, format.
+TABLE = (("aw_body_acc", "a_w [m/s²]", 1.0, ".3f"),
+         ("rms_body_acc", "RMS acc [m/s²]", 1.0, ".3f"),
+         ("vdv", "VDV [m/s^1.75]", 1.0, ".3f"),
+         ("crest_factor", "crest", 1.0, ".2f"),
+         ("rms_tire_load_ratio", "RMS tire load ratio", 1.0, ".3f"),
+         ("max_tire_load_ratio", "max tire load ratio", 1.0, ".3f"),
+         ("lift_off_fraction", "lift-off [%]", 100.0, ".2f"),
+         ("rms_travel", "RMS travel [cm]", 100.0, ".2f"),
+         ("max_travel", "max travel [cm]", 100.0, ".2f"),
+         ("stop_contacts", "stop contacts", 1.0, "d"),
+         ("rms_force", "RMS force [N]", 1.0, ".0f"))
+
+
+def _road(args, spec: str):
+    from fuzzyride.cosim.roads import road_from_spec
+
+    return road_from_spec(spec, speed=args.speed, length=args.length, step=args.step,
+                          seed=args.seed, lead_in=args.lead_in)
+
+
+def _plant_values(args) -> dict:
+    return {"tire_lift_off": True} if args.lift_off else {}
+
+
+def _cell(row: dict, key: str, scale: float, fmt: str) -> str:
+    v = row[key]
+    return format(int(v) if fmt == "d" else scale * v, fmt)
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The metrics of several rides as a Markdown table (one row per ride)."""
+    head = ["design", "road", *(h for _, h, _, _ in TABLE)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        road = r["road"]["spec"] + (f" @ {road_speed} m/s" if (road_speed := r["road"]["speed"])
+                                    else "")
+        cells = [r["design"], road, *(_cell(r, k, s, f) for k, _, s, f in TABLE)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def cmd_ride(args) -> int:
+    from fuzzyride.cosim.ride import ride
+    from fuzzyride.files import atomic_open
+
+    design = design_of(args)
+    fmus = fmus_of(args)
+    road = _road(args, args.road)
+    plant = _plant_values(args)
+    if args.csv:
+        with atomic_open(args.csv) as f:
+            result = ride(design, road, fmus=fmus, step=args.step, plant=plant, csv=f,
+                          csv_interval=args.csv_interval)
+    else:
+        result = ride(design, road, fmus=fmus, step=args.step, plant=plant)
+    if args.plot:
+        from fuzzyride.plots import plot_ride
+
+        passive = (ride(None, road, fmus=fmus, step=args.step, plant=plant)
+                   if design is not None else None)
+        plot_ride(result, args.plot, passive=passive,
+                  title=f"{result.design} on {road.spec}" + _speed(road))
+    data = result.as_dict()
+    if args.json:
+        print(json.dumps(data))
+        return 0
+    print(f"design   {result.design}")
+    print(f"road     {road.spec}{_speed(road)}, {_length(road)}measured "
+          f"{result.measured_seconds:.2f} s after a {road.measure_from:g} s lead-in"
+          + (f", seed {road.seed}" if road.seed is not None else ""))
+    for key, head, scale, fmt in TABLE:
+        print(f"  {head:24s} {_cell(data, key, scale, fmt)}")
+    print(f"  {'cosim seconds':24s} {result.cosim_seconds:.2f}")
+    return 0
+
+
+def _speed(road) -> str:
+    return f" at {road.speed:g} m/s" if road.speed else ""
+
+
+def _length(road) -> str:
+    return f"{road.length:g} m, " if road.length and road.spec.startswith("iso") else ""
+
+
+def cmd_compare(args) -> int:
+    from fuzzyride.cosim.master import ClosedLoop
+    from fuzzyride.cosim.ride import ride
+    from fuzzyride.synthesis.design import resolve_design
+
+    if not args.designs and not args.passive:
+        raise CLIError("compare needs at least one design or --passive")
+    if not args.road and not args.bumps:
+        raise CLIError("compare needs --road SPEC (repeatable) or --bumps")
+    designs = ([None] if args.passive else []) + [resolve_design(d) for d in args.designs]
+    roads = [_road(args, spec) for spec in args.road]  # bad specs refused before any run
+    fmus = fmus_of(args)
+    out: dict = {"designs": [d.name if d else "passive" for d in designs]}
+    sweeps = []
+    if args.bumps:
+        out["bumps"], sweeps = _compare_bumps(args, designs, fmus)
+    total = len(roads) * len(designs)
+    bar = progress_bar(total=total, unit="run", desc="compare", leave=False,
+                       disable=args.json and not args.progress)
+    rides = []
+    try:
+        with ClosedLoop(fmus.plant) as passive_loop, \
+                ClosedLoop(fmus.plant, fmus.controller) as loop:
+            for road in roads:
+                per_road = []
+                for d in designs:
+                    r = ride(d, road, step=args.step, plant=_plant_values(args),
+                             loop=loop if d is not None else passive_loop)
+                    per_road.append(r)
+                    bar.update(1)
+                rides.append(per_road)
+    finally:
+        bar.close()
+    rows = [r.as_dict() for per_road in rides for r in per_road]
+    if rides:
+        out["rides"] = rows
+        out["markdown"] = markdown_table(rows)
+    if args.plot:
+        from fuzzyride.plots import plot_compare
+
+        base = Path(args.plot)
+        for i, (road, per_road) in enumerate(zip(roads, rides, strict=True)):
+            path = base if len(roads) == 1 else base.with_name(f"{base.stem}-{i + 1}{base.suffix}")
+            plot_compare(per_road, path, title=f"{road.spec}{_speed(road)}")
+        if sweeps:
+            from fuzzyride.plots import plot_sweeps
+
+            plot_sweeps(sweeps, base if not roads else
+                        base.with_name(f"{base.stem}-bumps{base.suffix}"),
+                        title="X(a): peak body acc. closed / open loop")
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    if "bumps" in out:
+        print("| design | X(0,5) | a* [cm] | X_max over 5-9 cm |\n|---|---|---|---|")
+        for row in out["bumps"]:
+            print(f"| {row['design']} | {row['X_0_5']:.3f} | {100 * row['a_star']:.2f} | "
+                  f"{row['X_max_mid']:.3f} |")
+        print()
+    if rides:
+        print(out["markdown"])
+    return 0
+
+
+def _compare_bumps(args, designs, fmus) -> tuple[list[dict], list]:
+    from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES, parse_amplitudes, sweep
+
+    grid = parse_amplitudes(DEFAULT_AMPLITUDES)
+    rows, sweeps = [], []
+    for d in designs:
+        if d is None:
+            continue  # X(a) of the passive car is 1 by definition
+        s = sweep(d, grid, fmus=fmus, step=args.step)
+        sweeps.append(s)
+        data = s.to_dict()
+        mid = [r["X"] for r in data["curve"] if 0.05 < r["amplitude"] <= 0.09 + 1e-12
+               and r.get("X") is not None]
+        rows.append({"design": d.name, "X_0_5": s.X_0_5, "a_star": s.a_star,
+                     "X_max_mid": max(mid) if mid else math.nan})
+    return rows, sweeps
+
+
+def cmd_bode(args) -> int:
+    from fuzzyride.synthesis.frequency import design_transmissibilities, transmissibility
+
+    design = design_of(args)
+    curves = design_transmissibilities(design) if design else [transmissibility()]
+    if args.plot:
+        from fuzzyride.plots import plot_transmissibility
+
+        plot_transmissibility(curves, args.plot, title=(design.name if design else "passive")
+                              + ": transmissibility from road displacement")
+    rows = []
+    for c in curves:
+        i, j = int(c.body_acc.argmax()), int(c.tire_load.argmax())
+        rows.append({"loop": c.label, "peak_body_acc": float(c.body_acc[i]),
+                     "peak_body_acc_hz": float(c.freq[i]),
+                     "peak_tire_load": float(c.tire_load[j]),
+                     "peak_tire_load_hz": float(c.freq[j])})
+    if args.json:
+        print(json.dumps({"design": design.name if design else "passive", "loops": rows}))
+        return 0
+    print("loop                 peak |acc/r| [(m/s²)/m] at [Hz]   peak |tire/r| [N/m] at [Hz]")
+    for r in rows:
+        print(f"{r['loop']:20s} {r['peak_body_acc']:14.1f} {r['peak_body_acc_hz']:10.2f}"
+              f" {r['peak_tire_load']:22.0f} {r['peak_tire_load_hz']:10.2f}")
+    return 0
+
+
+def _add_road_options(p) -> None:
+    p.add_argument("--speed", type=positive("speed"), default=20.0,
+                   help="vehicle speed [m/s] (default 20)")
+    p.add_argument("--length", type=positive("length"), default=200.0,
+                   help="measured length of a random road [m] (default 200)")
+    p.add_argument("--seed", type=int_at_least("seed", 0), default=1,
+                   help="seed of a random road: the same seed, the same road (default 1)")
+    p.add_argument("--lead-in", type=positive("lead-in"), default=1.0, metavar="S",
+                   help="a random road is faded in over S seconds, not measured (default 1)")
+    p.add_argument("--lift-off", action="store_true",
+                   help="a tire that can leave the ground (default: the paper's linear tire)")
+    add_run_options(p, stop_time=False)
+
+
+def add_commands(sub) -> None:
+    """Register ``ride``, ``compare`` and ``bode``."""
+    specs = "iso8608:A-H, sine:A@HZ, sweep:A@HZ-HZ, bump:A, pothole:A or csv:FILE (m, Hz)"
+    p = sub.add_parser("ride", help="a design or the passive car on a road: comfort "
+                       "(ISO 2631-1), road holding, travel")
+    add_controller_choice(p)
+    p.add_argument("--road", default="iso8608:C", metavar="SPEC",
+                   help=f"the road: {specs} (default iso8608:C)")
+    _add_road_options(p)
+    p.add_argument("--csv", type=output_file, help="write time, road, body_acc, z1, "
+                   "tire_force, tire_load and F to this CSV file as the run goes")
+    p.add_argument("--csv-interval", type=positive("csv interval"), default=None, metavar="S",
+                   help="one CSV row every S seconds (default: every communication point)")
+    p.add_argument("--plot", type=output_file, help="write the road, body acc., tire load "
+                   "and the body acc. PSD (with the passive car's) to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(execute=cmd_ride)
+
+    p = sub.add_parser("compare", help="several designs on the same road(s) or bumps: a "
+                       "Markdown table and plots")
+    p.add_argument("designs", nargs="*", metavar="D", help="shipped design names or files")
+    p.add_argument("--passive", action="store_true", help="the passive car too")
+    p.add_argument("--road", action="append", default=[], metavar="SPEC",
+                   help=f"a road ({specs}); repeat for several")
+    p.add_argument("--bumps", action="store_true",
+                   help="the bump sweep too: X(0,5), a*, the largest X over 5-9 cm, X(a) plot")
+    _add_road_options(p)
+    p.add_argument("--plot", type=output_file, help="PSDs and bars of a road to this PNG "
+                   "(FILE-N.png for several roads; X(a) to FILE-bumps.png, or FILE alone)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--progress", action="store_true", help="progress bar even with --json")
+    p.set_defaults(execute=cmd_compare)
+
+    p = sub.add_parser("bode", help="transmissibility from road displacement of the passive "
+                       "car and of each rule's linear closed loop")
+    add_controller_choice(p)
+    p.add_argument("--plot", type=output_file, help="write the Bode magnitudes to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(execute=cmd_bode)

@@ -1,0 +1,63 @@
+"""Frequency view of the linear loops: body-acceleration and tire-load transmissibility
+from road displacement, of the passive car and of each rule's closed loop.
+
+The synthesis model (SPEC §1, fuzzyride.synthesis.linear_model) with the force F = K_i z
+of rule i (the inner loop taken as ideal, as in the synthesis; the passive car: F = 0).
+Transfer functions from road displacement r [m] at s = j 2 pi f:
+
+* body acceleration x_b'' / r [(m/s^2)/m] = (C_acc + D_acc K) (sI - A - B2 K)^-1 B1;
+* dynamic tire load / r [N/m] = Kt (1 - e3 (sI - A - B2 K)^-1 B1), e3 picking z3 = x_w.
+
+At low frequency the body follows the road (|x_b''/r| -> (2 pi f)^2), the tire load
+vanishes; above wheel hop (~10 Hz) the tire load tends to Kt r.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fuzzyride.fmus.parameters import PlantParameters
+
+from .linear_model import linear_model
+
+
+@dataclass(frozen=True)
+class Transmissibility:
+    """|H| of one loop at ``freq`` [Hz]: body acceleration [(m/s^2)/m], tire load [N/m]."""
+
+    label: str
+    freq: np.ndarray
+    body_acc: np.ndarray
+    tire_load: np.ndarray
+
+
+def transmissibility(gain=None, freq: np.ndarray | None = None,
+                     plant: PlantParameters | None = None, label: str = "passive",
+                     ) -> Transmissibility:
+    """The magnitudes of the module docstring for the gain K = ``gain`` (4 values [N/m,
+    N s/m, N/m, N s/m]; None: the passive car) at ``freq`` [Hz] (default 0.1-100 Hz)."""
+    plant = plant or PlantParameters()
+    m = linear_model(plant)
+    freq = np.logspace(-1, 2, 600) if freq is None else np.asarray(freq, dtype=float)
+    k = np.zeros((1, 4)) if gain is None else np.asarray(gain, dtype=float).reshape(1, 4)
+    a = m.A + m.B2 @ k
+    c_acc = m.C_acc + m.D_acc @ k
+    eye = np.eye(4)
+    x = np.array([np.linalg.solve(2j * np.pi * f * eye - a, m.B1[:, 0]) for f in freq])
+    acc = x @ c_acc[0]
+    tire = plant.Kt * (1.0 - x[:, 2])
+    return Transmissibility(label, freq, np.abs(acc), np.abs(tire))
+
+
+def design_transmissibilities(design, freq: np.ndarray | None = None,
+                              plant: PlantParameters | None = None,
+                              ) -> list[Transmissibility]:
+    """The passive car's and each rule's closed loop of a design with gains (rule i
+    labelled with its lambda when known)."""
+    out = [transmissibility(None, freq, plant)]
+    for i, row in enumerate(design.gains or (), start=1):
+        lam = f", λ = {design.lam[i - 1]:g}" if design.lam else ""
+        out.append(transmissibility(row, freq, plant, label=f"rule {i}{lam}"))
+    return out
