@@ -133,7 +133,7 @@ class ControllerCore:
         else:
             eta = normalized_memberships(h, self.c, self.d)
         F_cmd = 0.0
-        for w, (k1, k2, k3, k4) in zip(eta, self.gains, strict=True):
+        for w, (k1, k2, k3, k4) in zip(eta, self.gains):
             if w != 0.0:
                 F_cmd += w * (k1 * z1 + k2 * z2 + k3 * z3 + k4 * z4)
         if self.fcmd_derivative == 0 and self.prev_F_cmd is not None and self.last_step > 0.0:

@@ -120,7 +120,7 @@ class SlaveBase(Fmi2Slave):
         setters = tuple(self.vars[vr].setter for vr in key)
 
         def write(values):
-            for s, v in zip(setters, values, strict=True):
+            for s, v in zip(setters, values):
                 s(v)
 
         return write

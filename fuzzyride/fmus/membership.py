@@ -52,7 +52,7 @@ def check_abscissas(c: Sequence[float], d: Sequence[float], z1_max: float) -> st
     if len(c) != len(d):
         return f"{len(c)} c abscissas but {len(d)} d abscissas"
     prev = 0.0
-    for i, (ci, di) in enumerate(zip(c, d, strict=True), start=1):
+    for i, (ci, di) in enumerate(zip(c, d), start=1):
         if not (math.isfinite(ci) and math.isfinite(di)):
             return f"c{i} = {ci!r} m, d{i} = {di!r} m must be finite"
         if ci < prev:

@@ -4,10 +4,18 @@ A thin adapter: it maps FMI variables to the pure functions of
 ``fuzzyride.fmus.quarter_car`` and does no physics of its own.
 """
 
+from __future__ import annotations
+
 import importlib
 import math
 import sys
 from pathlib import Path
+
+# The oldest Python whose interpreter runs the FMUs' code (a host's libpython: docs/
+# elsewhere.md); an older one is told so in the FMU's log instead of failing on syntax.
+if sys.version_info < (3, 8):  # noqa: UP036 - the check is for older hosts
+    raise ImportError("fuzzyride FMUs need Python >= 3.8 in the host, this is "
+                      + sys.version.split()[0])
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.default_experiment import DefaultExperiment

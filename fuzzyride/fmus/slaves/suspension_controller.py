@@ -5,11 +5,19 @@ inputs (sampled controller, no delay under a Gauss-Seidel master); its state (z_
 last F_cmd, the envelope of |z1|) moves in doStep.
 """
 
+from __future__ import annotations
+
 import importlib
 import json
 import math
 import sys
 from pathlib import Path
+
+# The oldest Python whose interpreter runs the FMUs' code (a host's libpython: docs/
+# elsewhere.md); an older one is told so in the FMU's log instead of failing on syntax.
+if sys.version_info < (3, 8):  # noqa: UP036 - the check is for older hosts
+    raise ImportError("fuzzyride FMUs need Python >= 3.8 in the host, this is "
+                      + sys.version.split()[0])
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.default_experiment import DefaultExperiment
@@ -172,7 +180,7 @@ class SuspensionController(Fmi2Slave):
         positions, inputs = tuple(index[vr] for vr in key), self.inputs
 
         def write(values):
-            for k, v in zip(positions, values, strict=True):
+            for k, v in zip(positions, values):
                 inputs[k] = v
             self._dirty = True
 
@@ -276,7 +284,7 @@ class SuspensionController(Fmi2Slave):
             if not (core is not None and not self._error and 0.0 < step_size < _INF
                     and math.isfinite(v[0] + v[1] + v[2] + v[3] + v[4])):
                 reason = self.step_refusal(current_time, step_size, core is not None,
-                                           dict(zip(INPUTS, v, strict=True)))
+                                           dict(zip(INPUTS, v)))
                 if reason:
                     return self.fail_step(reason)
             if self._dirty:
