@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from .options import CLIError, amplitude, output_dir
+from .options import CLIError, add_link_python, amplitude, output_dir
 
 
 def cmd_export(args) -> int:
@@ -15,7 +15,8 @@ def cmd_export(args) -> int:
         raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp")
     amplitude = 0.05 if args.bump_amplitude is None else args.bump_amplitude
     result = export_design(args.design, args.out, fmus=ensure_fmus(args.fmu_dir),
-                           ssp=args.ssp, bump_amplitude=amplitude)
+                           ssp=args.ssp, bump_amplitude=amplitude,
+                           link_python=args.link_python)
     if args.json:
         print(json.dumps({"controller": str(result.controller), "plant": str(result.plant),
                           "design": str(result.design_file),
@@ -61,5 +62,6 @@ def add_commands(sub) -> None:
                    "parameter sets, default experiment)")
     p.add_argument("--bump-amplitude", type=amplitude, default=None, metavar="A",
                    help="bump height [m] in the SSP's plant parameter set (default 0.05)")
+    add_link_python(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_export)

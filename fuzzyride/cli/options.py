@@ -125,6 +125,14 @@ def add_run_options(p: argparse.ArgumentParser, stop_time: bool = True) -> None:
                    help="use this controller FMU file instead of the built one")
 
 
+def add_link_python(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--link-python", action="store_true",
+                   help="link the FMUs with this Python so that hosts that are not Python "
+                   "processes (fmusim, OMSimulator, ecos, ...) load them with no "
+                   "LD_PRELOAD or PYTHONHOME (Linux; needs patchelf and a C compiler; "
+                   "binds the FMUs to this machine's Python: docs/elsewhere.md)")
+
+
 def add_early_stop(p: argparse.ArgumentParser) -> None:
     p.add_argument("--early-stop", action="store_true",
                    help="end each bump run once the response has died out (docs/cosim.md: "

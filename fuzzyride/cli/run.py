@@ -11,6 +11,7 @@ from .options import (
     CLIError,
     add_controller_choice,
     add_early_stop,
+    add_link_python,
     add_run_options,
     amplitude,
     design_of,
@@ -26,6 +27,11 @@ def cmd_build(args) -> int:
     from fuzzyride.fmus.build import build_fmus
 
     paths = build_fmus(args.out)
+    if args.link_python:
+        from fuzzyride.fmus.linking import link_python
+
+        py = link_python(paths.plant)
+        link_python(paths.controller, py)
     print(paths.plant)
     print(paths.controller)
     return 0
@@ -135,6 +141,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("build", help="build the plant and controller FMUs")
     p.add_argument("--out", type=output_dir, default=None,
                    help="destination folder (default the library's FMU folder)")
+    add_link_python(p)
     p.set_defaults(execute=cmd_build)
 
     p = sub.add_parser("simulate", help="co-simulate one bump")

@@ -12,7 +12,9 @@
 * with ``ssp=True``, ``closed_loop.ssp``: both FMUs, every connection, the design's and
   the plant's parameters as parameter sets and a default experiment
   (:mod:`fuzzyride.interop.ssp`), validated against the SSP 1.0 schemas;
-* ``export.json``: the design's name and the files above.
+* ``export.json``: the design's name, the files above and, with ``link_python=True``,
+  the Python both FMUs are linked with (:mod:`fuzzyride.fmus.linking`: FMUs that load in
+  hosts that are not Python processes with no environment variable).
 
 A folder holds one export: the files of an earlier export that this one does not write
 (an earlier ``closed_loop.ssp``) are removed.
@@ -28,7 +30,7 @@ import json
 import math
 import shutil
 import zipfile
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -66,11 +68,12 @@ def resolve_export_design(ref: str | Path | Design) -> Design:
 
 def export_design(design: str | Path | Design, out_dir: str | Path, *,
                   fmus: FMUPaths | None = None, ssp: bool = False,
-                  bump_amplitude: float = 0.05) -> ExportResult:
+                  bump_amplitude: float = 0.05, link_python: bool = False) -> ExportResult:
     """Write the controller FMU of ``design``, the plant FMU and the design file into
     ``out_dir`` (see the module docstring); checks the exported start values. With
     ``ssp``, also closed_loop.ssp whose plant parameter set has a bump of
-    ``bump_amplitude`` [m]."""
+    ``bump_amplitude`` [m]. ``link_python``: both FMUs linked with this Python (before
+    the SSP is written, so it carries the linked FMUs)."""
     if not (math.isfinite(bump_amplitude) and bump_amplitude >= 0.0):
         raise ValueError(f"bump amplitude {bump_amplitude!r} m must be a finite number >= 0")
     d = resolve_export_design(design)
@@ -92,6 +95,12 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
     wrong = {k: (v, found.get(k)) for k, v in values.items() if found.get(k) != v}
     if wrong:  # pragma: no cover - a build problem, not a user error
         raise FMUFileError(f"{controller}: start values differ from the design: {wrong}")
+    linked = None
+    if link_python:
+        from fuzzyride.fmus.linking import link_python as link
+
+        linked = link(plant)
+        link(controller, linked)
     ssp_file = None
     if ssp:
         from fuzzyride.interop.ssp import plant_start_values, validate_ssp, write_ssp
@@ -100,8 +109,9 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
                              plant_start_values(bump_amplitude), design_name=d.name)
         validate_ssp(ssp_file)
     files = [p.name for p in (controller, plant, design_file, ssp_file) if p is not None]
-    atomic_write(out / MANIFEST, json.dumps({"design": d.name, "files": files}, indent=2)
-                 + "\n")
+    manifest = {"design": d.name, "files": files,
+                "linked_python": asdict(linked) if linked else None}
+    atomic_write(out / MANIFEST, json.dumps(manifest, indent=2) + "\n")
     return ExportResult(controller=controller, plant=plant, design_file=design_file,
                         start_values=values, ssp=ssp_file)
 

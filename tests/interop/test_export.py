@@ -152,5 +152,6 @@ def test_an_export_folder_holds_one_design(fmus, tmp_path):
     export_design("paper-C3fs", tmp_path, fmus=fmus)
     manifest = json.loads((tmp_path / MANIFEST).read_text())
     assert manifest == {"design": "paper-C3fs", "files": [
-        "SuspensionController.fmu", "QuarterCarPlant.fmu", "design.toml"]}
+        "SuspensionController.fmu", "QuarterCarPlant.fmu", "design.toml"],
+        "linked_python": None}
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*manifest["files"], MANIFEST])
