@@ -11,23 +11,26 @@ def cmd_export(args) -> int:
     from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.interop.export import export_design
 
-    if args.bump_amplitude is not None and not args.ssp:
-        raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp")
+    if args.bump_amplitude is not None and not (args.ssp or args.single_fmu):
+        raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp or closed_loop.fmu:"
+                       " it needs --ssp or --single-fmu")
     amplitude = 0.05 if args.bump_amplitude is None else args.bump_amplitude
     result = export_design(args.design, args.out, fmus=ensure_fmus(args.fmu_dir),
                            ssp=args.ssp, bump_amplitude=amplitude,
-                           link_python=args.link_python)
+                           link_python=args.link_python, single_fmu=args.single_fmu)
     if args.json:
         print(json.dumps({"controller": str(result.controller), "plant": str(result.plant),
                           "design": str(result.design_file),
                           "ssp": str(result.ssp) if result.ssp else None,
+                          "container": str(result.container) if result.container else None,
                           "start_values": result.start_values}))
         return 0
     print(result.controller)
     print(result.plant)
     print(result.design_file)
-    if result.ssp:
-        print(result.ssp)
+    for extra in (result.ssp, result.container):
+        if extra:
+            print(extra)
     return 0
 
 
@@ -61,7 +64,11 @@ def add_commands(sub) -> None:
                    help="also write closed_loop.ssp (SSP 1.0: both FMUs, connections, "
                    "parameter sets, default experiment)")
     p.add_argument("--bump-amplitude", type=amplitude, default=None, metavar="A",
-                   help="bump height [m] in the SSP's plant parameter set (default 0.05)")
+                   help="bump height [m] in the SSP's plant parameter set and the container's "
+                   "start value (default 0.05)")
+    p.add_argument("--single-fmu", action="store_true",
+                   help="also write closed_loop.fmu: plant and controller in one container "
+                   "FMU (fmu-manipulation-toolbox), for tools that take one block")
     add_link_python(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_export)

@@ -9,6 +9,7 @@
   start values at all simulates the design;
 * ``QuarterCarPlant.fmu``: the plant FMU (a copy of the library's build);
 * ``design.toml``: the design with its gains;
+* with ``single_fmu=True``, ``closed_loop.fmu``: both FMUs in one container FMU;
 * with ``ssp=True``, ``closed_loop.ssp``: both FMUs, every connection, the design's and
   the plant's parameters as parameter sets and a default experiment
   (:mod:`fuzzyride.interop.ssp`), validated against the SSP 1.0 schemas;
@@ -53,6 +54,7 @@ class ExportResult:
     design_file: Path
     start_values: dict[str, float | int]
     ssp: Path | None = None
+    container: Path | None = None
 
 
 def resolve_export_design(ref: str | Path | Design) -> Design:
@@ -68,12 +70,15 @@ def resolve_export_design(ref: str | Path | Design) -> Design:
 
 def export_design(design: str | Path | Design, out_dir: str | Path, *,
                   fmus: FMUPaths | None = None, ssp: bool = False,
-                  bump_amplitude: float = 0.05, link_python: bool = False) -> ExportResult:
+                  bump_amplitude: float = 0.05, link_python: bool = False,
+                  single_fmu: bool = False) -> ExportResult:
     """Write the controller FMU of ``design``, the plant FMU and the design file into
     ``out_dir`` (see the module docstring); checks the exported start values. With
     ``ssp``, also closed_loop.ssp whose plant parameter set has a bump of
     ``bump_amplitude`` [m]. ``link_python``: both FMUs linked with this Python (before
-    the SSP is written, so it carries the linked FMUs)."""
+    the SSP is written, so it carries the linked FMUs). ``single_fmu``: also
+    closed_loop.fmu, both FMUs in one container (:mod:`fuzzyride.interop.container`) with
+    the same bump."""
     if not (math.isfinite(bump_amplitude) and bump_amplitude >= 0.0):
         raise ValueError(f"bump amplitude {bump_amplitude!r} m must be a finite number >= 0")
     d = resolve_export_design(design)
@@ -108,12 +113,21 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
         ssp_file = write_ssp(out / SSP_FILE, controller, plant, values,
                              plant_start_values(bump_amplitude), design_name=d.name)
         validate_ssp(ssp_file)
-    files = [p.name for p in (controller, plant, design_file, ssp_file) if p is not None]
+    container = None
+    if single_fmu:
+        from fuzzyride.interop.container import CONTAINER_FILE, write_container
+
+        container = write_container(plant, controller, out / CONTAINER_FILE,
+                                    bump_amplitude=bump_amplitude)
+    elif (out / "closed_loop.fmu").is_file():  # an earlier export's
+        (out / "closed_loop.fmu").unlink()
+    files = [p.name for p in (controller, plant, design_file, ssp_file, container)
+             if p is not None]
     manifest = {"design": d.name, "files": files,
                 "linked_python": asdict(linked) if linked else None}
     atomic_write(out / MANIFEST, json.dumps(manifest, indent=2) + "\n")
     return ExportResult(controller=controller, plant=plant, design_file=design_file,
-                        start_values=values, ssp=ssp_file)
+                        start_values=values, ssp=ssp_file, container=container)
 
 
 def exported_start_values(path: str | Path) -> dict[str, float | int]:

@@ -71,7 +71,7 @@ def read_ecos_csv(path: Path) -> dict[str, np.ndarray]:
 def linked_export(tmp_path_factory, fmus) -> Path:
     out = tmp_path_factory.mktemp("linked")
     export_design("paper-C2fs", out, fmus=fmus, ssp=True, bump_amplitude=0.05,
-                  link_python=True)
+                  link_python=True, single_fmu=True)
     return out
 
 
@@ -86,8 +86,8 @@ def test_a_linked_fmu_carries_its_loader_and_names_its_python(linked_export):
     assert linked_python(linked_export / "SuspensionController.fmu") == py
 
 
-def test_the_linked_closed_loop_runs_in_ecos_as_in_our_master(ecos, linked_export, fmus,
-                                                              tmp_path):
+def test_the_linked_closed_loop_runs_in_ecos_as_in_our_master(ecos, linked_export,
+                                                              our_peaks, tmp_path):
     """closed_loop.ssp of paper-C2fs with a 5 cm bump (its plant parameter set): ecos
     steps the FMUs as a Jacobi master, ours as Gauss-Seidel; peak |body_acc| within 1.5 %
     (measured: 1.8455 against 1.8334 m/s², +0.66 %, as libcosim's Jacobi run)."""
@@ -96,9 +96,7 @@ def test_the_linked_closed_loop_runs_in_ecos_as_in_our_master(ecos, linked_expor
     assert proc.returncode == 0, proc.stderr[-2000:]
     rec = read_ecos_csv(tmp_path / "closed_loop.csv")
     theirs = np.max(np.abs(rec["plant::body_acc[REAL]"]))
-    with BumpRunner("paper-C2fs", fmus=fmus) as runner:
-        ours = runner.run(0.05).peak_body_acc
-    assert theirs == pytest.approx(ours, rel=0.015)
+    assert theirs == pytest.approx(our_peaks[0.05], rel=0.015)
     assert rec["time"][-1] == pytest.approx(1.0, abs=1e-4)
 
 
@@ -226,3 +224,46 @@ def test_build_links_on_request_and_a_linked_fmu_still_runs_in_python(tmp_path, 
     result = simulate_fmu(str(plant), stop_time=1.0, step_size=5e-5, output=["body_acc"],
                           start_values={"passive": True, "bump_amplitude": 0.05})
     assert np.max(np.abs(result["body_acc"])) == pytest.approx(4.0745, rel=1e-4)
+
+
+#: fmpy's simulate_fmu of the container in a process of its own (fmpy unloads the FMU's
+#: library at the end, and a pythonfmu library must not be loaded twice in one process).
+CONTAINER_RUN = """
+import sys
+import numpy as np
+from fmpy import simulate_fmu
+r = simulate_fmu(sys.argv[1], stop_time=1.0, step_size=5e-5, output=["body_acc"],
+                 start_values={"bump_amplitude": float(sys.argv[2])})
+print(repr(float(np.max(np.abs(r["body_acc"])))))
+"""
+
+
+@pytest.fixture(scope="module")
+def our_peaks(fmus) -> dict[float, float]:
+    with BumpRunner("paper-C2fs", fmus=fmus) as runner:
+        return {a: runner.run(a).peak_body_acc for a in (0.05, 0.11)}
+
+
+@pytest.mark.parametrize("amplitude", [0.05, 0.11])
+def test_the_single_closed_loop_fmu_runs_in_fmpy_as_our_master(linked_export, our_peaks,
+                                                               amplitude):
+    """closed_loop.fmu (fmu-manipulation-toolbox's container, sequential) in fmpy: peaks
+    within 1.5 % of ours (measured +0.82 % at 5 cm, +0.37 % at 11 cm: the container
+    passes u after the controller's step, as a Jacobi master does, so the controller's
+    dF_cmd reads about zero - docs/elsewhere.md)."""
+    proc = subprocess.run([sys.executable, "-c", CONTAINER_RUN,
+                           str(linked_export / "closed_loop.fmu"), str(amplitude)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    # the container's runtime prints its own lines on stdout first (its version, its mode)
+    assert float(proc.stdout.split()[-1]) == pytest.approx(our_peaks[amplitude], rel=0.015)
+
+
+def test_the_single_closed_loop_fmu_runs_in_ecos(ecos, linked_export, our_peaks, tmp_path):
+    """The linked container in ecos with a bare environment, its start value 5 cm: the
+    peak within 1.5 % of ours (measured 1.8486, +0.83 %)."""
+    proc = run_ecos(ecos, linked_export / "closed_loop.fmu", tmp_path, 1.0)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rec = read_ecos_csv(tmp_path / "closed_loop.csv")
+    assert np.max(np.abs(rec["instance::body_acc[REAL]"])) == pytest.approx(
+        our_peaks[0.05], rel=0.015)

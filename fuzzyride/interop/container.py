@@ -1,0 +1,95 @@
+"""One FMU holding the closed loop, for tools that take a single block.
+
+``write_container(plant, controller, out)`` makes ``closed_loop.fmu``: an FMI 2.0
+Co-Simulation container of fmu-manipulation-toolbox (its C runtime, linux64 and win64)
+that carries both FMUs, makes the closed loop's connections inside (plant z1..z4, F ->
+controller; controller u -> plant) and steps them at the container's step in its
+sequential mode (each FMU stepped in the list's order, plant then controller, the values
+passed on after each). The container exposes:
+
+* parameters: the bump (``bump_amplitude`` with the export's value as its start,
+  ``bump_start``, ``bump_duration``) and the plant's masses and tire stiffness;
+* an input ``road_in`` (a road for ``fmpy simulate --input-file``);
+* outputs: every plant output (``body_acc``, ``z1`` ... ``tire_load``) and the controller's
+  ``u``, ``F_cmd`` and ``h``.
+
+The controller inside is the export's, so the design travels as its start values. With
+``--link-python`` the inner FMUs are the linked ones, and the container loads in hosts that
+are not Python processes too (docs/elsewhere.md).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import tempfile
+from pathlib import Path
+
+from fuzzyride.errors import FMUFileError
+from fuzzyride.fmus import interface
+
+CONTAINER_FILE = "closed_loop.fmu"
+#: Plant parameters the container exposes (with the bump's), by name.
+EXPOSED_PARAMETERS = ("bump_amplitude", "bump_start", "bump_duration", "Mb", "Mw", "Kt")
+#: Controller outputs the container exposes.
+CONTROLLER_OUTPUTS = ("u", "F_cmd", "h")
+
+
+def container_description(plant: str, controller: str, step: float,
+                          bump_amplitude: float) -> dict:
+    """The container's description in fmu-manipulation-toolbox's JSON form."""
+    links = [[plant if a == interface.PLANT else controller, va,
+              plant if b == interface.PLANT else controller, vb]
+             for a, va, b, vb in interface.CONNECTIONS]
+    outputs = [[plant, s.name, s.name] for s in interface.PLANT_OUTPUTS]
+    outputs += [[controller, name, name] for name in CONTROLLER_OUTPUTS]
+    inputs = [[name, plant, name] for name in (*EXPOSED_PARAMETERS, "road_in")]
+    return {
+        "name": CONTAINER_FILE, "step_size": step, "sequential": True, "mt": False,
+        "auto_link": False, "auto_input": False, "auto_output": False,
+        "auto_parameter": False, "auto_local": False,
+        "fmu": [plant, controller], "link": links, "output": outputs, "input": inputs,
+        "start": [[plant, "bump_amplitude", bump_amplitude]],
+    }
+
+
+def write_container(plant_fmu: str | Path, controller_fmu: str | Path, out: str | Path, *,
+                    step: float = interface.DEFAULT_STEP, bump_amplitude: float = 0.05,
+                    ) -> Path:
+    """Build ``closed_loop.fmu`` from the two FMUs into the file ``out`` (module
+    docstring). FMUFileError (one line) if the toolbox refuses."""
+    try:
+        from fmu_manipulation_toolbox.assembly import Assembly
+    except ImportError:  # pragma: no cover - a dependency
+        raise FMUFileError("a single closed-loop FMU needs fmu-manipulation-toolbox "
+                           "(pip install fmu-manipulation-toolbox)") from None
+    out = Path(out)
+    with tempfile.TemporaryDirectory(prefix="fuzzyride-container-") as tmp:
+        folder = Path(tmp)
+        names = []
+        for src in (plant_fmu, controller_fmu):
+            shutil.copy(src, folder / Path(src).name)
+            names.append(Path(src).name)
+        description = folder / "closed_loop.json"
+        description.write_text(json.dumps(container_description(*names, step,
+                                                                bump_amplitude)))
+        # its warnings name every controller output left unconnected (the memberships,
+        # by design) and the loop through the plant: expected here, so not shown
+        log = logging.getLogger("fmu_manipulation_toolbox")
+        level, log.level = log.level, logging.ERROR
+        try:
+            assembly = Assembly(description, default_step_size=step, fmu_directory=folder)
+            assembly.make_fmu()
+        except Exception as exc:  # noqa: BLE001 - the toolbox's own error types vary
+            raise FMUFileError(f"fmu-manipulation-toolbox could not build the container: "
+                               f"{exc}") from None
+        finally:
+            log.setLevel(level)
+        built = folder / CONTAINER_FILE
+        if not built.is_file():
+            raise FMUFileError("fmu-manipulation-toolbox wrote no container FMU")
+        tmp_out = out.with_name(f".{out.name}.tmp")
+        shutil.copy(built, tmp_out)
+        tmp_out.replace(out)
+    return out
