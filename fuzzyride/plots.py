@@ -59,10 +59,12 @@ def plot_sweeps(sweeps: Sequence[SweepResult], path: str | Path, title: str = ""
     styles = ["-", "--", ":", "-."]
     for i, s in enumerate(sweeps):
         ax.plot(100 * s.amplitudes, s.X, styles[i % 4], label=f"{s.design} "
-                f"(X(0,5) = {s.X_0_5:.3f}, a* = {100 * s.a_star:.2f} cm)")
+                f"(X(0,5) = {s.X_0_5:.3f}, max X 5-9 cm = {s.X_max_mid:.2f}, "
+                f"a* = {100 * s.a_star:.2f} cm)")
         if s.a_star_found:
             ax.axvline(100 * s.a_star, color=f"C{i}", lw=0.6, ls=":")
     ax.axhline(1.0, color="0.6", lw=0.8)
+    ax.axvspan(5.0, 9.0, color="0.9", zorder=0, label="5-9 cm (X_max_mid)")
     ax.set_xlabel("bump amplitude a [cm]")
     ax.set_ylabel("X(a) = closed / open-loop peak |ẍ_b|")
     ax.grid(True, alpha=0.3)

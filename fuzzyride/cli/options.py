@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -131,6 +132,45 @@ def add_link_python(p: argparse.ArgumentParser) -> None:
                    "processes (fmusim, OMSimulator, ecos, ...) load them with no "
                    "LD_PRELOAD or PYTHONHOME (Linux; needs patchelf and a C compiler; "
                    "binds the FMUs to this machine's Python: docs/elsewhere.md)")
+
+
+def plant_setting(text: str) -> tuple[str, str]:
+    """``NAME=VALUE`` of --plant (checked with the others in :func:`plant_of`)."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise argparse.ArgumentTypeError(f"plant setting {text!r} must be NAME=VALUE, e.g. "
+                                         "Mb=350 or Kt=-10%")
+    return name.strip(), value.strip()
+
+
+def plant_of(args):
+    """The plant variant of the --plant settings (the nominal car without any): VALUE in
+    the parameter's SI unit, or +P% / -P% of its nominal value. ValueError (one line) for
+    an unknown name or a value the plant would refuse."""
+    from fuzzyride.cosim.plants import plant_variant
+    from fuzzyride.fmus.parameters import PlantParameters
+
+    nominal = PlantParameters().as_dict()
+    changes = {}
+    for name, text in getattr(args, "plant", None) or ():
+        try:
+            if text.endswith("%"):  # an unknown name is named by plant_variant
+                value = nominal.get(name, math.nan) * (1.0 + float(text[:-1]) / 100.0)
+            else:
+                value = float(text)
+        except ValueError:
+            raise CLIError(f"plant setting {name}={text}: {text!r} is not a number or "
+                           "+P% / -P%") from None
+        changes[name] = value
+    return plant_variant(changes) if changes else None
+
+
+def add_plant_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plant", type=plant_setting, action="append", metavar="NAME=VALUE",
+                   help="a plant variant: any plant parameter (Mb, Mw, Ka, Ca, Kt, alpha, "
+                   "beta, gamma, Ps, A_p, z1_max, ...) in SI units or as +P%%/-P%% of the "
+                   "nominal value; repeatable. The controller keeps its gains; the open "
+                   "loop of X(a) is the passive car with the same variant")
 
 
 def add_early_stop(p: argparse.ArgumentParser) -> None:

@@ -4,17 +4,18 @@ several designs side by side, and the frequency view of their linear loops."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 from .options import (
     CLIError,
     add_controller_choice,
+    add_plant_option,
     add_run_options,
     design_of,
     fmus_of,
     int_at_least,
     output_file,
+    plant_of,
     positive,
     progress_bar,
 )
@@ -41,7 +42,13 @@ def _road(args, spec: str):
 
 
 def _plant_values(args) -> dict:
-    return {"tire_lift_off": True} if args.lift_off else {}
+    """Plant start values of a ride: the --plant variant's changes, the lift-off tire."""
+    from fuzzyride.cosim.plants import plant_changes
+
+    values: dict = dict(plant_changes(plant_of(args)))
+    if args.lift_off:
+        values["tire_lift_off"] = True
+    return values
 
 
 def _cell(row: dict, key: str, scale: float, fmt: str) -> str:
@@ -176,13 +183,10 @@ def _compare_bumps(args, designs, fmus) -> tuple[list[dict], list]:
     for d in designs:
         if d is None:
             continue  # X(a) of the passive car is 1 by definition
-        s = sweep(d, grid, fmus=fmus, step=args.step)
+        s = sweep(d, grid, fmus=fmus, plant=plant_of(args), step=args.step)
         sweeps.append(s)
-        data = s.to_dict()
-        mid = [r["X"] for r in data["curve"] if 0.05 < r["amplitude"] <= 0.09 + 1e-12
-               and r.get("X") is not None]
         rows.append({"design": d.name, "X_0_5": s.X_0_5, "a_star": s.a_star,
-                     "X_max_mid": max(mid) if mid else math.nan})
+                     "X_max_mid": s.X_max_mid})
     return rows, sweeps
 
 
@@ -225,6 +229,7 @@ def _add_road_options(p) -> None:
     p.add_argument("--lift-off", action="store_true",
                    help="a tire that can leave the ground (default: the paper's linear tire)")
     add_run_options(p, stop_time=False)
+    add_plant_option(p)
 
 
 def add_commands(sub) -> None:

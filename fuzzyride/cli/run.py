@@ -12,12 +12,14 @@ from .options import (
     add_controller_choice,
     add_early_stop,
     add_link_python,
+    add_plant_option,
     add_run_options,
     amplitude,
     design_of,
     fmus_of,
     output_dir,
     output_file,
+    plant_of,
     positive,
     progress_bar,
 )
@@ -42,10 +44,12 @@ def cmd_simulate(args) -> int:
     from fuzzyride.fmus.parameters import PlantParameters
 
     design = design_of(args)
+    plant = plant_of(args) or PlantParameters()
     fmus = fmus_of(args)
-    z1_max = PlantParameters().z1_max
+    z1_max = plant.z1_max
     eta = design.rules if design else 0
-    with BumpRunner(design, fmus=fmus, step=args.step, stop_time=args.stop_time) as runner:
+    with BumpRunner(design, fmus=fmus, plant=plant, step=args.step,
+                    stop_time=args.stop_time) as runner:
         trace = runner.trace(args.amplitude, eta_signals=eta)
     result = bump_metrics(trace, args.amplitude, z1_max)
     if runner.coarse(result):
@@ -57,12 +61,16 @@ def cmd_simulate(args) -> int:
 
         open_trace = None
         if design is not None:
-            with BumpRunner(None, fmus=fmus, step=args.step, stop_time=args.stop_time) as r:
+            with BumpRunner(None, fmus=fmus, plant=plant, step=args.step,
+                            stop_time=args.stop_time) as r:
                 open_trace = r.trace(args.amplitude)
         name = design.name if design else "passive"
         plot_bump(trace if design else None, open_trace if design else trace, args.plot,
                   title=f"{name}, bump a = {100 * args.amplitude:.2f} cm", z1_max=z1_max)
-    out = {"design": design.name if design else "passive", **result.to_dict()}
+    from fuzzyride.cosim.plants import plant_changes
+
+    out = {"design": design.name if design else "passive", "plant": plant_changes(plant),
+           **result.to_dict()}
     if args.json:
         print(json.dumps(out))
     else:
@@ -87,6 +95,7 @@ def cmd_sweep(args) -> int:
     if grid.size == 0:
         raise CLIError(f"amplitudes {args.amplitudes!r} give no amplitude > 0")
     design = design_of(args)
+    plant = plant_of(args)
     fmus = fmus_of(args)
     bar = None
     if not args.json and not args.quiet or args.progress:
@@ -98,8 +107,9 @@ def cmd_sweep(args) -> int:
             bar.update(done - bar.n)
 
     try:
-        result = sweep(design, grid, fmus=fmus, step=args.step, stop_time=args.stop_time,
-                       progress=progress, early_stop=args.early_stop)
+        result = sweep(design, grid, fmus=fmus, plant=plant, step=args.step,
+                       stop_time=args.stop_time, progress=progress,
+                       early_stop=args.early_stop)
     except Interrupted as stop:  # keep what was finished: printed before the exit code 130
         if bar is not None:
             bar.close()
@@ -124,8 +134,11 @@ def cmd_sweep(args) -> int:
     else:
         bound = "" if result.a_star_found else " (no hit found: lower bound)"
         print(f"design   {data['design']}")
+        if data["plant"]:
+            print("plant    " + ", ".join(f"{k} = {v:g}" for k, v in data["plant"].items()))
         print(f"a*       {result.a_star:.5f} m{bound}")
         print(f"X(0,5)   {result.X_0_5:.4f}")
+        print(f"X max    {result.X_max_mid:.4f} over 5 cm < a <= 9 cm")
         print("   a [m]      X   peak|acc| [m/s^2]  peak|z1| [m]  hit")
         for row in data["curve"]:
             if row.get("error"):
@@ -148,6 +161,7 @@ def add_commands(sub) -> None:
     p.add_argument("--amplitude", type=amplitude, required=True, help="bump height a [m]")
     add_controller_choice(p)
     add_run_options(p)
+    add_plant_option(p)
     p.add_argument("--csv", type=output_file, help="write the time traces to this CSV file")
     p.add_argument("--csv-interval", type=positive("csv interval"), default=None, metavar="S",
                    help="one CSV row every S seconds (default: every communication point)")
@@ -161,6 +175,7 @@ def add_commands(sub) -> None:
     p.add_argument("--amplitudes", default=DEFAULT_AMPLITUDES, metavar="START:STOP:STEP",
                    help=f"amplitude grid in metres, STOP included (default {DEFAULT_AMPLITUDES})")
     add_run_options(p)
+    add_plant_option(p)
     add_early_stop(p)
     p.add_argument("--plot", type=output_file, help="write the X(a) curve to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")

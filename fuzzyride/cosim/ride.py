@@ -82,6 +82,8 @@ class RideMetrics:
     wall_seconds: float = math.nan
     road: dict = field(default_factory=dict)
     design: str = "passive"
+    #: plant start values of the run that are not the nominal car's (a variant, lift-off)
+    plant: dict = field(default_factory=dict)
     body_acc_psd: Spectrum | None = None
     tire_force_psd: Spectrum | None = None
     #: the measured part at SPECTRUM_RATE for plots (RideMeter.series)
@@ -91,7 +93,8 @@ class RideMetrics:
         """The metrics, road and timings (no spectra, no series): JSON-ready."""
         return {k: getattr(self, k) for k in (*METRICS, "static_tire_load",
                                               "measured_seconds", "cosim_seconds",
-                                              "wall_seconds", "design", "road")}
+                                              "wall_seconds", "design", "plant",
+                                              "road")}
 
 
 class RideMeter:
@@ -229,6 +232,7 @@ def ride(design, road: Road, *, fmus=None, step: float = DEFAULT_STEP,
     out = meter.metrics(trace.stop_contacts, trace.cosim_seconds)
     out.road = road.describe()
     out.design = design.name if design is not None else "passive"
+    out.plant = dict(plant or {})
     out.wall_seconds = wall
     return out
 

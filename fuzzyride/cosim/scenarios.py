@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design, resolve_design
 
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, EarlyStop, Trace
+from .plants import plant_changes
 
 HIT_TOLERANCE = 1e-4  # relative: limit hit when peak travel >= z1_max (1 - 1e-4)
 A_STAR_TOL = 5e-5  # m
@@ -371,14 +372,28 @@ class SweepResult:
     a_star_found: bool
     #: amplitudes [m] whose runs are not step-converged (see BumpRunner.coarse)
     coarse: tuple[float, ...] = ()
+    #: the plant parameters that differ from the nominal car (a plant variant), by name
+    plant: dict = field(default_factory=dict)
+
+    @property
+    def X_max_mid(self) -> float:
+        """The largest X(a) over MID_BAND (5 cm < a <= 9 cm, where the travel rules work
+        hardest); NaN when the grid has no finite point there."""
+        lo, hi = MID_BAND
+        band = (self.amplitudes > lo + 1e-12) & (self.amplitudes <= hi + 1e-12)
+        x = self.X[band]
+        x = x[np.isfinite(x)]
+        return float(np.max(x)) if x.size else float("nan")
 
     def to_dict(self) -> dict:
         return {
             "design": self.design,
+            "plant": dict(self.plant),
             "a_star": self.a_star,
             "a_star_bracket": list(self.a_star_bracket),
             "a_star_found": self.a_star_found,
             "X_0_5": self.X_0_5,
+            "X_max_mid": _finite(self.X_max_mid),
             "curve": [
                 {"amplitude": float(a), "X": _finite(float(x)),
                  "peak_body_acc": _finite(c.peak_body_acc),
@@ -412,6 +427,8 @@ def parse_amplitudes(spec: str) -> np.ndarray:
 
 
 DEFAULT_AMPLITUDES = "0.0025:0.12:0.0025"
+#: The band of X_max_mid [m]: above the paper's 5 cm and up to 9 cm.
+MID_BAND = (0.05, 0.09)
 
 
 def sweep(
@@ -502,5 +519,5 @@ def sweep(
         coarse=coarse,
         design=design.name if design else "passive", amplitudes=grid, closed=tuple(closed),
         open_loop=tuple(opened), X=X, a_star=bracket[0], a_star_bracket=bracket,
-        X_0_5=X_0_5, a_star_found=found,
+        X_0_5=X_0_5, a_star_found=found, plant=plant_changes(plant),
     )
