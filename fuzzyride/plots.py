@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 from fuzzyride.cosim.master import Trace
 from fuzzyride.cosim.scenarios import SweepResult
 from fuzzyride.fmus.membership import memberships
+from fuzzyride.fmus.parameters import PLANT_UNITS
 
 
 def plot_bump(
@@ -233,3 +234,43 @@ def plot_transmissibility(curves, path: str | Path, title: str = "") -> Path:
     if title:
         axes[0].set_title(title)
     return _save(fig, path)
+
+
+def plot_robust(study: dict, path: str | Path, title: str = "") -> Path:
+    """A robustness study (tuning.robust): each summary metric against each varied plant
+    parameter (scatter, one row per metric), and its distribution (histogram)."""
+    import numpy as np
+
+    samples = [s for s in study["samples"] if not s.get("error")]
+    names = list(study["settings"]["vary"])
+    metrics = [(k, label) for k, label in (("X_0_5", "X(0,5)"),
+                                           ("X_max_mid", "max X, 5 cm..passive a*"),
+                                           ("a_star", "a* [cm]"),
+                                           ("ride_aw_body_acc", "a_w [m/s²]"),
+                                           ("ride_rms_tire_load_ratio", "RMS tire load ratio"))
+               if any(s.get(k) is not None for s in samples)]
+    fig = Figure(figsize=(3.2 * (len(names) + 1), 2.4 * len(metrics)))
+    axes = fig.subplots(len(metrics), len(names) + 1, squeeze=False)
+    for r, (key, label) in enumerate(metrics):
+        scale = 100.0 if key == "a_star" else 1.0
+        y = np.array([scale * s[key] if s.get(key) is not None else np.nan for s in samples])
+        for c, name in enumerate(names):
+            x = np.array([s["plant"][name] for s in samples])
+            hit = np.array([s.get("stop_contacts_11cm", 0) > 0 for s in samples])
+            ax = axes[r, c]
+            ax.scatter(x[~hit], y[~hit], s=12, color="C0", label="no stop at 11 cm")
+            ax.scatter(x[hit], y[hit], s=16, color="C3", marker="x", label="stop at 11 cm")
+            ax.set_xlabel(f"{name} [{PLANT_UNITS.get(name, '')}]")
+            ax.set_ylabel(label)
+            ax.grid(True, alpha=0.3)
+        ax = axes[r, -1]
+        ax.hist(y[np.isfinite(y)], bins=min(20, max(3, len(samples) // 2)), color="C0")
+        ax.set_xlabel(label)
+        ax.set_ylabel("variants")
+    axes[0, 0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path

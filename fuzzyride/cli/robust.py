@@ -1,0 +1,144 @@
+"""``robust``: a design over sampled plant variants (fuzzyride/tuning/robust.py).
+
+    fuzzyride robust --design D --vary Mb=250:350 [--vary Kt=-10%:+10%]
+                     (--samples N [--seed S] | --grid K) [--road SPEC] [--workers W |
+                     --scheduler ADDRESS] [--resume] --out DIR [--json] [--plot FILE]
+"""
+
+from __future__ import annotations
+
+import json
+
+from fuzzyride.files import atomic_write, folder_lock
+
+from .options import (
+    CLIError,
+    fmus_of,
+    int_at_least,
+    output_dir,
+    output_file,
+    positive,
+    progress_bar,
+)
+
+
+def _vary(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        import argparse
+
+        raise argparse.ArgumentTypeError(f"--vary {text!r} must be NAME=LO:HI, e.g. "
+                                         "Mb=250:350 or Kt=-10%:+10%")
+    return name.strip(), value.strip()
+
+
+def cmd_robust(args) -> int:
+    from fuzzyride.synthesis.design import resolve_design
+    from fuzzyride.tuning.executors import make_executor
+    from fuzzyride.tuning.robust import RobustSettings, parse_range, run_study
+
+    if args.samples is None and args.grid is None:
+        raise CLIError("robust needs --samples N (random variants) or --grid K")
+    from fuzzyride.cosim.scenarios import parse_amplitudes
+
+    parse_amplitudes(args.amplitudes)  # ValueError (one line) before any run
+    design = resolve_design(args.design)  # refused here, before any run, if it is not one
+    vary = {}
+    for name, text in args.vary:
+        if name in vary:
+            raise CLIError(f"--vary {name} given twice")
+        vary[name] = parse_range(name, text)
+    settings = RobustSettings(
+        design=str(args.design), vary=vary, samples=args.samples or 0, seed=args.seed,
+        grid=args.grid or 0, road=args.road, speed=args.speed, length=args.length,
+        road_seed=args.road_seed, step=args.step, amplitudes=args.amplitudes)
+    if args.road:
+        from fuzzyride.cosim.roads import road_from_spec
+
+        road_from_spec(args.road, speed=args.speed, length=args.length, step=args.step)
+    fmus = fmus_of(args)
+    bar = progress_bar(total=None, unit="variant", desc=f"robust {design.name}",
+                       disable=args.json and not args.progress)
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(done - bar.n)
+
+    with folder_lock(args.out), make_executor(args.workers, args.scheduler) as executor:
+        try:
+            study = run_study(settings, executor, fmus, args.out, resume=args.resume,
+                              progress=progress)
+        finally:
+            bar.close()
+    atomic_write(args.out / "study.json", json.dumps(study, indent=1) + "\n")
+    if args.plot:
+        from fuzzyride.plots import plot_robust
+
+        plot_robust(study, args.plot, title=f"{design.name} over plant variants")
+    if args.json:
+        print(json.dumps(study))
+        return 0
+    s = study["summary"]
+    print(f"design   {design.name}: {s['samples']} plant variants "
+          + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in vary.items())
+          + (f", {s['failed']} failed" if s["failed"] else ""))
+    print(f"{'':22s} {'min':>9s} {'median':>9s} {'max':>9s}   worst at")
+    for key in [k for k in s if isinstance(s[k], dict)]:
+        row = s[key]
+        worst = ", ".join(f"{k} = {v:.4g}" for k, v in row["worst_plant"].items())
+        print(f"{key:22s} {row['min']:9.4g} {row['median']:9.4g} {row['max']:9.4g}   {worst}")
+    if "stop_hit_fraction_11cm" in s:
+        print(f"hit the stop at 11 cm in {100 * s['stop_hit_fraction_11cm']:.0f} % of the "
+              "variants")
+    print(f"samples  {args.out / 'samples.jsonl'}; study {args.out / 'study.json'}")
+    return 0
+
+
+def add_commands(sub) -> None:
+    """Register ``robust``."""
+    from fuzzyride.cosim.master import DEFAULT_STEP
+    from fuzzyride.tuning.robust import GRID
+
+    p = sub.add_parser("robust", help="a design over sampled plant variants: X(0,5), the "
+                       "largest X over 5 cm..passive a*, a*, the stop at 11 cm, ride")
+    p.add_argument("--design", required=True, metavar="D",
+                   help="a design file or the name of a shipped design")
+    p.add_argument("--vary", type=_vary, action="append", required=True,
+                   metavar="NAME=LO:HI", help="a plant parameter's range in SI units or "
+                   "as -P%%:+P%% of its nominal value; repeatable")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--samples", type=int_at_least("samples", 1), default=None,
+                   help="random variants, uniform over the ranges")
+    g.add_argument("--grid", type=int_at_least("grid", 1), default=None,
+                   help="K points per varied parameter, every combination")
+    p.add_argument("--seed", type=int_at_least("seed", 0), default=1,
+                   help="seed of the random variants (default 1)")
+    p.add_argument("--road", default=None, metavar="SPEC",
+                   help="also the ride metrics on this road (docs/ride.md), e.g. iso8608:C")
+    p.add_argument("--speed", type=positive("speed"), default=20.0, help="[m/s] (default 20)")
+    p.add_argument("--length", type=positive("length"), default=200.0,
+                   help="[m] of a random road (default 200)")
+    p.add_argument("--road-seed", type=int_at_least("road seed", 0), default=1,
+                   help="seed of a random road (default 1)")
+    p.add_argument("--amplitudes", default=GRID, metavar="START:STOP:STEP",
+                   help=f"each variant's bump grid in metres, a* then bisected (default "
+                   f"{GRID})")
+    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
+                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    w = p.add_mutually_exclusive_group()
+    w.add_argument("--workers", type=int_at_least("workers", 0), default=1,
+                   help="local worker processes; 0 runs in this process (default 1)")
+    w.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on the Dask cluster of this scheduler instead")
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
+                   help="study folder: samples.jsonl (as it goes), study.json")
+    p.add_argument("--resume", action="store_true",
+                   help="run only the variants samples.jsonl does not hold (same options)")
+    p.add_argument("--fmu-dir", type=output_dir, default=None,
+                   help="folder of the FMUs, built there when missing or stale")
+    p.add_argument("--plant-fmu", default=None, help="use this plant FMU file")
+    p.add_argument("--controller-fmu", default=None, help="use this controller FMU file")
+    p.add_argument("--plot", type=output_file, help="scatter and distributions to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--progress", action="store_true", help="progress bar even with --json")
+    p.set_defaults(execute=cmd_robust)

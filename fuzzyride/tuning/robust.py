@@ -1,0 +1,283 @@
+"""Robustness study: one design over sampled plant variants, on the tuning executors.
+
+For every plant variant (the nominal car with the varied parameters set; the controller
+keeps its nominal gains) a sample measures, with the variant's own passive car as the open
+loop of X(a):
+
+* ``X_0_5`` - the largest X(a) over the small bumps (a <= 5 cm);
+* ``X_max_mid`` - the largest X(a) over 5 cm < a <= the passive a* of that plant (the range
+  where the passive car clears the stop and the travel rules work hardest);
+* ``a_star`` and ``passive_a_star`` [m] (grid, then bisection to A_STAR_TOL);
+* ``stop_contacts_11cm`` - the stop contacts of the 11 cm bump;
+* with a road, the ride metrics of :mod:`fuzzyride.cosim.ride` (``ride_*`` keys).
+
+Samples: ``samples`` uniform draws over each parameter's range (numpy's PCG64 from
+``seed``), or ``grid`` K points per parameter (all combinations). The study writes
+``samples.jsonl`` (a header line with its settings, one line per finished sample, flushed
+and fsynced) into its folder as it goes; ``resume`` reads the finished samples back and
+runs only the others, so a stopped study loses nothing and gives the same result.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fuzzyride.cosim.plants import plant_variant
+from fuzzyride.cosim.scenarios import PassiveResults, parse_amplitudes, sweep
+from fuzzyride.errors import TuningError
+from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.fmus.parameters import PlantParameters
+
+from .executors import Executor
+
+SAMPLES_FILE = "samples.jsonl"
+FORMAT = "fuzzyride-robust-study"
+#: The amplitude grid of each sample's sweep (a* is refined by bisection beyond it).
+GRID = "0.005:0.12:0.005"
+STOP_AMPLITUDE = 0.11
+#: Summary keys: (name, which way is worse).
+SUMMARY = (("X_0_5", "max"), ("X_max_mid", "max"), ("a_star", "min"),
+           ("stop_contacts_11cm", "max"))
+
+
+def parse_range(name: str, text: str) -> tuple[float, float]:
+    """``LO:HI`` in SI units, or ``-P%:+P%`` of the nominal value -> (lo, hi); ValueError
+    (one line) otherwise."""
+    nominal = PlantParameters().as_dict()
+    lo_text, sep, hi_text = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        bounds = []
+        for part in (lo_text, hi_text):
+            part = part.strip()
+            if part.endswith("%"):
+                if name not in nominal:
+                    raise KeyError(name)
+                bounds.append(nominal[name] * (1.0 + float(part[:-1]) / 100.0))
+            else:
+                bounds.append(float(part))
+    except KeyError:
+        plant_variant({name: nominal.get(name, 1.0)})  # names the unknown parameter
+        raise
+    except ValueError:
+        raise ValueError(f"--vary {name}={text}: need LO:HI in SI units or -P%:+P%, e.g. "
+                         "Mb=250:350 or Kt=-10%:+10%") from None
+    lo, hi = bounds
+    if not lo <= hi:
+        raise ValueError(f"--vary {name}={text}: the range runs from {lo:g} up to {hi:g}?")
+    plant_variant({name: lo})  # checks the name and both values
+    plant_variant({name: hi})
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class RobustSettings:
+    """What a study measures: the design (a shipped name or a design file), the ranges of
+    the varied plant parameters, the sampling, an optional road and the step [s]."""
+
+    design: str
+    vary: dict[str, tuple[float, float]]
+    samples: int = 0
+    seed: int = 1
+    grid: int = 0
+    road: str | None = None
+    speed: float = 20.0
+    length: float = 200.0
+    road_seed: int = 1
+    step: float = 5e-5
+    amplitudes: str = GRID
+
+    def __post_init__(self):
+        if not self.vary:
+            raise ValueError("a robustness study needs at least one --vary NAME=LO:HI")
+        if (self.samples > 0) == (self.grid > 0):
+            raise ValueError("give either --samples N (random) or --grid K (K points per "
+                             "parameter)")
+
+    def variants(self) -> list[dict[str, float]]:
+        """The plant variants, in order (the study's sample indices)."""
+        names = list(self.vary)
+        if self.grid:
+            axes = [np.linspace(*self.vary[n], self.grid) if self.grid > 1
+                    else np.array([0.5 * sum(self.vary[n])]) for n in names]
+            return [dict(zip(names, map(float, p), strict=True))
+                    for p in itertools.product(*axes)]
+        rng = np.random.default_rng(self.seed)
+        lo = np.array([self.vary[n][0] for n in names])
+        hi = np.array([self.vary[n][1] for n in names])
+        draws = lo + (hi - lo) * rng.random((self.samples, len(names)))
+        return [dict(zip(names, map(float, row), strict=True)) for row in draws]
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["vary"] = {k: list(v) for k, v in self.vary.items()}
+        return d
+
+
+@dataclass(frozen=True)
+class RobustSample:
+    """The task the executors run: ``task(x)`` measures the variant x (the varied
+    parameters' values, in the settings' order); ``failure`` its result when it failed."""
+
+    settings: RobustSettings
+    fmus: FMUPaths
+    names: tuple[str, ...] = field(default=())
+
+    def __call__(self, x: Sequence[float]) -> dict:
+        return measure_variant(self.settings, self.fmus, dict(zip(self.names, x,
+                                                                  strict=True)))
+
+    def failure(self, x: Sequence[float], message: str) -> dict:
+        return {"plant": dict(zip(self.names, map(float, x), strict=True)),
+                "error": message}
+
+    @property
+    def files(self) -> dict[str, str]:
+        return {"plant": str(self.fmus.plant), "controller": str(self.fmus.controller)}
+
+    def with_files(self, paths: Mapping[str, str]) -> RobustSample:
+        return dataclasses.replace(self, fmus=FMUPaths(plant=paths["plant"],
+                                                       controller=paths["controller"]))
+
+
+def measure_variant(settings: RobustSettings, fmus: FMUPaths,
+                    changes: dict[str, float]) -> dict:
+    """The metrics of one plant variant (module docstring)."""
+    plant = plant_variant(changes)
+    grid = parse_amplitudes(settings.amplitudes)
+    passive = PassiveResults(fmus=fmus, plant=plant, step=settings.step)
+    closed = sweep(settings.design, grid, fmus=fmus, plant=plant, step=settings.step,
+                   open_loop=passive)
+    open_sweep = sweep(None, grid, fmus=fmus, plant=plant, step=settings.step,
+                       open_loop=passive)
+    mid = (closed.amplitudes > 0.05 + 1e-12) & (closed.amplitudes <= open_sweep.a_star)
+    x_mid = closed.X[mid & np.isfinite(closed.X)]
+    at_stop = int(np.argmin(np.abs(closed.amplitudes - STOP_AMPLITUDE)))
+    out: dict[str, Any] = {
+        "plant": dict(changes),
+        "X_0_5": _finite(closed.X_0_5),
+        "X_max_mid": _finite(float(np.max(x_mid))) if x_mid.size else None,
+        "a_star": closed.a_star, "a_star_found": closed.a_star_found,
+        "passive_a_star": open_sweep.a_star,
+        "stop_contacts_11cm": closed.closed[at_stop].stop_contacts,
+        "step_too_coarse_at": list(closed.coarse),
+    }
+    if settings.road:
+        from fuzzyride.cosim.ride import ride
+        from fuzzyride.cosim.roads import road_from_spec
+
+        road = road_from_spec(settings.road, speed=settings.speed, length=settings.length,
+                              seed=settings.road_seed, step=settings.step)
+        metrics = ride(settings.design, road, fmus=fmus, step=settings.step,
+                       plant=changes, spectra=False).as_dict()
+        from fuzzyride.cosim.ride import METRICS
+
+        out.update({f"ride_{k}": metrics[k] for k in METRICS})
+    return out
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+class StudyLog:
+    """samples.jsonl: the header line (format, settings), then one line per sample."""
+
+    def __init__(self, folder: str | Path, settings: RobustSettings, resume: bool):
+        self.path = Path(folder) / SAMPLES_FILE
+        self.done: dict[int, dict] = {}
+        header = {"format": FORMAT, "version": 1, "settings": settings.to_dict()}
+        if resume and self.path.is_file():
+            lines = self.path.read_text().splitlines()
+            first = json.loads(lines[0]) if lines else {}
+            if first.get("format") != FORMAT or first.get("settings") != header["settings"]:
+                raise TuningError(f"{self.path}: a study of other settings; resume it with "
+                                  "the same options, or start it in another folder")
+            for line in lines[1:]:
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:  # a line cut by a kill: run that sample again
+                    continue
+                self.done[row["index"]] = row
+            self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115
+        else:
+            if self.path.is_file() and not resume:
+                raise TuningError(f"{self.path} exists: --resume it or choose another --out")
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "w", encoding="utf-8")  # noqa: SIM115
+            self._write(header)
+
+    def _write(self, row: dict) -> None:
+        self._file.write(json.dumps(row) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def add(self, index: int, row: dict) -> None:
+        row = {"index": index, **row}
+        self.done[index] = row
+        self._write(row)
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def run_study(settings: RobustSettings, executor: Executor, fmus: FMUPaths,
+              folder: str | Path, *, resume: bool = False,
+              progress: Callable[[int, int], None] | None = None) -> dict:
+    """Measure every variant not measured yet on ``executor``; returns the study (its
+    settings, every sample in order, the summary). Written to ``folder`` as it goes."""
+    variants = settings.variants()
+    names = tuple(settings.vary)
+    log = StudyLog(folder, settings, resume)
+    try:
+        todo = [i for i in range(len(variants)) if i not in log.done]
+        if progress:
+            progress(len(variants) - len(todo), len(variants))
+        if todo:
+            executor.start(RobustSample(settings, fmus, names))
+
+            def on_result(k: int, row: dict) -> None:
+                log.add(todo[k], row)
+                if progress:
+                    progress(len(log.done), len(variants))
+
+            executor.map([tuple(variants[i][n] for n in names) for i in todo],
+                         on_result=on_result)
+    finally:
+        log.close()
+    samples = [log.done[i] for i in range(len(variants))]
+    return {"settings": settings.to_dict(), "samples": samples,
+            "summary": summarize(samples)}
+
+
+def summarize(samples: list[dict]) -> dict:
+    """min/median/max of each summary metric, the worst sample of each, the fraction of
+    samples that hit the stop at 11 cm, and the failed samples."""
+    ok = [s for s in samples if not s.get("error")]
+    out: dict[str, Any] = {"samples": len(samples), "failed": len(samples) - len(ok)}
+    keys = [k for k, _ in SUMMARY] + sorted({k for s in ok for k in s if k.startswith("ride_")})
+    for key in keys:
+        worse = dict(SUMMARY).get(key, "max")
+        vals = [(s[key], s) for s in ok if s.get(key) is not None]
+        if not vals:
+            continue
+        x = np.array([v for v, _ in vals], dtype=float)
+        worst = max(vals, key=lambda t: t[0]) if worse == "max" else min(vals,
+                                                                         key=lambda t: t[0])
+        out[key] = {"min": float(x.min()), "median": float(np.median(x)),
+                    "max": float(x.max()), "worst_plant": worst[1]["plant"]}
+    if ok:
+        out["stop_hit_fraction_11cm"] = float(np.mean([s["stop_contacts_11cm"] > 0
+                                                       for s in ok]))
+    return out
