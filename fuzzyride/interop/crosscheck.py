@@ -4,7 +4,7 @@ simulator and libcosim (both Jacobi), run from the exported ``closed_loop.ssp``.
     python -m fuzzyride.interop.crosscheck [--design paper-C2fs] [--out docs/elsewhere.json]
 
 prints the table of docs/elsewhere.md and writes its figures as JSON. Each foreign run is
-a process of its own (``python -m fuzzyride.interop.ssp``). The bump starts at t = 0 in the
+a process of its own (``python -m fuzzyride.interop.ssp_run``). The bump starts at t = 0 in the
 SSP runs (override plant.bump_start) and they stop at 1.0 s: the plant is at rest before
 the bump, so this is our 0.5-1.5 s window shifted. The last column set, ours with
 fcmd_derivative = "zero", shows where the Jacobi runs go as their step shrinks.
@@ -24,7 +24,7 @@ from fuzzyride.cosim.master import DEFAULT_STEP
 from fuzzyride.cosim.scenarios import BumpRunner
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.interop.export import export_design
-from fuzzyride.interop.ssp import PEAK_SIGNALS as PEAKS
+from fuzzyride.interop.ssp_run import PEAK_SIGNALS as PEAKS
 from fuzzyride.synthesis.design import resolve_design
 
 AMPLITUDES = (0.05, 0.11)
@@ -34,7 +34,7 @@ RUNS = (("fmpy-SSP", "fmpy", DEFAULT_STEP), ("libcosim", "libcosim", DEFAULT_STE
 
 
 def foreign(tool: str, ssp: Path, amplitude: float, step: float) -> dict[str, float]:
-    cmd = [sys.executable, "-m", "fuzzyride.interop.ssp", tool, str(ssp), "--stop-time", "1.0",
+    cmd = [sys.executable, "-m", "fuzzyride.interop.ssp_run", tool, str(ssp), "--stop-time", "1.0",
            "--step", repr(step), f"--set=plant.bump_amplitude={amplitude!r}",
            "--set=plant.bump_start=0.0"]
     done = subprocess.run(cmd, capture_output=True, text=True, check=True)

@@ -8,14 +8,18 @@
   every connection of the closed loop (plant z1 z2 z3 z4 F -> controller inputs, controller
   u -> plant u), one connector per FMU variable that the connections or the parameter sets
   use, and a default experiment (0 to 1.5 s; an Open Simulation Platform annotation gives
-  libcosim its fixed step);
+  libcosim its fixed step); the system carries an OpenModelica annotation (a fixed-step
+  master at the same step, see :func:`omsimulator_annotation`), without which OMSimulator's
+  SSP import refuses the system;
 * ``resources/controller.ssv``: the design's parameters (the controller's start values);
 * ``resources/plant.ssv``: the plant's parameters and the bump of the scenario.
 
 The parameter sets are bound to their components by ``source``. Names in a set are the
 component's variable names. Real values are written with Python's repr, so they round-trip.
-The XML is built with ElementTree (prefixes ssd, ssc, ssv, osp registered for :data:`NS`) and
-written as UTF-8 with an XML declaration, so any name or text is escaped.
+The XML is built with ElementTree (prefixes ssd, ssc, ssv, osp, oms registered for :data:`NS`)
+and written as UTF-8 with an XML declaration, so any name or text is escaped. The prefixes are
+part of the format for OMSimulator: its importer (pugixml, no namespace processing) matches
+qualified names such as ``ssd:System`` and ``oms:FixedStepMaster`` literally.
 
 :func:`validate_ssp` checks the .ssd and the .ssv files against the SSP 1.0 XML schemas
 that fmpy ships (``fmpy/ssp/schema``), with lxml.
@@ -23,14 +27,15 @@ that fmpy ships (``fmpy/ssp/schema``), with lxml.
 Which tools read what (measured, docs/elsewhere.md): libcosim applies the bound parameter
 sets and reads the step from the annotation; fmpy's ``simulate_ssp`` reads the structure
 but applies only the parameter set passed to it (:func:`fmpy_parameter_set` builds that
-from the bound sets) and needs ``stop_time`` and ``step_size`` given.
+from the bound sets) and needs ``stop_time`` and ``step_size`` given; OMSimulator's SSP import
+(``oms_importFile``: its command line, the C API) reads the structure, the bound parameter
+sets, the default experiment's times and the master and step of the OpenModelica annotation
+(:func:`fuzzyride.interop.ssp_run.run_omsimulator_ssp`).
 """
 
 from __future__ import annotations
 
 import io
-import os
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -58,7 +63,18 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    # the namespace OMSimulator writes for its own annotations (its schema's address)
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
+#: ssc:Annotation type of OMSimulator's annotations, its fixed-step master algorithm ("ma":
+#: every FMU steps, then the values pass along the FMUs' declared dependencies) and the
+#: relative tolerance it writes with it (its default).
+OMS_ANNOTATION = "org.openmodelica"
+OMS_MASTER = "oms-ma"
+OMS_TOLERANCE = 1e-4
+#: The solver OMSimulator 3's Python classes give every co-simulation FMU that names none
+#: (their name for it, and their name of the master method).
+OMS3_DEFAULT_SOLVER, OMS3_MASTER = "oms_ma_default", "oms_ma"
 _TYPE = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
@@ -122,6 +138,42 @@ def _component(parent: ET.Element, name: str, source: str, variables: dict,
     _el(_el(comp, "ssd:ParameterBindings"), "ssd:ParameterBinding", source=ssv)
 
 
+def omsimulator_annotation(system: ET.Element, step: float) -> ET.Element:
+    """Append to ``system`` (an ssd:System) the annotation OMSimulator needs to create it::
+
+        <ssd:Annotations>
+          <ssc:Annotation type="org.openmodelica">
+            <oms:Annotations>
+              <oms:SimulationInformation name="oms_ma_default" method="oms_ma"
+                                         fixedStepSize="5e-05">
+                <oms:FixedStepMaster description="oms-ma" stepSize="5e-05"
+                                     relativeTolerance="0.0001"/>
+
+    OMSimulator's SSP import (``oms_importFile``: its command line, OMEdit, the C API)
+    takes the system's type from the FixedStepMaster (a weakly coupled system, i.e. FMUs
+    for co-simulation under a master; without the annotation the type is none and the
+    import stops: "[NewSystem] internal error", "Unable to add System"), and the master and
+    its step from it (``stepSize`` [s]). That child is the form OMSimulator writes itself
+    for a weakly coupled system under the fixed-step master (SystemWC's
+    exportToSSD_SimulationInformation); the import ignores the element's attributes.
+
+    OMSimulator 3's Python classes (``OMSimulator.SSP``) read only those attributes: a
+    system's solvers (name, method, step); an FMU that names none gets the solver named
+    ``oms_ma_default``, made at OMSimulator's default step (1e-3 s) unless the system has
+    one of that name. So ours is named so, to give them the same master and step (this
+    leans on their name for the default; were it renamed, they would fall back to 1e-3 s).
+
+    The choice: the fixed-step master at ``step``, the step of the default experiment, as
+    libcosim runs it; the tolerance is OMSimulator's default (the FMUs here use none). The
+    SSP 1.0 schema allows any content in an ssc:Annotation (processContents lax), so the
+    file stays valid."""
+    annotation = _el(_el(system, "ssd:Annotations"), "ssc:Annotation", type=OMS_ANNOTATION)
+    info = _el(_el(annotation, "oms:Annotations"), "oms:SimulationInformation",
+               name=OMS3_DEFAULT_SOLVER, method=OMS3_MASTER, fixedStepSize=repr(step))
+    return _el(info, "oms:FixedStepMaster", description=OMS_MASTER, stepSize=repr(step),
+               relativeTolerance=repr(OMS_TOLERANCE))
+
+
 def system_structure(plant_vars: dict, ctrl_vars: dict, plant_values: dict,
                      controller_values: dict, *, start_time: float, stop_time: float,
                      step: float) -> str:
@@ -153,6 +205,7 @@ def system_structure(plant_vars: dict, ctrl_vars: dict, plant_values: dict,
     for a, sa, b, sb in CONNECTIONS:
         _el(connections, "ssd:Connection", startElement=a, startConnector=sa, endElement=b,
             endConnector=sb)
+    omsimulator_annotation(system, step)  # last: ssd:Annotations ends an ssd:System
     experiment = _el(root, "ssd:DefaultExperiment", startTime=repr(start_time),
                      stopTime=repr(stop_time))
     annotation = _el(_el(experiment, "ssd:Annotations"), "ssc:Annotation",
@@ -278,105 +331,3 @@ def plant_start_values(bump_amplitude: float = 0.05) -> dict[str, float]:
 
 
 # -- running the SSP in other tools -------------------------------------------------------
-#: Plant outputs whose peaks are compared: |body_acc| [m/s^2], |z1| [m], |F| [N].
-PEAK_SIGNALS = ("body_acc", "z1", "F")
-
-
-def run_fmpy_ssp(path: str | Path, *, stop_time: float, step: float,
-                 overrides: dict[str, float] | None = None) -> dict[str, float]:
-    """Simulate an SSP written here with fmpy's SSP simulator (its own loop: every
-    component steps, then the connections are applied - Jacobi, a one-step delay on
-    each connection) and return the peaks of :data:`PEAK_SIGNALS` by name. The bound
-    parameter sets are applied (see :func:`fmpy_parameter_set`); ``overrides`` by
-    'component.variable'. Times in s."""
-    import numpy as np
-    from fmpy.ssp.simulation import simulate_ssp
-
-    result = simulate_ssp(str(path), stop_time=stop_time, step_size=step,
-                          parameter_set=fmpy_parameter_set(path, overrides))
-    return {s: float(np.max(np.abs(result[f"{PLANT}.{s}"]))) for s in PEAK_SIGNALS}
-
-
-def run_libcosim_ssp(path: str | Path, *, stop_time: float, step: float | None = None,
-                     overrides: dict[str, float] | None = None) -> dict[str, float]:
-    """Load an SSP written here with libcosim (``CosimExecution.from_ssp_file``, which
-    applies the bound parameter sets), override start values ('component.variable' ->
-    value), simulate to ``stop_time`` [s] with libcosim's fixed-step algorithm at
-    ``step`` [s] (default: the SSP's annotation) and return the peaks of the plant's
-    :data:`PEAK_SIGNALS`, recorded by libcosim's time-series observer."""
-    import numpy as np
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-
-    ns = None if step is None else int(round(step * 1e9))
-    ex = CosimExecution.from_ssp_file(str(path), ns)
-    index = {i.name.decode(): i.index for i in ex.slave_infos()}
-    refs = {c: {v.name.decode(): v.reference for v in ex.slave_variables(k)}
-            for c, k in index.items()}
-    for full, value in (overrides or {}).items():
-        comp, name = full.split(".", 1)
-        if not ex.real_initial_value(index[comp], refs[comp][name], float(value)):
-            raise ValueError(f"libcosim refused the start value {full} = {value}")
-    h = step if step is not None else DEFAULT_STEP
-    n = int(round(stop_time / h)) + 2
-    obs = CosimObserver.create_time_series(buffer_size=n)
-    ex.add_observer(obs)
-    p = index[PLANT]
-    for s in PEAK_SIGNALS:
-        obs.start_time_series(p, refs[PLANT][s], CosimVariableType.REAL)
-    # one step past the end: libcosimpy 0.0.6 drops the last sample it reads back
-    stop_ns = int(round(stop_time * 1e9))
-    if not ex.simulate_until(stop_ns + int(round(h * 1e9))):
-        raise RuntimeError(f"libcosim failed to simulate {path} to {stop_time} s")
-    out = {}
-    for s in PEAK_SIGNALS:
-        times, _, values = obs.time_series_real_samples(p, refs[PLANT][s], 0, n + 1)
-        kept = np.asarray(values)[np.asarray(times) <= stop_ns]
-        if kept.size < n - 2:
-            raise RuntimeError(f"libcosim recorded {kept.size} samples of {s}, not {n - 1}")
-        out[s] = float(np.max(np.abs(kept)))
-    return out
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m fuzzyride.interop.ssp {fmpy,libcosim} SSP --stop-time T --step H
-    [--set component.variable=value ...]``: the peaks as one JSON object. Each run in a
-    process of its own: both tools unload the FMUs' libraries when they finish, which
-    pythonfmu's library does not survive if loaded again in the same process."""
-    import argparse
-    import json
-
-    parser = argparse.ArgumentParser(prog="python -m fuzzyride.interop.ssp")
-    parser.add_argument("tool", choices=["fmpy", "libcosim"])
-    parser.add_argument("ssp", type=Path)
-    parser.add_argument("--stop-time", type=float, default=DEFAULT_STOP)
-    parser.add_argument("--step", type=float, default=DEFAULT_STEP)
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
-    args = parser.parse_args(argv)
-    overrides = {}
-    for item in args.set:
-        name, sep, value = item.partition("=")
-        try:
-            overrides[name] = float(value)
-        except ValueError:
-            sep = ""
-        if not sep or "." not in name:
-            parser.error(f"--set {item!r}: expected component.variable=number")
-    if args.tool == "libcosim":
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-
-        log_output_level(CosimLogLevel.WARNING)
-    run = run_fmpy_ssp if args.tool == "fmpy" else run_libcosim_ssp
-    print(json.dumps(run(args.ssp, stop_time=args.stop_time, step=args.step,
-                         overrides=overrides)), flush=True)
-    return 0
-
-
-if __name__ == "__main__":
-    code = main()
-    # The tool has unloaded the FMUs' libraries; the interpreter's own teardown after that
-    # corrupts the heap now and then ("corrupted double-linked list", SIGABRT after the
-    # result was printed): leave without it (the output is flushed, nothing else is open).
-    sys.stderr.flush()
-    os._exit(code)

@@ -9,10 +9,21 @@ and the lost dF_cmd term cost +0.07 % to +1.24 % (5 cm: |acc| +0.66 %, |z1| +0.0
 (the delay adds, it does not scatter). docs/elsewhere.md has the table.
 The bump is moved to t = 0 by the override plant.bump_start and the runs stop at 1.0 s
 (the plant is at rest before the bump: the same peaks as our 0.5-1.5 s window).
+
+OMSimulator (module OMSimulator, pip package omsimulator; skipped where it is not installed)
+loads the SSP through its SSP import and through its Python classes, both at the step of the
+SSP's OpenModelica annotation. Its master passes the values along the FMUs' declared
+dependencies (plant outputs -> controller -> u) after each step, so it is not Jacobi: its
+peaks equal ours at 5e-5 s to the 12 digits of its CSV result (measured: 5 cm |acc|
+1.83338951978 against 1.8333895197799, 11 cm 23.3157852324 against 23.315785232422; every
+peak within 1e-12 relative), asserted 1e-9. Without the annotation its import refuses the
+system ("[NewSystem] internal error", "Unable to add System"); at its default step 1e-3 s
+the 11 cm peak |acc| would be 64.6 m/s^2.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -40,18 +51,31 @@ from fuzzyride.synthesis.design import resolve_design
 STEP, STOP = 5e-5, 1.0
 JACOBI_TOL = 0.015
 TOOLS_AGREE = 1e-9
+#: OMSimulator against our master at the same step: equal to the digits of its CSV result
+OMS_AGREE = 1e-9
+needs_omsimulator = pytest.mark.skipif(
+    importlib.util.find_spec("OMSimulator") is None,
+    reason="OMSimulator is not installed (pip package omsimulator: a source package that "
+           "downloads OMSimulator's native library from build.openmodelica.org when it is "
+           "installed)")
 
 
 def run_tool(tool, ssp, stop_time, step, **overrides):
-    """Peaks from fmpy's or libcosim's run of the SSP, in a process of its own (both tools
-    unload the FMU libraries at the end, which pythonfmu's library does not survive if it
-    is loaded again in the same process)."""
-    cmd = [sys.executable, "-m", "fuzzyride.interop.ssp", tool, str(ssp), "--stop-time",
-           repr(stop_time), "--step", repr(step)]
-    cmd += [f"--set={k}={v!r}" for k, v in overrides.items()]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    """Peaks from fmpy's, libcosim's or OMSimulator's run of the SSP (``step`` None: the
+    SSP's annotation), in a process of its own (the tools unload the FMU libraries at the
+    end, which pythonfmu's library does not survive if it is loaded again in the same
+    process)."""
+    done = run_process(tool, ssp, stop_time, step, **overrides)
     assert done.returncode == 0, done.stderr[-2000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def run_process(tool, ssp, stop_time, step, **overrides):
+    cmd = [sys.executable, "-m", "fuzzyride.interop.ssp_run", tool, str(ssp), "--stop-time",
+           repr(stop_time)]
+    cmd += [] if step is None else ["--step", repr(step)]
+    cmd += [f"--set={k}={v!r}" for k, v in overrides.items()]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -167,4 +191,74 @@ def test_cli_export_ssp(fmu_dir, tmp_path):
                          text=True, timeout=300)
     assert bad.returncode == 2
     assert bad.stderr.strip().splitlines() == [
-        "fuzzyride: error: --bump-amplitude sets the bump of closed_loop.ssp: it needs --ssp"]
+        "fuzzyride: error: --bump-amplitude sets the bump of closed_loop.ssp or closed_loop.fmu:"
+        " it needs --ssp or --single-fmu"]
+
+
+def test_ssp_carries_the_omsimulator_master(exported):
+    """The system ends with OMSimulator's annotation: the fixed-step master at the default
+    experiment's step, under the literal prefixes OMSimulator's importer matches."""
+    with zipfile.ZipFile(exported.ssp) as z:
+        raw = z.read("SystemStructure.ssd")
+    system = etree.fromstring(raw).find("ssd:System", NS)
+    annotations = system[-1]
+    assert annotations.tag == f"{{{NS['ssd']}}}Annotations"
+    (annotation,) = annotations.findall("ssc:Annotation", NS)
+    assert annotation.get("type") == "org.openmodelica"
+    info = annotation.find("oms:Annotations/oms:SimulationInformation", NS)
+    assert dict(info.attrib) == {"name": "oms_ma_default", "method": "oms_ma",
+                                 "fixedStepSize": "5e-05"}
+    master = info.find("oms:FixedStepMaster", NS)
+    assert dict(master.attrib) == {"description": "oms-ma", "stepSize": "5e-05",
+                                   "relativeTolerance": "0.0001"}
+    for tag in (b"<ssd:System ", b"<ssc:Annotation ", b"<oms:Annotations>",
+                b"<oms:SimulationInformation ", b"<oms:FixedStepMaster "):
+        assert tag in raw, tag
+
+
+@needs_omsimulator
+@pytest.mark.parametrize("amplitude", [0.05, 0.11])
+def test_ssp_runs_in_omsimulator(exported, ours, amplitude):
+    """OMSimulator's SSP import (oms_importFile, as its command line) takes the master and the
+    step from the annotation (no step given) and lands on our peaks; it says nothing (no
+    warning: no algebraic loop, the FMUs declare their output dependencies)."""
+    overrides = {"plant.bump_amplitude": amplitude, "plant.bump_start": 0.0}
+    om = run_tool("omsimulator", exported.ssp, STOP, None, **overrides)
+    mine = ours[amplitude]
+    expected = {"body_acc": mine.peak_body_acc, "z1": mine.peak_travel, "F": mine.peak_force}
+    for s, value in expected.items():
+        assert om[s] == pytest.approx(value, rel=OMS_AGREE), (s, om[s], value)
+    assert om["messages"] == []
+
+
+@needs_omsimulator
+def test_omsimulator_python_classes_run_the_ssp(exported, ours):
+    """OMSimulator 3's Python classes (OMSimulator.SSP) read the master and step from the
+    annotation's attributes: the 11 cm run (the one a coarser step would spoil) on ours."""
+    overrides = {"plant.bump_amplitude": 0.11, "plant.bump_start": 0.0}
+    om = run_tool("omsimulator-ssp", exported.ssp, STOP, None, **overrides)
+    mine = ours[0.11]
+    expected = {"body_acc": mine.peak_body_acc, "z1": mine.peak_travel, "F": mine.peak_force}
+    for s, value in expected.items():
+        assert om[s] == pytest.approx(value, rel=OMS_AGREE), (s, om[s], value)
+    assert om["messages"] == []
+
+
+@needs_omsimulator
+def test_omsimulator_refuses_the_ssp_without_its_annotation(exported, tmp_path):
+    """The user's report, reproduced: without the annotation OMSimulator's import cannot
+    make the system."""
+    bare = tmp_path / "bare.ssp"
+    with zipfile.ZipFile(exported.ssp) as src, zipfile.ZipFile(bare, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                doc = etree.fromstring(data)
+                system = doc.find("ssd:System", NS)
+                system.remove(system.find("ssd:Annotations", NS))
+                data = etree.tostring(doc, xml_declaration=True, encoding="UTF-8")
+            dst.writestr(item, data)
+    validate_ssp(bare)
+    done = run_process("omsimulator", bare, 0.01, None)
+    assert done.returncode != 0
+    assert 'Unable to add System "closed_loop"' in done.stderr, done.stderr[-2000:]
