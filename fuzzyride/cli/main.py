@@ -7,8 +7,8 @@ one line on stderr, without a traceback.
 
 One module per command group, each with its ``add_commands``: run (build, simulate,
 sweep), ride (ride, compare, bode), design (synthesize), paper (reproduce), interop
-(export, refs), tuning (tune), robust (robust); options holds the shared option
-types.
+(export, refs), tuning (tune), robust (robust), report (report); options holds the
+shared option types.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import warnings
 from fuzzyride.cosim import interrupts
 from fuzzyride.errors import DesignError, FMUError, FMUFileError, FuzzyrideError, SynthesisError
 
-from . import design, interop, paper, ride, robust, run, tuning
+from . import design, interop, paper, report, ride, robust, run, tuning
 from .options import EXIT_BAD_INPUT, EXIT_FAILED, CLIError, Parser
 
 
@@ -31,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
         "SI units throughout: lengths in metres.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for group in (run, ride, design, paper, interop, tuning, robust):
+    for group in (run, ride, design, paper, interop, tuning, robust, report):
         group.add_commands(sub)
     return parser
 

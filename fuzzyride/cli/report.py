@@ -1,0 +1,48 @@
+"""``report``: a design report to send (fuzzyride/report.py)."""
+
+from __future__ import annotations
+
+from .options import fmus_of, output_dir, positive
+
+
+def cmd_report(args) -> int:
+    import sys
+
+    from fuzzyride.files import folder_lock
+    from fuzzyride.report import build_report
+    from fuzzyride.synthesis.design import resolve_design
+
+    resolve_design(args.design)  # a bad design is refused before any run
+    fmus = fmus_of(args)
+
+    def say(part: str) -> None:
+        if not args.quiet:
+            print(f"report: {part}", file=sys.stderr, flush=True)
+
+    with folder_lock(args.out):
+        path = build_report(args.design, args.out, fmus=fmus, step=args.step,
+                            quick=args.quick, progress=say)
+    print(path)
+    print(path.with_suffix(".html"))
+    return 0
+
+
+def add_commands(sub) -> None:
+    """Register ``report``."""
+    from fuzzyride.cosim.master import DEFAULT_STEP
+
+    p = sub.add_parser("report", help="one Markdown and HTML page of a design: rules, "
+                       "gains, bounds, memberships, X(a), traces, random roads, payload")
+    p.add_argument("design", help="a design file or the name of a shipped design")
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
+                   help="folder: report.md, report.html, report.json and the figures")
+    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
+                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    p.add_argument("--quick", action="store_true",
+                   help="coarse bump grid (2 cm), class C only over 40 m, Mb 250 and 350 kg")
+    p.add_argument("--fmu-dir", type=output_dir, default=None,
+                   help="folder of the FMUs, built there when missing or stale")
+    p.add_argument("--plant-fmu", default=None, help="use this plant FMU file")
+    p.add_argument("--controller-fmu", default=None, help="use this controller FMU file")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(execute=cmd_report)
