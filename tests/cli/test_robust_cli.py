@@ -15,7 +15,7 @@ from fuzzyride.tuning.robust import RobustSettings, parse_range
 
 from .test_cli import run
 
-GRID = "0.04:0.12:0.04"  # coarse: a* comes from the bisection (to 0.5 mm) anyway
+GRID = "0.04:0.12:0.04"  # coarse: a* comes from the bisection (to 0.05 mm) anyway
 
 
 def test_a_grid_study_equals_sweeps_of_each_variant(cli_env, tmp_path):

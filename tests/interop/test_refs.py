@@ -50,3 +50,42 @@ def test_compare_finds_a_change(tmp_path):
     write_csv(changed, read_csv(ref))  # written as shipped: the same bytes
     assert changed.read_bytes() == ref.read_bytes()
     assert compare(ref, ref) == []
+
+
+def test_the_plant_reference_is_the_equations_solution():
+    """docs/refs' plant run against an ODE of SPEC §1-2 written here (not the FMU's code):
+    the inputs held over each 1 ms row as the cross-check's masters hold them, scipy's
+    RK45 per row (rtol 1e-10); the five states within 1e-5 of each column's largest
+    value (measured: 1e-11 to 6e-9), so the shipped references are the model's, not only
+    our own output read back."""
+    from scipy.integrate import solve_ivp
+
+    from fuzzyride.fmus.parameters import PlantParameters
+
+    p = PlantParameters()
+    inputs = read_csv(REFS / "QuarterCarPlant/QuarterCarPlant_in.csv")
+    ref = read_csv(REFS / "QuarterCarPlant/QuarterCarPlant_ref.csv")
+    M = 1.0 / (1.0 / p.Mb + 1.0 / p.Mw)
+
+    def rhs(_t, x, u, r):
+        z1, z2, z3, z4, F = x
+        dp = p.Ps - np.sign(u) * F / p.A_p
+        valve = np.sign(dp) * np.sqrt(abs(dp))
+        body = (-p.Ka * z1 - p.Ca * z2 + F) / p.Mb
+        wheel = (p.Ka * z1 + p.Ca * z2 - F - p.Kt * (z3 - r)) / p.Mw
+        assert abs(z1) < p.z1_max and M > 0  # the stop stays out of it
+        return [z2, body - wheel, z4, wheel,
+                -p.beta * F - p.alpha * p.A_p**2 * z2 + p.gamma * p.A_p * valve * u]
+
+    t = inputs["time"]
+    x = np.zeros(5)
+    states = [x]
+    for k in range(len(t) - 1):
+        sol = solve_ivp(rhs, (t[k], t[k + 1]), x, args=(inputs["u"][k], inputs["road_in"][k]),
+                        rtol=1e-10, atol=1e-13, method="RK45")
+        x = sol.y[:, -1]
+        states.append(x)
+    states = np.array(states)
+    for i, name in enumerate(("z1", "z2", "z3", "z4", "F")):
+        scale = np.max(np.abs(ref[name]))
+        assert np.max(np.abs(ref[name] - states[:, i])) < 1e-5 * scale, name
