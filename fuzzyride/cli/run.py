@@ -17,6 +17,7 @@ from .options import (
     amplitude,
     design_of,
     fmus_of,
+    int_at_least,
     output_dir,
     output_file,
     plant_of,
@@ -106,10 +107,19 @@ def cmd_sweep(args) -> int:
             bar.total = total
             bar.update(done - bar.n)
 
+    executor = None
+    runs = None
+    if args.workers > 1 or args.scheduler:
+        from fuzzyride.tuning.executors import make_executor
+        from fuzzyride.tuning.parallel import executor_runs
+
+        executor = make_executor(args.workers, args.scheduler)
+        runs = executor_runs(executor, design, fmus, plant=plant, step=args.step,
+                             stop_time=args.stop_time, early_stop=args.early_stop)
     try:
         result = sweep(design, grid, fmus=fmus, plant=plant, step=args.step,
                        stop_time=args.stop_time, progress=progress,
-                       early_stop=args.early_stop)
+                       early_stop=args.early_stop, runs=runs)
     except Interrupted as stop:  # keep what was finished: printed before the exit code 130
         if bar is not None:
             bar.close()
@@ -124,6 +134,8 @@ def cmd_sweep(args) -> int:
     finally:
         if bar is not None:
             bar.close()
+        if executor is not None:
+            executor.close()
     data = result.to_dict()
     if args.plot:
         from fuzzyride.plots import plot_sweeps
@@ -177,6 +189,12 @@ def add_commands(sub) -> None:
     add_run_options(p)
     add_plant_option(p)
     add_early_stop(p)
+    w = p.add_mutually_exclusive_group()
+    w.add_argument("--workers", type=int_at_least("workers", 1), default=1,
+                   help="worker processes for the grid's runs (default 1: in this process; "
+                   "the results are the same, bit for bit)")
+    w.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run the grid on the Dask cluster of this scheduler")
     p.add_argument("--plot", type=output_file, help="write the X(a) curve to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -290,6 +290,11 @@ class PassiveResults:
                 if on_run is not None:
                     on_run()
 
+    def add(self, amplitudes: Iterable[float], results: Iterable[BumpResult]) -> None:
+        """Hold results simulated elsewhere (the same settings, :attr:`key`)."""
+        for a, r in zip(amplitudes, results, strict=True):
+            self._results[float(a)] = r
+
     def __getitem__(self, amplitude: float) -> BumpResult:
         a = float(amplitude)
         if a not in self._results:
@@ -443,13 +448,20 @@ def sweep(
     progress: Callable[[int, int], None] | None = None,
     open_loop: PassiveResults | None = None,
     early_stop: bool = False,
+    runs: Callable[[Design | None, list[float], Callable[[], None]], list[BumpResult]]
+    | None = None,
 ) -> SweepResult:
     """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m].
 
     ``open_loop`` may hold passive results of earlier runs with the same plant, step,
     horizon and early stop (a ValueError otherwise); they are reused instead of simulated
     again, and the ones simulated here are added to it. ``early_stop`` ends each run once
-    the response has died out (master.EarlyStop; off by default)."""
+    the response has died out (master.EarlyStop; off by default). ``runs(design,
+    amplitudes, tick)`` runs the grid's bumps elsewhere (the tuning executors:
+    fuzzyride.tuning.parallel) and returns their results in order, calling ``tick`` after
+    each; the a* bisection after the grid runs here. Every run starts from reset FMU
+    instances, so the results are those of the serial sweep, bit for bit (wall times
+    aside)."""
     design = as_design(design)
     check_bump_horizon(stop_time)
     grid = np.asarray(
@@ -478,6 +490,8 @@ def sweep(
         if progress:
             progress(done, total)
 
+    if runs is not None and missing:
+        cache.add(missing, runs(None, list(missing), tick))
     cache.fill(missing, on_run=tick)
     opened = [cache[a] for a in grid]
     runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
@@ -492,7 +506,9 @@ def sweep(
 
     closed = list(opened) if design is None else []
     try:
-        if design is not None:
+        if design is not None and runs is not None:
+            closed = list(runs(design, [float(a) for a in grid], tick))
+        elif design is not None:
             for a in grid:
                 closed.append(run(float(a)))
                 tick()
