@@ -14,17 +14,8 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
     written as UTF-8."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    raw = data.encode("utf-8") if isinstance(data, str) else data
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(raw)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_open(path, binary=True) as f:
+        f.write(data.encode("utf-8") if isinstance(data, str) else data)
     try:
         fd = os.open(path.parent, os.O_RDONLY)
     except OSError:  # pragma: no cover - platforms without directory fds
@@ -37,14 +28,16 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
 
 
 @contextmanager
-def atomic_open(path: str | Path):
-    """A text file to write a large output into as it is made: a temp file in the same
-    folder, renamed to ``path`` when the block ends without error, removed otherwise (a
-    stopped or failed run leaves no half-written file)."""
+def atomic_open(path: str | Path, binary: bool = False):
+    """A file to write an output into as it is made (text, UTF-8, unless ``binary``): a
+    temp file in the same folder, flushed, fsynced and renamed to ``path`` when the block
+    ends without error, removed otherwise (a stopped or failed run leaves no half-written
+    file)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
+        with (open(tmp, "wb") if binary else open(tmp, "w", encoding="utf-8", newline="")
+              ) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())

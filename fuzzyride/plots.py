@@ -18,6 +18,14 @@ from fuzzyride.fmus.membership import memberships
 from fuzzyride.fmus.parameters import PLANT_UNITS
 
 
+def _save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
+    """Lay the figure out and write it (PNG by the file's suffix)."""
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
 def plot_bump(
     closed: Trace | None,
     open_loop: Trace | None,
@@ -47,10 +55,7 @@ def plot_bump(
     axes[-1].set_xlabel("time [s]")
     if title:
         axes[0].set_title(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path)
 
 
 def plot_sweeps(sweeps: Sequence[SweepResult], path: str | Path, title: str = "") -> Path:
@@ -72,10 +77,7 @@ def plot_sweeps(sweeps: Sequence[SweepResult], path: str | Path, title: str = ""
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path)
 
 
 def plot_memberships(designs, path: str | Path, z1_max: float) -> Path:
@@ -96,10 +98,7 @@ def plot_memberships(designs, path: str | Path, z1_max: float) -> Path:
         ax.legend(fontsize=7, loc="center right")
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("suspension travel amplitude h = |z1| [cm]")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path)
 
 
 def plot_convergence(history: Sequence, path: str | Path,
@@ -121,17 +120,7 @@ def plot_convergence(history: Sequence, path: str | Path,
     ax.legend(fontsize=8)
     if history:
         ax.set_title(title or f"GA convergence, best J = {history[-1].best_J:.4g}")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    return path
-
-
-def _save(fig: Figure, path: str | Path) -> Path:
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path)
 
 
 def plot_ride(ride, path: str | Path, passive=None, title: str = "") -> Path:
@@ -270,7 +259,4 @@ def plot_robust(study: dict, path: str | Path, title: str = "") -> Path:
     axes[0, 0].legend(fontsize=7)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    return path
+    return _save(fig, path, dpi=110)

@@ -111,12 +111,8 @@ def add_controller_choice(p: argparse.ArgumentParser) -> None:
                    help="a design file (TOML/JSON) or the name of a shipped design")
 
 
-def add_run_options(p: argparse.ArgumentParser, stop_time: bool = True) -> None:
-    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
-                   help=f"communication step [s] (default {DEFAULT_STEP})")
-    if stop_time:
-        p.add_argument("--stop-time", type=positive("stop time"), default=DEFAULT_STOP_TIME,
-                       help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")
+def add_fmu_options(p: argparse.ArgumentParser) -> None:
+    """--fmu-dir, --plant-fmu and --controller-fmu (read by :func:`fmus_of`)."""
     p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the FMUs, built there when missing or stale "
                    "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus)")
@@ -124,6 +120,15 @@ def add_run_options(p: argparse.ArgumentParser, stop_time: bool = True) -> None:
                    help="use this plant FMU file instead of the built one")
     p.add_argument("--controller-fmu", type=Path, default=None,
                    help="use this controller FMU file instead of the built one")
+
+
+def add_run_options(p: argparse.ArgumentParser, stop_time: bool = True) -> None:
+    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
+                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    if stop_time:
+        p.add_argument("--stop-time", type=positive("stop time"), default=DEFAULT_STOP_TIME,
+                       help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")
+    add_fmu_options(p)
 
 
 def add_link_python(p: argparse.ArgumentParser) -> None:
@@ -134,13 +139,20 @@ def add_link_python(p: argparse.ArgumentParser) -> None:
                    "binds the FMUs to this machine's Python: docs/elsewhere.md)")
 
 
-def plant_setting(text: str) -> tuple[str, str]:
-    """``NAME=VALUE`` of --plant (checked with the others in :func:`plant_of`)."""
-    name, sep, value = text.partition("=")
-    if not sep or not name.strip() or not value.strip():
-        raise argparse.ArgumentTypeError(f"plant setting {text!r} must be NAME=VALUE, e.g. "
-                                         "Mb=350 or Kt=-10%")
-    return name.strip(), value.strip()
+def name_value(kind: str, form: str):
+    """An option type for ``NAME=VALUE`` texts (the value checked later): ``kind`` and
+    ``form`` (e.g. "NAME=VALUE, e.g. Mb=350") name it in the one-line error."""
+    def parse(text: str) -> tuple[str, str]:
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise argparse.ArgumentTypeError(f"{kind} {text!r} must be {form}")
+        return name.strip(), value.strip()
+
+    return parse
+
+
+#: ``NAME=VALUE`` of --plant (checked with the others in :func:`plant_of`).
+plant_setting = name_value("plant setting", "NAME=VALUE, e.g. Mb=350 or Kt=-10%")
 
 
 def plant_of(args):

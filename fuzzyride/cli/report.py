@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .options import fmus_of, output_dir, positive
+from .options import add_fmu_options, fmus_of, output_dir, positive
 
 
 def cmd_report(args) -> int:
@@ -40,9 +40,6 @@ def add_commands(sub) -> None:
                    help=f"communication step [s] (default {DEFAULT_STEP})")
     p.add_argument("--quick", action="store_true",
                    help="coarse bump grid (2 cm), class C only over 40 m, Mb 250 and 350 kg")
-    p.add_argument("--fmu-dir", type=output_dir, default=None,
-                   help="folder of the FMUs, built there when missing or stale")
-    p.add_argument("--plant-fmu", default=None, help="use this plant FMU file")
-    p.add_argument("--controller-fmu", default=None, help="use this controller FMU file")
+    add_fmu_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(execute=cmd_report)

@@ -13,23 +13,17 @@ from fuzzyride.files import atomic_write, folder_lock
 
 from .options import (
     CLIError,
+    add_fmu_options,
     fmus_of,
     int_at_least,
+    name_value,
     output_dir,
     output_file,
     positive,
     progress_bar,
 )
 
-
-def _vary(text: str) -> tuple[str, str]:
-    name, sep, value = text.partition("=")
-    if not sep or not name.strip() or not value.strip():
-        import argparse
-
-        raise argparse.ArgumentTypeError(f"--vary {text!r} must be NAME=LO:HI, e.g. "
-                                         "Mb=250:350 or Kt=-10%:+10%")
-    return name.strip(), value.strip()
+_vary = name_value("--vary", "NAME=LO:HI, e.g. Mb=250:350 or Kt=-10%:+10%")
 
 
 def cmd_robust(args) -> int:
@@ -134,10 +128,7 @@ def add_commands(sub) -> None:
                    help="study folder: samples.jsonl (as it goes), study.json")
     p.add_argument("--resume", action="store_true",
                    help="run only the variants samples.jsonl does not hold (same options)")
-    p.add_argument("--fmu-dir", type=output_dir, default=None,
-                   help="folder of the FMUs, built there when missing or stale")
-    p.add_argument("--plant-fmu", default=None, help="use this plant FMU file")
-    p.add_argument("--controller-fmu", default=None, help="use this controller FMU file")
+    add_fmu_options(p)
     p.add_argument("--plot", type=output_file, help="scatter and distributions to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--progress", action="store_true", help="progress bar even with --json")

@@ -35,6 +35,7 @@ from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
 from fuzzyride.synthesis.design import Design
 
+from .executors import ShipsFMUs
 from .fitness import Fitness, PaperFitness
 from .space import SearchSpace
 
@@ -335,7 +336,7 @@ def evaluate_in_process(settings: TuningSettings, fmus: FMUPaths, x: Sequence[fl
 
 
 @dataclass(frozen=True)
-class EvaluateCandidate:
+class EvaluateCandidate(ShipsFMUs):
     """The task the executors run: ``task(x)`` evaluates x in the calling process (its
     evaluator kept per process), ``task.failure(x, why)`` is the penalty of a candidate
     whose worker died or whose task raised. ``files``/``with_files`` let an executor ship
@@ -349,11 +350,3 @@ class EvaluateCandidate:
 
     def failure(self, x: Sequence[float], message: str) -> Evaluation:
         return penalty(x, "failed", message)
-
-    @property
-    def files(self) -> dict[str, str]:
-        return {"plant": str(self.fmus.plant), "controller": str(self.fmus.controller)}
-
-    def with_files(self, paths: Mapping[str, str]) -> EvaluateCandidate:
-        return dataclasses.replace(self, fmus=FMUPaths(plant=paths["plant"],
-                                                       controller=paths["controller"]))

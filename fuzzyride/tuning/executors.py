@@ -69,6 +69,22 @@ class ShippedFiles(Protocol):
     def with_files(self, paths: dict[str, str]) -> Any: ...
 
 
+class ShipsFMUs:
+    """``files`` and ``with_files`` (:class:`ShippedFiles`) for a frozen dataclass task
+    whose ``fmus`` field holds the plant and controller FMU paths."""
+
+    @property
+    def files(self) -> dict[str, str]:
+        return {"plant": str(self.fmus.plant), "controller": str(self.fmus.controller)}
+
+    def with_files(self, paths: dict[str, str]):
+        from dataclasses import replace
+
+        from fuzzyride.fmus.build import FMUPaths
+
+        return replace(self, fmus=FMUPaths(plant=paths["plant"], controller=paths["controller"]))
+
+
 class Executor(ABC):
     """Runs a task over candidate vectors; see the module docstring."""
 

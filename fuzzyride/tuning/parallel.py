@@ -9,9 +9,8 @@ into the ``runs`` argument of :func:`fuzzyride.cosim.scenarios.sweep`.
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
@@ -21,13 +20,13 @@ from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis.design import Design
 
-from .executors import Executor
+from .executors import Executor, ShipsFMUs
 
 _runners: dict = {}
 
 
 @dataclass(frozen=True)
-class BumpTask:
+class BumpTask(ShipsFMUs):
     """Runs one bump (see the module docstring); picklable, its FMU files shippable."""
 
     design: Design | None
@@ -61,14 +60,6 @@ class BumpTask:
 
     def failure(self, x: Sequence[float], message: str) -> BumpResult:
         return BumpResult.failed(float(x[0]), message)
-
-    @property
-    def files(self) -> dict[str, str]:
-        return {"plant": str(self.fmus.plant), "controller": str(self.fmus.controller)}
-
-    def with_files(self, paths: Mapping[str, str]) -> BumpTask:
-        return dataclasses.replace(self, fmus=FMUPaths(plant=paths["plant"],
-                                                       controller=paths["controller"]))
 
 
 def executor_runs(executor: Executor, design: Design | None, fmus: FMUPaths, *,

@@ -25,7 +25,7 @@ import itertools
 import json
 import math
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,7 +38,7 @@ from fuzzyride.errors import TuningError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.parameters import PlantParameters
 
-from .executors import Executor
+from .executors import Executor, ShipsFMUs
 
 SAMPLES_FILE = "samples.jsonl"
 FORMAT = "fuzzyride-robust-study"
@@ -126,7 +126,7 @@ class RobustSettings:
 
 
 @dataclass(frozen=True)
-class RobustSample:
+class RobustSample(ShipsFMUs):
     """The task the executors run: ``task(x)`` measures the variant x (the varied
     parameters' values, in the settings' order); ``failure`` its result when it failed."""
 
@@ -141,14 +141,6 @@ class RobustSample:
     def failure(self, x: Sequence[float], message: str) -> dict:
         return {"plant": dict(zip(self.names, map(float, x), strict=True)),
                 "error": message}
-
-    @property
-    def files(self) -> dict[str, str]:
-        return {"plant": str(self.fmus.plant), "controller": str(self.fmus.controller)}
-
-    def with_files(self, paths: Mapping[str, str]) -> RobustSample:
-        return dataclasses.replace(self, fmus=FMUPaths(plant=paths["plant"],
-                                                       controller=paths["controller"]))
 
 
 def measure_variant(settings: RobustSettings, fmus: FMUPaths,
