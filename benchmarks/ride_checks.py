@@ -18,13 +18,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "cosim"))
 from test_ride import (  # noqa: E402 - the tests' references, reused
     ClosedLoop,
     absolute_model,
     lift_off_reference,
+    linear_errors,
     passive_trace,
     ride,
     road_from_spec,
@@ -37,15 +37,9 @@ from fuzzyride.fmus.build import ensure_fmus  # noqa: E402
 def main() -> None:
     fmus = ensure_fmus()
     road = road_from_spec("iso8608:C", speed=20.0, length=200.0, seed=1)
-    trace = passive_trace(road, 5e-5, fmus)
-    t = trace["time"]
-    _, y, _ = signal.lsim(signal.StateSpace(*absolute_model()), road.at(t), t)
-    keep = t >= road.measure_from
-    for k, name in enumerate(("body_acc", "tire_force")):
-        ours, ref = trace[name][keep], y[keep, k]
-        rms = math.sqrt(np.mean(ref**2))
-        print(f"1. {name:10s} RMS {math.sqrt(np.mean(ours**2)) / rms - 1:+.2e} relative, "
-              f"largest pointwise difference {np.max(np.abs(ours - ref)) / rms:.2e} of the RMS")
+    for name, rms_error, largest in linear_errors(passive_trace(road, 5e-5, fmus), road):
+        print(f"1. {name:10s} RMS {rms_error:+.2e} relative, largest pointwise difference "
+              f"{largest:.2e} of the RMS")
     model, sums, per = absolute_model(), np.zeros(2), []
     with ClosedLoop(fmus.plant) as loop:
         for seed in range(1, 7):

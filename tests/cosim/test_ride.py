@@ -48,6 +48,22 @@ def freqresp(model, f: np.ndarray) -> np.ndarray:
                      for x in f]).T
 
 
+def linear_errors(trace, road: Road) -> list[tuple[str, float, float]]:
+    """(signal, relative RMS difference, largest pointwise difference / RMS) of the body
+    acceleration and dynamic tire load of ``trace`` against lsim of the absolute-coordinate
+    model driven by the same road, over the measured part."""
+    t = trace["time"]
+    _, y, _ = signal.lsim(signal.StateSpace(*absolute_model()), road.at(t), t)
+    keep = t >= road.measure_from
+    out = []
+    for k, name in enumerate(("body_acc", "tire_force")):
+        ours, ref = trace[name][keep], y[keep, k]
+        rms = math.sqrt(np.mean(ref**2))
+        out.append((name, math.sqrt(np.mean(ours**2)) / rms - 1.0,
+                    float(np.max(np.abs(ours - ref))) / rms))
+    return out
+
+
 def passive_trace(road: Road, step: float, fmus, **plant):
     with ClosedLoop(fmus.plant) as loop:
         return loop.run({"passive": True, **plant}, stop_time=road.duration, step=step,
@@ -62,14 +78,8 @@ def test_passive_car_on_a_class_c_road_matches_a_linear_simulation(fmus):
     uses the road held over the step before, its midpoint value)."""
     road = road_from_spec("iso8608:C", speed=20.0, length=200.0, seed=1)
     trace = passive_trace(road, 5e-5, fmus)
-    t = trace["time"]
-    _, y, _ = signal.lsim(signal.StateSpace(*absolute_model()), road.at(t), t)
-    keep = t >= road.measure_from
-    for k, name in enumerate(("body_acc", "tire_force")):
-        ours, ref = trace[name][keep], y[keep, k]
-        rms = math.sqrt(np.mean(ref**2))
-        assert math.sqrt(np.mean(ours**2)) == pytest.approx(rms, rel=0.01), name
-        assert np.max(np.abs(ours - ref)) < 0.01 * rms, name
+    for name, rms_error, largest in linear_errors(trace, road):
+        assert abs(rms_error) < 0.01 and largest < 0.01, name
     np.testing.assert_allclose(trace["tire_load"] - trace["tire_force"],
                                (P.Mb + P.Mw) * GRAVITY, rtol=1e-12)
 
