@@ -53,9 +53,14 @@ def ecos(tmp_path_factory) -> Path:
 
 
 def run_ecos(ecos: Path, target: Path, cwd: Path, stop: float, *extra: str):
+    """ecos in the bare environment plus TMPDIR (ecos unpacks FMUs and SSPs into the
+    temporary folder and leaves them there: here, the test's own folder)."""
+    tmp = cwd / "ecos-tmp"
+    tmp.mkdir(exist_ok=True)
     proc = subprocess.run([str(ecos), "simulate", "--path", str(target), "--stopTime",
                            str(stop), "--stepSize", "5e-5", "-l", "warn", *extra], cwd=cwd,
-                          env=BARE_ENV, capture_output=True, text=True, timeout=300)
+                          env={**BARE_ENV, "TMPDIR": str(tmp)}, capture_output=True,
+                          text=True, timeout=300)
     return proc
 
 
