@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from ctypes import c_double
+from ctypes import byref, c_double
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -205,8 +205,9 @@ class ClosedLoop:
 
         ``sink``: stream the record instead of holding it: ``sink(rows, names)`` gets every
         ``chunk`` rows as a (rows, 1 + signals) array (time first, columns ``names``) the
-        moment they are filled, and the rest at the end; the returned Trace then holds only
-        the last chunk. Not with ``early_stop``."""
+        moment they are filled, and the rest at the end; the array is refilled after the
+        call (a sink that keeps rows copies them). The returned Trace then holds only the
+        last chunk. Not with ``early_stop``."""
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"communication step {step!r} s must be a finite number > 0")
         if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
@@ -262,9 +263,9 @@ class ClosedLoop:
         if ctrl is not None:
             c_get, c_set, c_step, c_val, c_arr = ctrl.fast_calls(c_names, CONTROLLER_INPUTS,
                                                                  h, clock)
-        if road_in is not None:
+        if road_in is not None:  # fmi2SetReal of road_in straight from its array, k-th item
             r_set = plant.fast_calls([], ["road_in"], h, clock).set
-            r_val = (c_double * 1)()
+            r_buf = np.ctypeslib.as_ctypes(road_in)
         np_ = len(names)
         all_names = ["time", *names, *c_names]
         rows = n + 1 if sink is None else min(n + 1, chunk)
@@ -312,8 +313,7 @@ class ClosedLoop:
                     rec[:, 0] = t0 + h * (base + np.arange(rows))
                 next_look = min(check_at, poll_at, flush_at)
             if road_in is not None:
-                r_val[0] = road_in[k]
-                if (status := r_set(r_val)) > 1:  # road_in over the step from t
+                if (status := r_set(byref(r_buf, 8 * k))) > 1:  # road_in over [t, t + h]
                     failed = plant, "fmi2SetReal"
                     break
             if ctrl is not None:
