@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -159,21 +158,10 @@ def plant_of(args):
     """The plant variant of the --plant settings (the nominal car without any): VALUE in
     the parameter's SI unit, or +P% / -P% of its nominal value. ValueError (one line) for
     an unknown name or a value the plant would refuse."""
-    from fuzzyride.cosim.plants import plant_variant
-    from fuzzyride.fmus.parameters import PlantParameters
+    from fuzzyride.cosim.plants import plant_value, plant_variant
 
-    nominal = PlantParameters().as_dict()
-    changes = {}
-    for name, text in getattr(args, "plant", None) or ():
-        try:
-            if text.endswith("%"):  # an unknown name is named by plant_variant
-                value = nominal.get(name, math.nan) * (1.0 + float(text[:-1]) / 100.0)
-            else:
-                value = float(text)
-        except ValueError:
-            raise CLIError(f"plant setting {name}={text}: {text!r} is not a number or "
-                           "+P% / -P%") from None
-        changes[name] = value
+    changes = {name: plant_value(name, text) for name, text in getattr(args, "plant", None)
+               or ()}
     return plant_variant(changes) if changes else None
 
 

@@ -4,14 +4,10 @@ gains designed for the nominal car; nothing is re-synthesized."""
 
 from __future__ import annotations
 
-import math
-
 from fuzzyride.fmus.parameters import (
-    NONNEGATIVE_PLANT_PARAMETERS,
-    PLANT_UNITS,
-    POSITIVE_PLANT_PARAMETERS,
     PlantParameters,
     plant_field_names,
+    plant_parameter_refusal,
 )
 
 
@@ -25,16 +21,28 @@ def plant_changes(plant: PlantParameters | None) -> dict[str, float]:
 
 def plant_variant(changes: dict[str, float]) -> PlantParameters:
     """The nominal car with ``changes`` (name -> value, SI units); ValueError (one line)
-    naming an unknown parameter or a value the plant FMU would refuse."""
+    naming an unknown parameter or a value the plant FMU would refuse (its own check,
+    :func:`~fuzzyride.fmus.parameters.plant_parameter_refusal`)."""
     names = plant_field_names()
     for name, value in changes.items():
         if name not in names:
             raise ValueError(f"plant parameter {name!r} is not one of {', '.join(names)}")
-        unit = PLANT_UNITS[name]
-        if not math.isfinite(value):
-            raise ValueError(f"plant parameter {name} = {value!r} {unit} must be finite")
-        if name in POSITIVE_PLANT_PARAMETERS and value <= 0:
-            raise ValueError(f"plant parameter {name} = {value!r} {unit} must be > 0")
-        if name in NONNEGATIVE_PLANT_PARAMETERS and value < 0:
-            raise ValueError(f"plant parameter {name} = {value!r} {unit} must be >= 0")
+        reason = plant_parameter_refusal(name, value)
+        if reason:
+            raise ValueError(f"plant parameter {reason}")
     return PlantParameters().replace(**changes)
+
+
+def plant_value(name: str, text: str) -> float:
+    """A plant parameter's value from text: in its SI unit, or ``+P%`` / ``-P%`` of its
+    nominal value. ValueError (one line) for an unknown name or a text that is neither."""
+    nominal = PlantParameters().as_dict()
+    if name not in nominal:
+        plant_variant({name: 0.0})  # raises, naming the parameters there are
+    try:
+        if text.endswith("%"):
+            return nominal[name] * (1.0 + float(text[:-1]) / 100.0)
+        return float(text)
+    except ValueError:
+        raise ValueError(f"plant setting {name}={text}: {text!r} is not a number or "
+                         "+P% / -P%") from None

@@ -82,6 +82,20 @@ POSITIVE_PLANT_PARAMETERS = ("Mb", "Mw", "Ka", "Kt", "z1_max", "alpha", "gamma",
 #: Names of the plant parameters that must be non-negative.
 NONNEGATIVE_PLANT_PARAMETERS = ("Ca", "beta", "stop_stiffness", "stop_damping")
 
+def plant_parameter_refusal(name: str, value: float) -> str | None:
+    """Why the plant refuses ``value`` for its parameter ``name`` (not finite; <= 0 for a
+    POSITIVE one, < 0 for a NONNEGATIVE one), or None: the check of the plant FMU and of
+    every plant variant."""
+    unit = PLANT_UNITS[name]
+    if name in POSITIVE_PLANT_PARAMETERS and not (math.isfinite(value) and value > 0.0):
+        return f"{name} = {value!r} {unit} must be a finite number > 0"
+    if name in NONNEGATIVE_PLANT_PARAMETERS and not (math.isfinite(value) and value >= 0.0):
+        return f"{name} = {value!r} {unit} must be a finite number >= 0"
+    if not math.isfinite(value):
+        return f"{name} = {value!r} {unit} is not finite"
+    return None
+
+
 PLANT_UNITS = {
     "Mb": "kg", "Mw": "kg", "Ka": "N/m", "Ca": "N.s/m", "Kt": "N/m", "z1_max": "m",
     "alpha": "N/m5", "beta": "1/s", "gamma": "N/(m5/2.kg1/2)", "Ps": "Pa", "A_p": "m2",

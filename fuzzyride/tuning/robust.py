@@ -32,11 +32,10 @@ from typing import Any
 
 import numpy as np
 
-from fuzzyride.cosim.plants import plant_variant
+from fuzzyride.cosim.plants import plant_value, plant_variant
 from fuzzyride.cosim.scenarios import PassiveResults, parse_amplitudes, sweep
 from fuzzyride.errors import TuningError
 from fuzzyride.fmus.build import FMUPaths
-from fuzzyride.fmus.parameters import PlantParameters
 
 from .executors import Executor, ShipsFMUs
 
@@ -53,30 +52,14 @@ SUMMARY = (("X_0_5", "max"), ("X_max_mid", "max"), ("a_star", "min"),
 def parse_range(name: str, text: str) -> tuple[float, float]:
     """``LO:HI`` in SI units, or ``-P%:+P%`` of the nominal value -> (lo, hi); ValueError
     (one line) otherwise."""
-    nominal = PlantParameters().as_dict()
     lo_text, sep, hi_text = text.partition(":")
-    try:
-        if not sep:
-            raise ValueError
-        bounds = []
-        for part in (lo_text, hi_text):
-            part = part.strip()
-            if part.endswith("%"):
-                if name not in nominal:
-                    raise KeyError(name)
-                bounds.append(nominal[name] * (1.0 + float(part[:-1]) / 100.0))
-            else:
-                bounds.append(float(part))
-    except KeyError:
-        plant_variant({name: nominal.get(name, 1.0)})  # names the unknown parameter
-        raise
-    except ValueError:
+    if not sep:
         raise ValueError(f"--vary {name}={text}: need LO:HI in SI units or -P%:+P%, e.g. "
-                         "Mb=250:350 or Kt=-10%:+10%") from None
-    lo, hi = bounds
+                         "Mb=250:350 or Kt=-10%:+10%")
+    lo, hi = (plant_value(name, part.strip()) for part in (lo_text, hi_text))
     if not lo <= hi:
         raise ValueError(f"--vary {name}={text}: the range runs from {lo:g} up to {hi:g}?")
-    plant_variant({name: lo})  # checks the name and both values
+    plant_variant({name: lo})  # both ends checked as the plant checks them
     plant_variant({name: hi})
     return lo, hi
 

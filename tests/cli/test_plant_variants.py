@@ -66,11 +66,11 @@ def test_sweep_of_a_variant_uses_the_variants_open_loop(cli_env):
 
 @pytest.mark.parametrize(("setting", "message"), [
     ("Mx=3", "plant parameter 'Mx' is not one of Mb, Mw"),
-    ("Mb=-3", "plant parameter Mb = -3.0 kg must be > 0"),
-    ("Ca=-1", "plant parameter Ca = -1.0 N.s/m must be >= 0"),
+    ("Mb=-3", "plant parameter Mb = -3.0 kg must be a finite number > 0"),
+    ("Ca=-1", "plant parameter Ca = -1.0 N.s/m must be a finite number >= 0"),
     ("Kt=abc", "'abc' is not a number or +P% / -P%"),
     ("Mb", "must be NAME=VALUE"),
-    ("Mb=nan", "must be finite"),
+    ("Mb=nan", "plant parameter Mb = nan kg must be a finite number > 0"),
 ])
 @pytest.mark.parametrize("command", [["simulate", "--amplitude", "0.05"], ["sweep"],
                                      ["ride", "--length", "10"]])

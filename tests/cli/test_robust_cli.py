@@ -80,7 +80,8 @@ def test_a_killed_study_resumes_to_the_uninterrupted_result(cli_env, tmp_path):
     (["--vary", "Mb=350:250", "--grid", "2"], "the range runs from 350 up to 250?"),
     (["--vary", "Mb=250", "--grid", "2"], "need LO:HI in SI units or -P%:+P%"),
     (["--vary", "Mb=250:350"], "needs --samples N"),
-    (["--vary", "Mb=-1:350", "--grid", "2"], "must be > 0"),
+    (["--vary", "Mb=-1:350", "--grid", "2"],
+     "plant parameter Mb = -1.0 kg must be a finite number > 0"),
 ])
 def test_bad_robust_input_is_one_line_exit_2(cli_env, tmp_path, args, message):
     out = run(["robust", "--design", "paper-C2fs", *args, "--out", str(tmp_path / "o")],

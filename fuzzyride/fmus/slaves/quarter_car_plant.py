@@ -153,12 +153,8 @@ class QuarterCarPlant(Fmi2Slave):
 
     # -- life cycle ---------------------------------------------------------------------
     def _validate(self) -> str | None:
-        for name in _params.POSITIVE_PLANT_PARAMETERS:
-            reason = _support.check_positive(name, self.par[name], _params.PLANT_UNITS[name])
-            if reason:
-                return reason
-        for name in _params.NONNEGATIVE_PLANT_PARAMETERS:
-            reason = _support.check_nonnegative(name, self.par[name], _params.PLANT_UNITS[name])
+        for name in _params.plant_field_names():
+            reason = _params.plant_parameter_refusal(name, self.par[name])
             if reason:
                 return reason
         return (
