@@ -31,10 +31,9 @@ def cmd_build(args) -> int:
 
     paths = build_fmus(args.out)
     if args.link_python:
-        from fuzzyride.fmus.linking import link_python
+        from fuzzyride.fmus.linking import link_fmus
 
-        py = link_python(paths.plant)
-        link_python(paths.controller, py)
+        link_fmus(paths)
     print(paths.plant)
     print(paths.controller)
     return 0

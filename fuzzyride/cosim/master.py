@@ -124,15 +124,26 @@ class Trace:
         """Write the trace as CSV with a header line of names and units: every
         communication point, or one row every ``interval`` [s] (a multiple of the step,
         rounded; the first and the last point always)."""
-        header = ",".join(f"{n} [{self.units.get(n, '')}]" for n in self.names)
         rows = self.data.view((np.float64, len(self.names)))
         if interval is not None:
-            if not (math.isfinite(interval) and interval > 0):
-                raise ValueError(f"output interval {interval!r} s must be a finite number > 0")
-            every = max(1, int(round(interval / self.step)))
+            every = output_every(interval, self.step)
             keep = np.unique(np.r_[np.arange(0, len(rows), every), len(rows) - 1])
             rows = rows[keep]
-        np.savetxt(path, rows, delimiter=",", header=header, comments="", fmt="%.10g")
+        np.savetxt(path, rows, delimiter=",", header=csv_header(self.names, self.units),
+                   comments="", fmt="%.10g")
+
+
+def csv_header(names, units: dict[str, str] = UNITS) -> str:
+    """The header line of a CSV of signals: ``name [unit]``, comma separated."""
+    return ",".join(f"{n} [{units.get(n, '')}]" for n in names)
+
+
+def output_every(interval: float, step: float) -> int:
+    """Communication points per output row of ``interval`` [s] at ``step`` [s] (rounded,
+    at least 1); ValueError (one line) for an interval that is not a number > 0."""
+    if not (math.isfinite(interval) and interval > 0):
+        raise ValueError(f"output interval {interval!r} s must be a finite number > 0")
+    return max(1, int(round(interval / step)))
 
 
 @dataclass

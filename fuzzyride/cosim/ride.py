@@ -32,7 +32,7 @@ from scipy import signal
 from fuzzyride.fmus.build import ensure_fmus
 
 from . import comfort
-from .master import DEFAULT_STEP, UNITS, ClosedLoop
+from .master import DEFAULT_STEP, ClosedLoop, csv_header, output_every
 from .roads import Road
 from .scenarios import as_design
 
@@ -244,9 +244,7 @@ class _Tee:
 
     def __init__(self, meter: RideMeter, out, step: float, interval: float | None):
         self.meter, self.out = meter, out
-        if interval is not None and not (math.isfinite(interval) and interval > 0):
-            raise ValueError(f"output interval {interval!r} s must be a finite number > 0")
-        self.every = 1 if interval is None else max(1, int(round(interval / step)))
+        self.every = 1 if interval is None else output_every(interval, step)
         self.row = 0
         self.header = False
 
@@ -254,7 +252,7 @@ class _Tee:
         self.meter(rows, names)
         col = [list(names).index(c) for c in self.COLUMNS]
         if not self.header:
-            self.out.write(",".join(f"{c} [{UNITS.get(c, '')}]" for c in self.COLUMNS) + "\n")
+            self.out.write(csv_header(self.COLUMNS) + "\n")
             self.header = True
         first = (-self.row) % self.every
         pick = rows[first :: self.every][:, col]

@@ -36,6 +36,8 @@ import numpy as np
 
 from fuzzyride.fmus.parameters import RoadBump
 
+from .scenarios import MAX_BUMP_AMPLITUDE, check_amplitude
+
 N0 = 0.1  # cycles/m: reference spatial frequency
 WAVINESS = 2.0
 #: Geometric-mean Gd(n0) of the ISO 8608 classes [m^3] (bounds at half and double).
@@ -189,9 +191,10 @@ def read_csv_road(path: str | Path, *, speed: float | None = None) -> Road:
     if not np.all(np.isfinite(data[:, :2])):
         raise ValueError(f"{path}: has values that are not finite numbers")
     x, z = data[:, 0], data[:, 1]
-    if np.max(np.abs(z)) > 0.5:
+    if np.max(np.abs(z)) > MAX_BUMP_AMPLITUDE:
         raise ValueError(f"{path}: road displacement up to {np.max(np.abs(z)):.3g} m; more "
-                         "than 0.5 m is taken for a unit mistake (metres, not mm?)")
+                         f"than {MAX_BUMP_AMPLITUDE} m is taken for a unit mistake (metres, "
+                         "not mm?)")
     if np.any(np.diff(x) <= 0):
         raise ValueError(f"{path}: the {axis} column must increase from row to row")
     if axis == "distance":
@@ -221,7 +224,7 @@ def road_from_spec(spec: str, *, speed: float = 20.0, length: float = 200.0,
         t = step * np.arange(int(round(duration / step)) + 1)
         if kind == "sine":
             a, f = _numbers(arg, "@", "sine:AMPLITUDE@HZ, e.g. sine:0.01@2")
-            _finite_amplitude(a)
+            check_amplitude(a)
             _positive(frequency=f)
             return Road(time=t, displacement=a * np.sin(2 * np.pi * f * t), spec=spec,
                         speed=speed)
@@ -230,17 +233,15 @@ def road_from_spec(spec: str, *, speed: float = 20.0, length: float = 200.0,
             form = "sweep:AMPLITUDE@HZ-HZ, e.g. sweep:0.01@0.5-20"
             (a,) = _numbers(amp, None, form)
             f0, f1 = _numbers(freqs, "-", form)
-            _finite_amplitude(a)
+            check_amplitude(a)
             _positive(start_frequency=f0, end_frequency=f1)
             phase = 2 * np.pi * (f0 * t + 0.5 * (f1 - f0) / duration * t**2)
             return Road(time=t, displacement=a * np.sin(phase), spec=spec, speed=speed)
         (a,) = _numbers(arg, None, f"{kind}:AMPLITUDE, e.g. {kind}:0.05")
         a *= 1.0 if kind == "bump" else -1.0
-        _finite_amplitude(a)
-        bump = RoadBump()
-        x = np.clip(t - bump.start, 0.0, bump.duration)
-        z = np.where((t >= bump.start) & (t <= bump.start + bump.duration),
-                     0.5 * a * (1 - np.cos(2 * np.pi * x / bump.duration)), 0.0)
+        check_amplitude(a)
+        bump = RoadBump(amplitude=a)  # the plant FMU's own bump, point by point
+        z = np.array([bump(x) for x in t])
         return Road(time=t, displacement=z, spec=spec, speed=speed)
     except LookupError:
         pass
@@ -259,8 +260,3 @@ def _numbers(text: str, sep: str | None, form: str) -> tuple[float, ...]:
         return tuple(float(p) for p in parts)
     except ValueError:
         raise ValueError(f"{text!r} is not of the form {form} (metres, Hz)") from None
-
-
-def _finite_amplitude(a: float) -> None:
-    if not math.isfinite(a) or abs(a) > 0.5:
-        raise ValueError(f"amplitude {a!r} m must be finite and at most 0.5 m")

@@ -384,7 +384,10 @@ class SweepResult:
     def X_max_mid(self) -> float:
         """The largest X(a) over MID_BAND (5 cm < a <= 9 cm, where the travel rules work
         hardest); NaN when the grid has no finite point there."""
-        lo, hi = MID_BAND
+        return self.X_max_over(*MID_BAND)
+
+    def X_max_over(self, lo: float, hi: float) -> float:
+        """The largest finite X(a) over lo < a <= hi [m] of the grid; NaN if none."""
         band = (self.amplitudes > lo + 1e-12) & (self.amplitudes <= hi + 1e-12)
         x = self.X[band]
         x = x[np.isfinite(x)]

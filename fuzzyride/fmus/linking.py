@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from fuzzyride.errors import FMUFileError
+from fuzzyride.files import atomic_open
 
 LOADER = "libfuzzyride_pyload.so"
 SOURCE = Path(__file__).with_name("native") / "pyload.c"
@@ -121,15 +122,18 @@ def link_python(fmu: str | Path, py: LinkedPython | None = None) -> LinkedPython
         if proc.returncode != 0:
             raise FMUFileError(f"patchelf failed on {binary.name}: {proc.stderr.strip()}")
         (folder / "resources" / RECORD).write_text(json.dumps(asdict(py), indent=2) + "\n")
-        out = fmu.with_name(f".{fmu.name}.linking")
-        try:
-            with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-                for path in sorted(folder.rglob("*")):
-                    if path.is_file():
-                        z.write(path, path.relative_to(folder).as_posix())
-            os.replace(out, fmu)
-        finally:
-            out.unlink(missing_ok=True)
+        with atomic_open(fmu, binary=True) as f, zipfile.ZipFile(f, "w",
+                                                                 zipfile.ZIP_DEFLATED) as z:
+            for path in sorted(folder.rglob("*")):
+                if path.is_file():
+                    z.write(path, path.relative_to(folder).as_posix())
+    return py
+
+
+def link_fmus(paths) -> LinkedPython:
+    """Link the plant and the controller FMU of ``paths`` (an FMUPaths) with this Python."""
+    py = link_python(paths.plant)
+    link_python(paths.controller, py)
     return py
 
 

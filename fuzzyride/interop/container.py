@@ -27,6 +27,7 @@ import tempfile
 from pathlib import Path
 
 from fuzzyride.errors import FMUFileError
+from fuzzyride.files import atomic_write
 from fuzzyride.fmus import interface
 
 CONTAINER_FILE = "closed_loop.fmu"
@@ -89,7 +90,5 @@ def write_container(plant_fmu: str | Path, controller_fmu: str | Path, out: str 
         built = folder / CONTAINER_FILE
         if not built.is_file():
             raise FMUFileError("fmu-manipulation-toolbox wrote no container FMU")
-        tmp_out = out.with_name(f".{out.name}.tmp")
-        shutil.copy(built, tmp_out)
-        tmp_out.replace(out)
+        atomic_write(out, built.read_bytes())
     return out

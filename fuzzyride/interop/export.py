@@ -84,11 +84,12 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
     d = resolve_export_design(design)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    from fuzzyride.interop.container import CONTAINER_FILE
     from fuzzyride.interop.ssp import SSP_FILE
 
-    old_ssp = out / SSP_FILE
-    if not ssp and old_ssp.is_file():  # an earlier export's: the folder holds one design
-        old_ssp.unlink()
+    for name, wanted in ((SSP_FILE, ssp), (CONTAINER_FILE, single_fmu)):
+        if not wanted:  # an earlier export's: the folder holds one design
+            (out / name).unlink(missing_ok=True)
     values = d.controller_start_values()
     controller = build_controller_fmu(out, values)
     src = (fmus or ensure_fmus()).plant
@@ -102,10 +103,9 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
         raise FMUFileError(f"{controller}: start values differ from the design: {wrong}")
     linked = None
     if link_python:
-        from fuzzyride.fmus.linking import link_python as link
+        from fuzzyride.fmus.linking import link_fmus
 
-        linked = link(plant)
-        link(controller, linked)
+        linked = link_fmus(FMUPaths(plant=plant, controller=controller))
     ssp_file = None
     if ssp:
         from fuzzyride.interop.ssp import plant_start_values, validate_ssp, write_ssp
@@ -115,12 +115,10 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
         validate_ssp(ssp_file)
     container = None
     if single_fmu:
-        from fuzzyride.interop.container import CONTAINER_FILE, write_container
+        from fuzzyride.interop.container import write_container
 
         container = write_container(plant, controller, out / CONTAINER_FILE,
                                     bump_amplitude=bump_amplitude)
-    elif (out / "closed_loop.fmu").is_file():  # an earlier export's
-        (out / "closed_loop.fmu").unlink()
     files = [p.name for p in (controller, plant, design_file, ssp_file, container)
              if p is not None]
     manifest = {"design": d.name, "files": files,

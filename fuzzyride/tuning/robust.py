@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from fuzzyride.cosim.plants import plant_value, plant_variant
-from fuzzyride.cosim.scenarios import PassiveResults, parse_amplitudes, sweep
+from fuzzyride.cosim.scenarios import PassiveResults, as_design, parse_amplitudes, sweep
 from fuzzyride.errors import TuningError
 from fuzzyride.fmus.build import FMUPaths
 
@@ -130,34 +130,31 @@ def measure_variant(settings: RobustSettings, fmus: FMUPaths,
                     changes: dict[str, float]) -> dict:
     """The metrics of one plant variant (module docstring)."""
     plant = plant_variant(changes)
+    design = as_design(settings.design)  # once for the sweep and the ride
     grid = parse_amplitudes(settings.amplitudes)
     passive = PassiveResults(fmus=fmus, plant=plant, step=settings.step)
-    closed = sweep(settings.design, grid, fmus=fmus, plant=plant, step=settings.step,
+    closed = sweep(design, grid, fmus=fmus, plant=plant, step=settings.step,
                    open_loop=passive)
     open_sweep = sweep(None, grid, fmus=fmus, plant=plant, step=settings.step,
                        open_loop=passive)
-    mid = (closed.amplitudes > 0.05 + 1e-12) & (closed.amplitudes <= open_sweep.a_star)
-    x_mid = closed.X[mid & np.isfinite(closed.X)]
     at_stop = int(np.argmin(np.abs(closed.amplitudes - STOP_AMPLITUDE)))
     out: dict[str, Any] = {
         "plant": dict(changes),
         "X_0_5": _finite(closed.X_0_5),
-        "X_max_mid": _finite(float(np.max(x_mid))) if x_mid.size else None,
+        "X_max_mid": _finite(closed.X_max_over(0.05, open_sweep.a_star)),
         "a_star": closed.a_star, "a_star_found": closed.a_star_found,
         "passive_a_star": open_sweep.a_star,
         "stop_contacts_11cm": closed.closed[at_stop].stop_contacts,
         "step_too_coarse_at": list(closed.coarse),
     }
     if settings.road:
-        from fuzzyride.cosim.ride import ride
+        from fuzzyride.cosim.ride import METRICS, ride
         from fuzzyride.cosim.roads import road_from_spec
 
         road = road_from_spec(settings.road, speed=settings.speed, length=settings.length,
                               seed=settings.road_seed, step=settings.step)
-        metrics = ride(settings.design, road, fmus=fmus, step=settings.step,
-                       plant=changes, spectra=False).as_dict()
-        from fuzzyride.cosim.ride import METRICS
-
+        metrics = ride(design, road, fmus=fmus, step=settings.step, plant=changes,
+                       spectra=False).as_dict()
         out.update({f"ride_{k}": metrics[k] for k in METRICS})
     return out
 

@@ -55,7 +55,7 @@ def test_ride_text_output_and_lift_off_option(cli_env):
     (["--speed", "-1"], "speed '-1' must be a finite number > 0"),
     (["--length", "0"], "length '0' must be a finite number > 0"),
     (["--road", "sine:0.01"], "is not of the form sine:AMPLITUDE@HZ"),
-    (["--road", "bump:2"], "at most 0.5 m"),
+    (["--road", "bump:2"], "bump amplitude 2 m is beyond 0.5 m: lengths are in metres"),
     (["--road", "gravel:1"], "must be one of iso8608:CLASS"),
 ])
 def test_ride_bad_input_is_one_line_exit_2_and_no_file(cli_env, tmp_path, args, message):
