@@ -24,7 +24,7 @@ class PlantConstants:
 
     __slots__ = (
         "Ka", "Ca", "Kt", "inv_Mb", "inv_Mw", "zmax", "ks", "cs",
-        "alpha_Ap2", "beta", "gamma_Ap", "Ps", "inv_Ap", "passive", "ft_min",
+        "alpha_Ap2", "beta", "gamma_Ap", "Ps", "inv_Ap", "passive", "static_load", "ft_min",
     )
 
     def __init__(self, p: PlantParameters, passive: bool, lift_off: bool = False):
@@ -42,9 +42,10 @@ class PlantConstants:
         self.Ps = p.Ps
         self.inv_Ap = 1.0 / p.A_p
         self.passive = passive
+        self.static_load = p.static_tire_load  # (Mb + Mw) g [N]
         # the least dynamic tire load: minus the static load when the tire can leave the
         # ground (it cannot pull), unbounded for the paper's linear tire
-        self.ft_min = -p.static_tire_load if lift_off else -math.inf
+        self.ft_min = -self.static_load if lift_off else -math.inf
 
 
 def stop_force(z1: float, z2: float, zmax: float, ks: float, cs: float) -> float:

@@ -94,7 +94,6 @@ class QuarterCarPlant(Fmi2Slave):
         self.bump_duration = _params.RoadBump().duration
         self.passive = False
         self.tire_lift_off = False
-        self._static_load = defaults.static_tire_load
         self.max_substep = 1e-4
         self.u = 0.0
         self.road_in = 0.0
@@ -179,7 +178,6 @@ class QuarterCarPlant(Fmi2Slave):
             return
         p = _params.PlantParameters(**self.par)
         self.c = _qc.PlantConstants(p, bool(self.passive), bool(self.tire_lift_off))
-        self._static_load = p.static_tire_load
         self._bump = (self.bump_amplitude, self.bump_start, self.bump_duration)
         self._substeps = (None, 1)
         self._t = getattr(self, "_start_time", 0.0)
@@ -197,7 +195,7 @@ class QuarterCarPlant(Fmi2Slave):
         self._vector[:] = (
             z1, z2, z3, z4, F,
             _qc.body_acceleration(z1, z2, F, c, fs),
-            r, fs, ft, self._static_load + ft,
+            r, fs, ft, c.static_load + ft,
         )
         contact = abs(z1) >= c.zmax
         if contact and not self.in_contact:
