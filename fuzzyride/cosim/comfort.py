@@ -72,21 +72,61 @@ def weighted(acc: np.ndarray, fs: float) -> np.ndarray:
     return signal.sosfilt(wk_sos(fs), np.asarray(acc, dtype=float))
 
 
+class WeightedAcceleration:
+    """a_w, VDV and the crest factor of an acceleration fed in pieces (``add``): the Wk
+    filter keeps its state from piece to piece, and only the samples marked ``measured``
+    count (the filter runs over all of them, so a lead-in takes its start transient)."""
+
+    def __init__(self, fs: float):
+        self.fs = fs
+        self.sos = wk_sos(fs)
+        self.zi = np.zeros((self.sos.shape[0], 2))
+        self.n, self.sum2, self.sum4, self.peak = 0, 0.0, 0.0, 0.0
+
+    def add(self, acc: np.ndarray, measured: np.ndarray | None = None) -> None:
+        aw, self.zi = signal.sosfilt(self.sos, np.asarray(acc, dtype=float), zi=self.zi)
+        if measured is not None:
+            aw = aw[measured]
+        if aw.size:
+            self.n += aw.size
+            self.sum2 += float(aw @ aw)
+            self.sum4 += float(np.sum(aw**4))
+            self.peak = max(self.peak, float(np.max(np.abs(aw))))
+
+    @property
+    def a_w(self) -> float:
+        """ISO 2631-1 frequency-weighted RMS acceleration [m/s^2]."""
+        return math.sqrt(self.sum2 / self.n) if self.n else math.nan
+
+    @property
+    def vdv(self) -> float:
+        """Vibration dose value (integral of a_w(t)^4 dt)^(1/4) [m/s^1.75]."""
+        return (self.sum4 / self.fs) ** 0.25
+
+    @property
+    def crest_factor(self) -> float:
+        """Peak over RMS of the weighted acceleration (ISO 2631-1 asks for more than the
+        basic method above 9)."""
+        rms = self.a_w
+        return self.peak / rms if rms > 0 else math.nan
+
+
+def _whole(acc: np.ndarray, fs: float) -> WeightedAcceleration:
+    meter = WeightedAcceleration(fs)
+    meter.add(acc)
+    return meter
+
+
 def a_w(acc: np.ndarray, fs: float) -> float:
-    """ISO 2631-1 frequency-weighted RMS acceleration [m/s^2]."""
-    aw = weighted(acc, fs)
-    return float(np.sqrt(np.mean(aw**2)))
+    """ISO 2631-1 frequency-weighted RMS acceleration [m/s^2] of a whole record."""
+    return _whole(acc, fs).a_w
 
 
 def vdv(acc: np.ndarray, fs: float) -> float:
-    """Vibration dose value (integral of a_w(t)^4 dt)^(1/4) [m/s^1.75]."""
-    aw = weighted(acc, fs)
-    return float((np.sum(aw**4) / fs) ** 0.25)
+    """Vibration dose value [m/s^1.75] of a whole record."""
+    return _whole(acc, fs).vdv
 
 
 def crest_factor(acc: np.ndarray, fs: float) -> float:
-    """Peak over RMS of the weighted acceleration (ISO 2631-1 asks for more than the
-    basic method above 9)."""
-    aw = weighted(acc, fs)
-    rms = float(np.sqrt(np.mean(aw**2)))
-    return float(np.max(np.abs(aw)) / rms) if rms > 0 else math.nan
+    """Peak over RMS of the weighted acceleration of a whole record."""
+    return _whole(acc, fs).crest_factor

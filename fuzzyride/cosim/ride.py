@@ -105,11 +105,10 @@ class RideMeter:
         self.h = step
         self.fs = 1.0 / step
         self.measure_from = measure_from
-        self.sos = comfort.wk_sos(self.fs)
-        self.zi = np.zeros((self.sos.shape[0], 2))
+        self.comfort = comfort.WeightedAcceleration(self.fs)  # a_w, VDV, crest factor
         self.n = 0
-        self.sums = dict.fromkeys(("acc2", "aw2", "aw4", "ft2", "z2", "f2"), 0.0)
-        self.peaks = dict.fromkeys(("aw", "ft", "z1"), 0.0)
+        self.sums = dict.fromkeys(("acc2", "ft2", "z2", "f2"), 0.0)
+        self.peaks = dict.fromkeys(("ft", "z1"), 0.0)
         self.lift = 0
         self.static = math.nan
         self.block = max(1, int(round(self.fs / SPECTRUM_RATE))) if spectra else 0
@@ -120,25 +119,22 @@ class RideMeter:
         col = {name: i for i, name in enumerate(names)}
         t = rows[:, 0]
         acc = rows[:, col["body_acc"]]
-        aw, self.zi = signal.sosfilt(self.sos, acc, zi=self.zi)
         if math.isnan(self.static) and len(rows):
             self.static = float(rows[0, col["tire_load"]] - rows[0, col["tire_force"]])
         keep = t >= self.measure_from - 0.5 * self.h
+        self.comfort.add(acc, keep)
         if not keep.any():
             return
-        acc, aw = acc[keep], aw[keep]
+        acc = acc[keep]
         ft = rows[keep, col["tire_force"]]
         z1 = rows[keep, col["z1"]]
         force = rows[keep, col["F"]]
         s = self.sums
         s["acc2"] += float(acc @ acc)
-        s["aw2"] += float(aw @ aw)
-        s["aw4"] += float(np.sum(aw**4))
         s["ft2"] += float(ft @ ft)
         s["z2"] += float(z1 @ z1)
         s["f2"] += float(force @ force)
         p = self.peaks
-        p["aw"] = max(p["aw"], float(np.max(np.abs(aw))))
         p["ft"] = max(p["ft"], float(np.max(np.abs(ft))))
         p["z1"] = max(p["z1"], float(np.max(np.abs(z1))))
         self.lift += int(np.count_nonzero(rows[keep, col["tire_load"]] <= 0.0))
@@ -178,14 +174,13 @@ class RideMeter:
         if self.n == 0:
             raise ValueError(f"the run has no point at or after t = {self.measure_from} s "
                              "to measure")
-        n, s, p = self.n, self.sums, self.peaks
-        aw_rms = math.sqrt(s["aw2"] / n)
+        n, s, p, c = self.n, self.sums, self.peaks, self.comfort
         spectra = self.spectra()
         return RideMetrics(
             rms_body_acc=math.sqrt(s["acc2"] / n),
-            aw_body_acc=aw_rms,
-            vdv=(s["aw4"] * self.h) ** 0.25,
-            crest_factor=p["aw"] / aw_rms if aw_rms > 0 else math.nan,
+            aw_body_acc=c.a_w,
+            vdv=c.vdv,
+            crest_factor=c.crest_factor,
             rms_tire_load_ratio=math.sqrt(s["ft2"] / n) / self.static,
             max_tire_load_ratio=p["ft"] / self.static,
             lift_off_fraction=self.lift / n,
