@@ -33,7 +33,13 @@ from fuzzyride import __version__
 from fuzzyride.cosim.master import DEFAULT_STEP
 from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.roads import road_from_spec
-from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES, BumpRunner, parse_amplitudes, sweep
+from fuzzyride.cosim.scenarios import (
+    DEFAULT_AMPLITUDES,
+    BumpRunner,
+    PassiveResults,
+    parse_amplitudes,
+    sweep,
+)
 from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.interface import GAIN_UNITS
@@ -180,10 +186,11 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
     # 3. X(a) beside paper-C2fs
     say("X(a)")
     grid = parse_amplitudes(amplitudes)
-    mine = sweep(design, grid, fmus=fmus, step=step)
+    passive = PassiveResults(fmus=fmus, step=step)  # the open loop of both sweeps, once
+    mine = sweep(design, grid, fmus=fmus, step=step, open_loop=passive)
     sweeps = [mine]
     if design.name != REFERENCE:
-        sweeps.append(sweep(REFERENCE, grid, fmus=fmus, step=step))
+        sweeps.append(sweep(REFERENCE, grid, fmus=fmus, step=step, open_loop=passive))
     plot_sweeps(sweeps, out / "x_of_a.png", title="X(a): closed / open loop (passive = 1)")
     data["sweeps"] = {s.design: {"X_0_5": s.X_0_5, "X_max_mid": s.X_max_mid,
                                  "a_star": s.a_star, "step_too_coarse_at": list(s.coarse)}

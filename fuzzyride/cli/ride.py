@@ -131,13 +131,14 @@ def cmd_compare(args) -> int:
     bar = progress_bar(total=total, unit="run", desc="compare", leave=False,
                        disable=args.json and not args.progress)
     rides = []
+    plant = _plant_values(args)
     try:
         with ClosedLoop(fmus.plant) as passive_loop, \
                 ClosedLoop(fmus.plant, fmus.controller) as loop:
             for road in roads:
                 per_road = []
                 for d in designs:
-                    r = ride(d, road, step=args.step, plant=_plant_values(args),
+                    r = ride(d, road, step=args.step, plant=plant,
                              loop=loop if d is not None else passive_loop)
                     per_road.append(r)
                     bar.update(1)
@@ -176,14 +177,21 @@ def cmd_compare(args) -> int:
 
 
 def _compare_bumps(args, designs, fmus) -> tuple[list[dict], list]:
-    from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES, parse_amplitudes, sweep
+    from fuzzyride.cosim.scenarios import (
+        DEFAULT_AMPLITUDES,
+        PassiveResults,
+        parse_amplitudes,
+        sweep,
+    )
 
     grid = parse_amplitudes(DEFAULT_AMPLITUDES)
+    plant = plant_of(args)
+    passive = PassiveResults(fmus=fmus, plant=plant, step=args.step)  # one open loop for all
     rows, sweeps = [], []
     for d in designs:
         if d is None:
             continue  # X(a) of the passive car is 1 by definition
-        s = sweep(d, grid, fmus=fmus, plant=plant_of(args), step=args.step)
+        s = sweep(d, grid, fmus=fmus, plant=plant, step=args.step, open_loop=passive)
         sweeps.append(s)
         rows.append({"design": d.name, "X_0_5": s.X_0_5, "a_star": s.a_star,
                      "X_max_mid": s.X_max_mid})
