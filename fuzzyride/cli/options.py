@@ -173,6 +173,17 @@ def add_plant_option(p: argparse.ArgumentParser) -> None:
                    "loop of X(a) is the passive car with the same variant")
 
 
+def add_executor_options(p: argparse.ArgumentParser, what: str, least: int = 0) -> None:
+    """--workers N (local processes, at least ``least``; 0: this process) or --scheduler
+    ADDRESS (a Dask cluster), exclusive; ``what`` is run there (for the help)."""
+    w = p.add_mutually_exclusive_group()
+    zero = "; 0 runs in this process" if least == 0 else ": in this process"
+    w.add_argument("--workers", type=int_at_least("workers", least), default=1,
+                   help=f"local worker processes for {what} (default 1{zero})")
+    w.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help=f"run {what} on the Dask cluster of this scheduler instead")
+
+
 def add_early_stop(p: argparse.ArgumentParser) -> None:
     p.add_argument("--early-stop", action="store_true",
                    help="end each bump run once the response has died out (docs/cosim.md: "

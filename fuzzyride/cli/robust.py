@@ -13,6 +13,7 @@ from fuzzyride.files import atomic_write, folder_lock
 
 from .options import (
     CLIError,
+    add_executor_options,
     add_fmu_options,
     fmus_of,
     int_at_least,
@@ -119,11 +120,7 @@ def add_commands(sub) -> None:
                    f"{GRID})")
     p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
                    help=f"communication step [s] (default {DEFAULT_STEP})")
-    w = p.add_mutually_exclusive_group()
-    w.add_argument("--workers", type=int_at_least("workers", 0), default=1,
-                   help="local worker processes; 0 runs in this process (default 1)")
-    w.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="run on the Dask cluster of this scheduler instead")
+    add_executor_options(p, "the variants")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
                    help="study folder: samples.jsonl (as it goes), study.json")
     p.add_argument("--resume", action="store_true",

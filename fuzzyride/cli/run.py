@@ -11,13 +11,13 @@ from .options import (
     CLIError,
     add_controller_choice,
     add_early_stop,
+    add_executor_options,
     add_link_python,
     add_plant_option,
     add_run_options,
     amplitude,
     design_of,
     fmus_of,
-    int_at_least,
     output_dir,
     output_file,
     plant_of,
@@ -188,12 +188,7 @@ def add_commands(sub) -> None:
     add_run_options(p)
     add_plant_option(p)
     add_early_stop(p)
-    w = p.add_mutually_exclusive_group()
-    w.add_argument("--workers", type=int_at_least("workers", 1), default=1,
-                   help="worker processes for the grid's runs (default 1: in this process; "
-                   "the results are the same, bit for bit)")
-    w.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="run the grid on the Dask cluster of this scheduler")
+    add_executor_options(p, "the grid's runs (the same results, bit for bit)", least=1)
     p.add_argument("--plot", type=output_file, help="write the X(a) curve to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -18,6 +18,7 @@ from fuzzyride.tuning.space import DEFAULT_RHO_RANGE
 from .options import (
     CLIError,
     add_early_stop,
+    add_executor_options,
     add_run_options,
     fmus_of,
     int_at_least,
@@ -132,11 +133,7 @@ def add_commands(sub) -> None:
                    "(default 10)")
     p.add_argument("--seed", type=int_at_least("seed", 0), default=None,
                    help="seed of the GA (default: a fresh one, recorded in the results)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int_at_least("workers", 0), default=1,
-                   help="local worker processes; 0 evaluates in this process (default 1)")
-    g.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="evaluate on the Dask cluster of this scheduler address instead")
+    add_executor_options(p, "the evaluations")
     p.add_argument("--scheduler-timeout", type=float, default=30.0, metavar="S",
                    help="seconds to wait for the Dask scheduler before giving up (default 30)")
     p.add_argument("--checkpoint", type=output_file, default=None, metavar="F",
