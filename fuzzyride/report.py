@@ -40,6 +40,7 @@ from fuzzyride.cosim.scenarios import (
     parse_amplitudes,
     sweep,
 )
+from fuzzyride.cosim.stepping import describe_step
 from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.interface import GAIN_UNITS
@@ -142,7 +143,8 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
                   "quick": quick}
     blocks = [Block("h1", f"Design report: {design.name}"),
               Block("p", f"fuzzyride {__version__}, "
-                    f"{datetime.date.today().isoformat()}; communication step {step:g} s."
+                    f"{datetime.date.today().isoformat()}; communication step "
+                    f"{describe_step(step)}."
                     + (" Quick report: coarse grids, a short road." if quick else ""))]
     if design.description:
         blocks.append(Block("p", design.description))

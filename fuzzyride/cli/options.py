@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+from fuzzyride.cosim.master import AUTO, DEFAULT_STEP, DEFAULT_STOP_TIME, FIXED_STEP
 from fuzzyride.cosim.scenarios import check_amplitude
 from fuzzyride.errors import CLIError
 from fuzzyride.files import check_output_dir, check_output_file
@@ -97,6 +97,17 @@ def int_at_least(kind: str, low: int, high: int | None = None):
     return parse
 
 
+def step_setting(text: str) -> float | str:
+    """``--step``: ``auto`` (the master's step control) or a fixed step [s] > 0."""
+    if text.strip().lower() == AUTO:
+        return AUTO
+    return positive("step")(text)
+
+
+STEP_HELP = (f"communication step: {AUTO!r} (default: the master chooses each step for "
+             f"accuracy; road runs use the fixed {FIXED_STEP:g} s) or a fixed step [s]")
+
+
 def small_bumps(text: str) -> tuple[float, ...]:
     """Comma-separated amplitudes [m]; their range is checked by the tuning itself."""
     return tuple(amplitude(part.strip()) for part in text.split(","))
@@ -122,8 +133,7 @@ def add_fmu_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_run_options(p: argparse.ArgumentParser, stop_time: bool = True) -> None:
-    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
-                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    p.add_argument("--step", type=step_setting, default=DEFAULT_STEP, help=STEP_HELP)
     if stop_time:
         p.add_argument("--stop-time", type=positive("stop time"), default=DEFAULT_STOP_TIME,
                        help=f"end of the simulation [s] (default {DEFAULT_STOP_TIME})")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .options import add_fmu_options, fmus_of, output_dir, positive
+from .options import STEP_HELP, add_fmu_options, fmus_of, output_dir, step_setting
 
 
 def cmd_report(args) -> int:
@@ -36,8 +36,7 @@ def add_commands(sub) -> None:
     p.add_argument("design", help="a design file or the name of a shipped design")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
                    help="folder: report.md, report.html, report.json and the figures")
-    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
-                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    p.add_argument("--step", type=step_setting, default=DEFAULT_STEP, help=STEP_HELP)
     p.add_argument("--quick", action="store_true",
                    help="coarse bump grid (2 cm), class C only over 40 m, Mb 250 and 350 kg")
     add_fmu_options(p)

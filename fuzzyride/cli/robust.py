@@ -12,6 +12,7 @@ import json
 from fuzzyride.files import atomic_write, folder_lock
 
 from .options import (
+    STEP_HELP,
     CLIError,
     add_executor_options,
     add_fmu_options,
@@ -22,6 +23,7 @@ from .options import (
     output_file,
     positive,
     progress_bar,
+    step_setting,
 )
 
 _vary = name_value("--vary", "NAME=LO:HI, e.g. Mb=250:350 or Kt=-10%:+10%")
@@ -118,8 +120,7 @@ def add_commands(sub) -> None:
     p.add_argument("--amplitudes", default=GRID, metavar="START:STOP:STEP",
                    help=f"each variant's bump grid in metres, a* then bisected (default "
                    f"{GRID})")
-    p.add_argument("--step", type=positive("step"), default=DEFAULT_STEP,
-                   help=f"communication step [s] (default {DEFAULT_STEP})")
+    p.add_argument("--step", type=step_setting, default=DEFAULT_STEP, help=STEP_HELP)
     add_executor_options(p, "the variants")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
                    help="study folder: samples.jsonl (as it goes), study.json")

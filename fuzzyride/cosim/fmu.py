@@ -250,9 +250,10 @@ class FastCalls(NamedTuple):
 
     @classmethod
     def prepare(cls, inst: FMUInstance, outputs: Sequence[str], inputs: Sequence[str],
-                step: float, clock: c_double) -> FastCalls:
+                step: float | c_double, clock: c_double) -> FastCalls:
         """The calls of ``inst`` reading ``outputs``, setting ``inputs`` and stepping by
-        ``step`` [s] from the time in ``clock``; FMUError if a name is not a variable."""
+        ``step`` [s] (a number, or a c_double the caller changes between steps) from the
+        time in ``clock``; FMUError if a name is not a variable."""
         out_vr = (c_uint * len(outputs))(*[inst.vr(s) for s in outputs])
         in_vr = (c_uint * len(inputs))(*[inst.vr(s) for s in inputs])
         values = (c_double * len(outputs))()
@@ -262,7 +263,8 @@ class FastCalls(NamedTuple):
             get=partial(get_real, comp, out_vr, c_size_t(len(outputs)), values),
             set=partial(set_real, comp, in_vr, c_size_t(len(inputs))),
             # 1: noSetFMUStatePriorToCurrentPoint (no state before t is restored)
-            step=partial(do_step, comp, clock, c_double(step), 1),
+            step=partial(do_step, comp, clock,
+                         step if isinstance(step, c_double) else c_double(step), 1),
             values=values,
             array=np.ctypeslib.as_array(values),
         )
@@ -372,8 +374,8 @@ class FMUInstance:
         return self.call("getInteger", [self.vr(n) for n in names])
 
     # -- the fast path ------------------------------------------------------------------------
-    def fast_calls(self, outputs: Sequence[str], inputs: Sequence[str], step: float,
-                   clock: c_double | None = None) -> FastCalls:
+    def fast_calls(self, outputs: Sequence[str], inputs: Sequence[str],
+                   step: float | c_double, clock: c_double | None = None) -> FastCalls:
         """fmi2GetReal of ``outputs``, fmi2SetReal of ``inputs`` and fmi2DoStep by ``step``
         [s] from ``clock.value`` (a c_double the caller moves; several instances may share
         one), prepared once for a stepping loop; see :class:`FastCalls`. They hold this

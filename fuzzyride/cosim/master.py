@@ -36,6 +36,7 @@ from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 
 from .fmu import FMUInstance, load_fmu
 from .interrupts import POLL_EVERY, REQUEST
+from .stepping import AUTO, HINT, StepControl, adaptive_loop, step_control
 
 #: Plant outputs recorded at every communication point (the first five feed the controller).
 PLANT_SIGNALS = tuple(s.name for s in interface.PLANT_OUTPUTS)
@@ -43,7 +44,10 @@ PLANT_SIGNALS = tuple(s.name for s in interface.PLANT_OUTPUTS)
 CONTROLLER_SIGNALS = tuple(s.name for s in interface.CONTROLLER_OUTPUTS)
 CONTROLLER_INPUTS = interface.STATE_SIGNALS
 UNITS = interface.units()
-DEFAULT_STEP = interface.DEFAULT_STEP  # s
+#: The fixed communication step of the FMUs' default experiment and of road runs [s].
+FIXED_STEP = interface.DEFAULT_STEP
+#: The step setting of every bump run unless a fixed step is asked for: step control.
+DEFAULT_STEP = AUTO
 DEFAULT_STOP_TIME = interface.DEFAULT_STOP_TIME  # s
 #: Largest record a run may allocate [bytes] (one float64 per signal and communication
 #: point): 2 GiB holds 15 min of a closed loop at the default step; refused above.
@@ -112,6 +116,9 @@ class Trace:
     cosim_seconds: float
     step: float
     stopped_early: bool = False
+    #: the StepControl of a run whose master chose the steps (``step`` is then its first
+    #: step and the rows are at the points taken), None for a fixed step
+    step_control: object = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[name]
@@ -125,7 +132,14 @@ class Trace:
         communication point, or one row every ``interval`` [s] (a multiple of the step,
         rounded; the first and the last point always)."""
         rows = self.data.view((np.float64, len(self.names)))
-        if interval is not None:
+        if interval is not None and self.step_control is not None:
+            # variable steps: the first point at or after each multiple of the interval
+            output_every(interval, self.step)  # the same refusal of a bad interval
+            t = rows[:, 0]
+            grid = t[0] + interval * np.arange(int((t[-1] - t[0]) / interval) + 1)
+            keep = np.unique(np.r_[np.searchsorted(t, grid - 1e-12), len(rows) - 1])
+            rows = rows[keep[keep < len(rows)]]
+        elif interval is not None:
             every = output_every(interval, self.step)
             keep = np.unique(np.r_[np.arange(0, len(rows), every), len(rows) - 1])
             rows = rows[keep]
@@ -218,7 +232,20 @@ class ClosedLoop:
         ``chunk`` rows as a (rows, 1 + signals) array (time first, columns ``names``) the
         moment they are filled, and the rest at the end; the array is refilled after the
         call (a sink that keeps rows copies them). The returned Trace then holds only the
-        last chunk. Not with ``early_stop``."""
+        last chunk. Not with ``early_stop``.
+
+        ``step`` ``"auto"`` (or a :class:`~fuzzyride.cosim.stepping.StepControl`): the
+        master chooses every step for accuracy (fuzzyride/cosim/stepping.py); the record's
+        rows are then at the communication points taken, not on a uniform grid. A run
+        with a road or a streamed record takes the fixed step FIXED_STEP instead (the road
+        is sampled and the ride metrics filter on a uniform grid)."""
+        control = step_control(step)
+        if control is not None and (road is not None or sink is not None):
+            step, control = FIXED_STEP, None  # a road's input and record need a uniform grid
+        if control is not None:
+            return self._run_controlled(plant_values, controller_values, control,
+                                        start_time, stop_time, eta_signals, early_stop,
+                                        record_controller, road, sink)
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"communication step {step!r} s must be a finite number > 0")
         if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
@@ -257,6 +284,35 @@ class ClosedLoop:
                               record_controller, road_in, sink, chunk)
         except BaseException:
             self.close()  # an instance after an error is in an unknown state
+            raise
+
+    def _run_controlled(self, plant_values, controller_values, control, t0, t_end,
+                        eta_signals, early_stop, record_controller, road, sink) -> Trace:
+        if not (math.isfinite(t_end) and math.isfinite(t0) and t_end > t0):
+            raise ValueError(f"stop time {t_end!r} s must be finite and after start time "
+                             f"{t0!r} s")
+        least = (t_end - t0) / control.max_step * (1 + len(PLANT_SIGNALS) + 8) * 8
+        if least > MAX_RECORD_BYTES:
+            raise ValueError(
+                f"{t_end - t0:g} s under step control is at least "
+                f"{(t_end - t0) / control.max_step:.3g} communication points: their record "
+                f"would take more than the {MAX_RECORD_BYTES / 2**30:g} GiB a run may hold; "
+                "shorten the horizon (the bump's response is over by 1.5 s)")
+        try:
+            plant, ctrl = self._instances()
+            plant.initialize(dict(plant_values or {}), t0, t_end)
+            if ctrl is not None:
+                ctrl.initialize(controller_values or {}, t0, t_end)
+            names = list(PLANT_SIGNALS)
+            c_names = _controller_columns(ctrl, eta_signals, record_controller)
+            if ctrl is not None:  # the step hint and the watched command are read always
+                c_names += [s for s in (HINT, "F_cmd") if s not in c_names]
+            rec, stopped, wall = adaptive_loop(plant, ctrl, t0, t_end, control, names,
+                                               c_names, early_stop)
+            return _finish(plant, ctrl, rec, ["time", *names, *c_names], wall,
+                           control.first_step, stopped, control)
+        except BaseException:
+            self.close()
             raise
 
     # The explicit loop: everything the master does, in order.
@@ -378,7 +434,7 @@ def _record(t0: float, h: float, n: int, signals: int) -> np.ndarray:
     return rec
 
 
-def _finish(plant, ctrl, rec, all_names, wall, h, stopped_early) -> Trace:
+def _finish(plant, ctrl, rec, all_names, wall, h, stopped_early, control=None) -> Trace:
     """Read the stop count, terminate both instances, and wrap the record in a Trace."""
     contacts = plant.get_integer(["stop_contacts"])[0]
     for inst in (plant, ctrl):
@@ -388,7 +444,7 @@ def _finish(plant, ctrl, rec, all_names, wall, h, stopped_early) -> Trace:
     data = np.ascontiguousarray(rec).view(dtype).reshape(len(rec))
     units = {s: UNITS.get(s, "1") for s in all_names}
     return Trace(data=data, units=units, stop_contacts=int(contacts), cosim_seconds=wall,
-                 step=h, stopped_early=stopped_early)
+                 step=h, stopped_early=stopped_early, step_control=control)
 
 
 def simulate(
@@ -417,6 +473,7 @@ def simulate(
 
 
 __all__ = [
-    "ClosedLoop", "EarlyStop", "FMUError", "Trace", "simulate", "PLANT_SIGNALS",
+    "AUTO", "ClosedLoop", "EarlyStop", "FMUError", "StepControl", "Trace", "simulate",
+    "PLANT_SIGNALS",
     "CONTROLLER_SIGNALS",
 ]

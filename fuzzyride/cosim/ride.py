@@ -32,9 +32,10 @@ from scipy import signal
 from fuzzyride.fmus.build import ensure_fmus
 
 from . import comfort
-from .master import DEFAULT_STEP, ClosedLoop, csv_header, output_every
+from .master import FIXED_STEP, ClosedLoop, csv_header, output_every
 from .roads import Road
 from .scenarios import as_design
+from .stepping import fixed_step
 
 #: The signals a ride run records (plant outputs; u is read from the controller too).
 RIDE_SIGNALS = ("body_acc", "tire_force", "tire_load", "z1", "F", "road")
@@ -197,14 +198,17 @@ class RideMeter:
         )
 
 
-def ride(design, road: Road, *, fmus=None, step: float = DEFAULT_STEP,
+def ride(design, road: Road, *, fmus=None, step: float | str = FIXED_STEP,
          plant: dict | None = None, loop: ClosedLoop | None = None, csv=None,
          csv_interval: float | None = None, spectra: bool = True) -> RideMetrics:
     """Run ``design`` (a Design, a shipped name or a design file; None: the passive car)
     over ``road`` and measure it. ``plant``: plant start values (e.g. ``tire_lift_off``);
     ``csv``: an open text file the record is written to as it streams (every
     communication point, or every ``csv_interval`` [s]). ``loop``: a ClosedLoop to reuse
-    (its controller FMU is used only when a design is given)."""
+    (its controller FMU is used only when a design is given). ``step``: a number [s], or
+    ``"auto"`` for the default fixed step (a road run keeps a uniform grid: the Wk filter
+    and the road's sampling need one)."""
+    step = fixed_step(step, FIXED_STEP)
     design = as_design(design)
     values = dict(plant or {})
     if design is None:

@@ -37,6 +37,7 @@ import numpy as np
 from fuzzyride.fmus.parameters import RoadBump
 
 from .scenarios import MAX_BUMP_AMPLITUDE, check_amplitude
+from .stepping import fixed_step
 
 N0 = 0.1  # cycles/m: reference spatial frequency
 WAVINESS = 2.0
@@ -207,10 +208,11 @@ def read_csv_road(path: str | Path, *, speed: float | None = None) -> Road:
 
 
 def road_from_spec(spec: str, *, speed: float = 20.0, length: float = 200.0,
-                   step: float = 5e-5, seed: int = 1, duration: float = 1.5,
+                   step: float | str = 5e-5, seed: int = 1, duration: float = 1.5,
                    lead_in: float = DEFAULT_LEAD_IN) -> Road:
     """The road of a spec string (module docstring); ``duration`` [s] for the shapes;
     ValueError (one line) for a spec or value that is not one."""
+    step = fixed_step(step, 5e-5)  # "auto": a road is sampled on a fixed grid
     kind, _, arg = str(spec).partition(":")
     try:
         if kind == "iso8608":

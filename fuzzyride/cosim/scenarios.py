@@ -28,6 +28,7 @@ from fuzzyride.synthesis.design import Design, resolve_design
 
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, EarlyStop, Trace
 from .plants import plant_changes
+from .stepping import step_control
 
 HIT_TOLERANCE = 1e-4  # relative: limit hit when peak travel >= z1_max (1 - 1e-4)
 A_STAR_TOL = 5e-5  # m
@@ -84,7 +85,11 @@ def check_step(step: float, lam_t: float | None) -> None:
     times, and for a controller (its inner-loop pole ``lam_t`` [1/s]; None: the passive
     suspension) a step at or beyond the stability limit of its sampled force-tracking
     loop, h * lam_t >= 2. Warned (StepAccuracyWarning): a controller step beyond
-    ACCURATE_STEP, with the error the table gives for it."""
+    ACCURATE_STEP, with the error the table gives for it. ``"auto"`` (step control, the
+    default) or a StepControl: nothing to check here (its steps are bounded by its own
+    settings and the controller's hint)."""
+    if step_control(step) is not None:
+        return
     duration = RoadBump().duration
     if not (math.isfinite(step) and 0 < step <= duration / MIN_SAMPLES_PER_BUMP):
         raise ValueError(f"step {step:g} s samples the {duration:g} s bump fewer than "
@@ -246,7 +251,7 @@ class BumpRunner:
     def coarse(self, result: BumpResult) -> bool:
         """Whether ``result`` (a run of this runner) is not step-converged: its force
         command moved by more than COARSE_FCMD_JUMP * F1 in one step."""
-        return (self.design is not None
+        return (self.design is not None and step_control(self.step) is None
                 and result.max_fcmd_step > COARSE_FCMD_JUMP * self.design.inner.F1)
 
     def close(self) -> None:

@@ -20,6 +20,20 @@ from dataclasses import dataclass
 from .membership import normalized_memberships
 from .parameters import InnerLoopParameters, PlantParameters
 
+#: Step hint (``ControllerCore.step_limit``), for a master with step control: while the
+#: actuator tracks a force command, h * lambda_t <= TRACKING_STEP (with the hold
+#: compensation the tracking error of the held input is second order in h; the master's
+#: own estimate then refines the step, fuzzyride/cosim/stepping.py; docs/cosim.md).
+TRACKING_STEP = 0.25
+#: From |F| or |F_cmd| >= SATURATION_MARGIN * F1 on, the anti-saturation loop acts (or is
+#: about to) with the rate k_c lambda_c; its sampled loop is accurate for h * k_c * lambda_c
+#: <= 1 (the default 5e-5 s of the fixed step) and unstable from 2.
+SATURATION_MARGIN = 0.9
+#: Below IDLE_FORCE * F1 (|F| and |F_cmd|) the force is too small to matter for any metric;
+#: the hint is then half the tracking loop's stability limit, 1 / lambda_t, so that a
+#: sudden excitation finds the sampled loop stable.
+IDLE_FORCE = 0.001
+
 
 def sat(x: float, limit: float) -> float:
     """Standard saturation at +-limit."""
@@ -69,7 +83,9 @@ class ControllerConfig:
 
     gains: m rows of (K1, K2, K3, K4) [N/m, N s/m, N/m, N s/m]; c, d: m-1 abscissas [m];
     envelope_tau: 0 for h = |z1|, else the decay time [s] of a peak-hold envelope of |z1|;
-    fcmd_derivative: 0 backward difference of F_cmd, 1 zero.
+    fcmd_derivative: 0 backward difference of F_cmd, 1 zero; hold_compensation: 0 the
+    valve's velocity term compensated with z2 at the sample, 1 with z2 predicted at the
+    midpoint of the step the input is held over (the last step's change of z2, halved).
     """
 
     gains: Sequence[Sequence[float]]
@@ -79,6 +95,7 @@ class ControllerConfig:
     plant: PlantParameters
     envelope_tau: float = 0.0
     fcmd_derivative: int = 0
+    hold_compensation: int = 0
 
 
 class ControllerCore:
@@ -103,9 +120,11 @@ class ControllerCore:
         self.inv_Ap = 1.0 / p.A_p
         self.envelope_tau = cfg.envelope_tau
         self.fcmd_derivative = cfg.fcmd_derivative
+        self.hold_compensation = cfg.hold_compensation
         # state
         self.zc = 0.0
         self.prev_F_cmd: float | None = None
+        self.prev_z2: float | None = None  # z2 at the last advance (hold_compensation)
         self.last_step = 0.0
         self.envelope = 0.0
         # last evaluation
@@ -115,6 +134,8 @@ class ControllerCore:
         self.dF_cmd = 0.0
         self.u = 0.0
         self._F = 0.0
+        self._z2 = 0.0
+        self.step_limit = 1.0 / self.lam_t
 
     def schedule(self, z1: float) -> float:
         a = abs(z1)
@@ -141,12 +162,25 @@ class ControllerCore:
         else:
             dF_cmd = 0.0
         dzc = zc_rate(self.zc, F, self.F1, self.lam_c, self.k_c)
+        # The held u meets the velocity term alpha A_p^2 z2 over the whole step: with
+        # hold_compensation it is compensated at the step's midpoint, z2 extrapolated by
+        # half its change over the last step (the next step is taken to be as long).
+        z2_held = (z2 + 0.5 * (z2 - self.prev_z2)
+                   if self.hold_compensation == 1 and self.prev_z2 is not None else z2)
+        self._z2 = z2
         u = inner_loop_input(
-            z2, F, F_cmd, dF_cmd, self.zc, dzc, self.lam_t, self.F1,
+            z2_held, F, F_cmd, dF_cmd, self.zc, dzc, self.lam_t, self.F1,
             self.alpha_Ap2, self.beta, self.gamma_Ap, self.Ps, self.inv_Ap,
         )
         self.h, self.eta, self.F_cmd, self.dF_cmd, self.u = h, eta, F_cmd, dF_cmd, u
         self._F = F
+        active = abs(F) if abs(F) > abs(F_cmd) else abs(F_cmd)
+        if active >= SATURATION_MARGIN * self.F1:
+            self.step_limit = 1.0 / (self.k_c * self.lam_c)
+        elif active >= IDLE_FORCE * self.F1:
+            self.step_limit = TRACKING_STEP / self.lam_t
+        else:
+            self.step_limit = 1.0 / self.lam_t
         return u
 
     def advance(self, step: float) -> None:
@@ -156,5 +190,6 @@ class ControllerCore:
         decay = math.exp(-self.lam_c * step)
         self.zc = target + (self.zc - target) * decay
         self.prev_F_cmd = self.F_cmd
+        self.prev_z2 = self._z2
         self.envelope = self.h
         self.last_step = step

@@ -39,6 +39,9 @@ PLANT_OUTPUTS = (
            "static load"),
     Signal("tire_load", "N", "Total tire load on the ground: static (Mb + Mw) g plus "
            "tire_force (<= 0: the wheel would leave the ground, or has with tire_lift_off)"),
+    Signal("stop_step_limit", "s", "Half the time the travel needs at its present rate to "
+           "reach the bump stop (or to leave it): a step hint so that a master with step "
+           "control meets the contact at a communication point (1 s when not approaching)"),
 )
 #: The plant's Real inputs.
 PLANT_INPUTS = (
@@ -56,6 +59,9 @@ CONTROLLER_OUTPUTS = (
     Signal("dF_cmd", "N/s", "Rate of the force command used by the inner loop"),
     Signal("h", "m", "Scheduling variable (suspension travel amplitude)"),
     Signal("zc", "N", "Anti-saturation state z_c of the inner loop"),
+    Signal("step_limit", "s", "Largest communication step the sampled loops are accurate "
+           "for at the present inputs (a hint for a master with step control; a fixed-step "
+           "master may ignore it)"),
 )
 #: Direct feedthrough (ModelStructure): the inputs each output depends on within one
 #: communication point; an output not listed depends on the state only. The plant has
@@ -69,6 +75,7 @@ OUTPUT_DEPENDENCIES = {
         "F_cmd": STATE_SIGNALS[:4],
         "dF_cmd": STATE_SIGNALS[:4],
         "h": ("z1",),
+        "step_limit": STATE_SIGNALS,
         "eta": ("z1",),  # every eta[i]: memberships of h
     },
 }

@@ -158,6 +158,13 @@ FCMD_DERIVATIVE_OPTIONS = {
     1: "zero",  # dF_cmd/dt taken as 0 (plain tracking of F_cmd)
 }
 DEFAULT_FCMD_DERIVATIVE = 0
+#: How the sampled inner loop compensates the actuator's velocity term alpha A_p^2 z2 over
+#: the step u is held (docs/options.md): 0 with z2 at the sampling instant (first-order
+#: lag of the hold), 1 with z2 predicted at the step's midpoint from its last change.
+HOLD_COMPENSATION_OPTIONS = {0: "sample", 1: "midpoint"}
+#: Default 1: the peaks' error against a 1e-5 s run drops 5-20 fold below saturation
+#: (paper-C2fs at 5 cm and 1e-4 s: force +0.46 % -> +0.011 %; docs/cosim.md).
+DEFAULT_HOLD_COMPENSATION = 1
 
 #: Largest number of fuzzy rules the controller FMU accepts.
 MAX_RULES = 8

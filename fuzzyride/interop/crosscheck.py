@@ -20,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from fuzzyride.cosim.master import DEFAULT_STEP
+from fuzzyride.cosim.master import FIXED_STEP as DEFAULT_STEP
 from fuzzyride.cosim.scenarios import BumpRunner
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.interop.export import export_design

@@ -133,17 +133,25 @@ def test_fmpy_command_line_simulates_the_plant_alone(fmus, tmp_path):
 
 def test_synthesize_says_what_a_design_trades_and_what_the_stability_line_means(cli_env):
     out = run(["synthesize", "tuned-m2"], cli_env, check=True).stdout
-    assert "trade-off: X(a) up to 10.05 at 9.25 cm" in out
+    assert "trade-off: X(a) up to 7.98 at 9.25 cm" in out
     assert "sufficient, not\n   necessary" in out and "docs/options.md" in out
 
 
 def test_the_stated_trade_off_of_tuned_m2_holds(fmus):
-    """The figure README, docs/tuning.md and the design's description give: X(9.25 cm)."""
+    """The figure README, docs/tuning.md and the design's description give, X(9.25 cm) =
+    7.98 under step control, is the step-converged one: within 0.5 % of a 1e-5 s fixed
+    step (the earlier 10.05 came from the fixed 5e-5 s step, which is not converged
+    there: 9.29 with the hold compensation)."""
     from fuzzyride.cosim.scenarios import BumpRunner
 
-    with BumpRunner("tuned-m2", fmus=fmus) as closed, BumpRunner(None, fmus=fmus) as passive:
-        X = closed.run(0.0925).peak_body_acc / passive.run(0.0925).peak_body_acc
-    assert X == pytest.approx(10.05, rel=0.005)
+    def X(step):
+        with BumpRunner("tuned-m2", fmus=fmus, step=step) as c, \
+                BumpRunner(None, fmus=fmus, step=step) as p:
+            return c.run(0.0925).peak_body_acc / p.run(0.0925).peak_body_acc
+
+    auto = X("auto")
+    assert auto == pytest.approx(X(1e-5), rel=0.005)
+    assert auto == pytest.approx(7.98, abs=0.005)
 
 
 def test_progress_on_a_stderr_that_is_not_a_terminal_is_plain_lines(cli_env):
@@ -158,7 +166,7 @@ def test_progress_on_a_stderr_that_is_not_a_terminal_is_plain_lines(cli_env):
 
 def test_csv_interval_thins_the_rows(cli_env, tmp_path):
     full, thin = tmp_path / "full.csv", tmp_path / "thin.csv"
-    base = ["simulate", "--amplitude", "0.05", "--passive", "--json"]
+    base = ["simulate", "--amplitude", "0.05", "--passive", "--json", "--step", "5e-5"]
     run([*base, "--csv", str(full)], cli_env, check=True)
     run([*base, "--csv", str(thin), "--csv-interval", "0.01"], cli_env, check=True)
     import numpy as np
@@ -167,6 +175,27 @@ def test_csv_interval_thins_the_rows(cli_env, tmp_path):
     b = np.loadtxt(thin, delimiter=",", skiprows=1)
     assert len(a) == 30001 and len(b) == 151  # 1.5 s at 5e-5 s; one row per 10 ms
     np.testing.assert_array_equal(b, a[::200])  # the same rows, not resampled
+
+
+def test_csv_interval_under_step_control_keeps_the_first_point_of_each_interval(cli_env,
+                                                                               tmp_path):
+    """Variable steps: the thinned CSV holds rows of the full record (not resampled), the
+    first at or after each multiple of 10 ms, and the last point."""
+    full, thin = tmp_path / "full.csv", tmp_path / "thin.csv"
+    base = ["simulate", "--amplitude", "0.05", "--design", "paper-C2fs", "--json"]
+    run([*base, "--csv", str(full)], cli_env, check=True)
+    run([*base, "--csv", str(thin), "--csv-interval", "0.01"], cli_env, check=True)
+    import numpy as np
+
+    a = np.loadtxt(full, delimiter=",", skiprows=1)
+    b = np.loadtxt(thin, delimiter=",", skiprows=1)
+    assert len(np.unique(np.round(np.diff(a[:, 0]), 12))) > 10  # steps do vary
+    assert 140 <= len(b) <= 152 and b[-1, 0] == a[-1, 0]
+    rows = {tuple(r) for r in a}
+    assert all(tuple(r) in rows for r in b)
+    for t in b[:-1, 0]:  # no point of the full record between an interval's start and t
+        start = 0.01 * np.floor(t / 0.01 + 1e-9)
+        assert not np.any((a[:, 0] >= start - 1e-12) & (a[:, 0] < t - 1e-12))
 
 
 def test_a_step_beyond_the_accuracy_table_runs_with_the_expected_error_said(cli_env):

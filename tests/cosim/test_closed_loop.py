@@ -181,14 +181,19 @@ def test_sweep_gives_x_curve_a_star_and_x05(fmus):
 
 
 @pytest.mark.parametrize("amplitude", [0.03, 0.11])
-def test_starting_at_the_bump_gives_the_peaks_of_the_full_horizon(fmus, amplitude):
+@pytest.mark.parametrize("step, rel", [(5e-5, 1e-9), ("auto", 1e-6)])
+def test_starting_at_the_bump_gives_the_peaks_of_the_full_horizon(fmus, amplitude, step,
+                                                                  rel):
+    """Exact at a fixed step (the same grid from 0.5 s on); under step control the steps
+    taken over the flat road before the bump differ, so the grid after it does (measured
+    6e-8 relative)."""
     design = load_design(EXAMPLE)
-    with BumpRunner(design, fmus=fmus, start_at_bump=True) as fast, \
-            BumpRunner(design, fmus=fmus, start_at_bump=False) as full:
+    with BumpRunner(design, fmus=fmus, start_at_bump=True, step=step) as fast, \
+            BumpRunner(design, fmus=fmus, start_at_bump=False, step=step) as full:
         a, b = fast.run(amplitude), full.run(amplitude)
-    assert a.peak_body_acc == pytest.approx(b.peak_body_acc, rel=1e-9)
-    assert a.peak_travel == pytest.approx(b.peak_travel, rel=1e-9)
-    assert a.peak_force == pytest.approx(b.peak_force, rel=1e-9)
+    assert a.peak_body_acc == pytest.approx(b.peak_body_acc, rel=rel)
+    assert a.peak_travel == pytest.approx(b.peak_travel, rel=rel)
+    assert a.peak_force == pytest.approx(b.peak_force, rel=rel)
     assert a.limit_hit == b.limit_hit and a.stop_contacts == b.stop_contacts
 
 

@@ -39,9 +39,9 @@ def test_model_structure_declares_the_direct_feedthrough(fmus):
     plant = deps(fmus.plant)
     for name in ("road", "tire_force", "tire_load"):
         assert plant.pop(name) == ["road_in"]
-    assert all(v == [] for v in plant.values()) and len(plant) == 8
+    assert all(v == [] for v in plant.values()) and len(plant) == 9  # + stop_step_limit
     ctrl = deps(fmus.controller)
-    assert ctrl["u"] == ["z1", "z2", "z3", "z4", "F"]
+    assert ctrl["u"] == ctrl["step_limit"] == ["z1", "z2", "z3", "z4", "F"]
     assert ctrl["F_cmd"] == ctrl["dF_cmd"] == ["z1", "z2", "z3", "z4"]
     assert ctrl["h"] == ctrl["eta[1]"] == ctrl["eta[8]"] == ["z1"] and ctrl["zc"] == []
     assert validate_fmu(str(fmus.plant)) == [] and validate_fmu(str(fmus.controller)) == []

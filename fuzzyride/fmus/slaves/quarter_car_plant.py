@@ -55,6 +55,9 @@ _INF = math.inf
 #: The Real outputs, in the order the slave keeps them.
 OUTPUTS = tuple(s.name for s in _iface.PLANT_OUTPUTS)
 INP = Fmi2Causality.input
+#: RK4 substeps of a communication step in which the bump stop engages or releases
+#: (docs/cosim.md, "Step control": the contact's error then matches a step 32 times finer).
+CONTACT_SUBSTEPS = 32
 OUT = Fmi2Causality.output
 
 _DESCRIPTIONS = {
@@ -192,10 +195,18 @@ class QuarterCarPlant(Fmi2Slave):
         fs = _qc.stop_force(z1, z2, c.zmax, c.ks, c.cs)
         r = self.road_in + _params.bump_road(t, *self._bump)
         ft = _qc.tire_force(z3, r, c)
+        gap = c.zmax - abs(z1)  # > 0 inside the rattle space
+        rate = z2 if z1 >= 0.0 else -z2  # > 0 moving towards the stop
+        if gap > 0.0 and rate > 0.0:
+            hint = 0.5 * gap / rate
+        elif gap < 0.0 and rate < 0.0:
+            hint = 0.5 * gap / rate
+        else:
+            hint = 1.0
         self._vector[:] = (
             z1, z2, z3, z4, F,
             _qc.body_acceleration(z1, z2, F, c, fs),
-            r, fs, ft, c.static_load + ft,
+            r, fs, ft, c.static_load + ft, hint if hint < 1.0 else 1.0,
         )
         contact = abs(z1) >= c.zmax
         if contact and not self.in_contact:
@@ -220,6 +231,13 @@ class QuarterCarPlant(Fmi2Slave):
             else:
                 x = _qc.integrate(self.x, current_time, step_size, self.u, self.road_in,
                                   self._bump, self.c, self.max_substep)
+            zmax = self.c.zmax
+            if (abs(x[0]) > zmax) != (abs(self.x[0]) > zmax):
+                # the bump stop engages or releases within the step: its force starts with a
+                # jump (the damping term), which RK4 over the whole step smears into a
+                # first-order error that persists; the step is taken again in fine substeps
+                x = _qc.integrate(self.x, current_time, step_size, self.u, self.road_in,
+                                  self._bump, self.c, step_size / CONTACT_SUBSTEPS)
             t_end = current_time + step_size
             if not (math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4]) or _qc.check_state(x)):
                 return self.fail_step(

@@ -88,6 +88,7 @@ class SuspensionController(Fmi2Slave):
         self.z1_max = plant.z1_max
         self.envelope_tau = 0.0
         self.fcmd_derivative = _params.DEFAULT_FCMD_DERIVATIVE
+        self.hold_compensation = _params.DEFAULT_HOLD_COMPENSATION
         self.inputs = [0.0] * 5
         self.core = None
         self._dirty = True
@@ -136,6 +137,13 @@ class SuspensionController(Fmi2Slave):
                 "fcmd_derivative", causality=PAR, variability=Fmi2Variability.fixed,
                 description="How dF_cmd/dt is formed: 0 backward difference over the last "
                 "communication step, 1 taken as zero",
+            )
+        )
+        self.register_variable(
+            Integer(
+                "hold_compensation", causality=PAR, variability=Fmi2Variability.fixed,
+                description="How the valve's velocity term is compensated over the held "
+                "step: 0 with z2 at the sample, 1 with z2 predicted at the step's midpoint",
             )
         )
         for k, s in enumerate(_iface.CONTROLLER_INPUTS):
@@ -203,9 +211,9 @@ class SuspensionController(Fmi2Slave):
                 core.evaluate(*v)
             self._dirty = False
             out = self._vector
-            out[0], out[1], out[2], out[3], out[4] = (core.u, core.F_cmd, core.dF_cmd,
-                                                      core.h, core.zc)
-            out[5 : 5 + len(core.eta)] = core.eta
+            out[0], out[1], out[2], out[3], out[4], out[5] = (
+                core.u, core.F_cmd, core.dF_cmd, core.h, core.zc, core.step_limit)
+            out[6 : 6 + len(core.eta)] = core.eta
 
     def _output(self, name: str):
         i = OUTPUTS.index(name)
@@ -237,6 +245,9 @@ class SuspensionController(Fmi2Slave):
         if self.fcmd_derivative not in _params.FCMD_DERIVATIVE_OPTIONS:
             return (f"fcmd_derivative = {self.fcmd_derivative} must be one of "
                     f"{sorted(_params.FCMD_DERIVATIVE_OPTIONS)}")
+        if self.hold_compensation not in _params.HOLD_COMPENSATION_OPTIONS:
+            return (f"hold_compensation = {self.hold_compensation} must be one of "
+                    f"{sorted(_params.HOLD_COMPENSATION_OPTIONS)}")
         reason = _mf.check_abscissas(self.c[: m - 1], self.d[: m - 1], self.z1_max)
         if reason:
             return reason
@@ -271,7 +282,7 @@ class SuspensionController(Fmi2Slave):
         cfg = _law.ControllerConfig(
             gains=[list(row) for row in self.K[:m]], c=self.c[: m - 1], d=self.d[: m - 1],
             inner=inner, plant=plant, envelope_tau=self.envelope_tau,
-            fcmd_derivative=self.fcmd_derivative,
+            fcmd_derivative=self.fcmd_derivative, hold_compensation=self.hold_compensation,
         )
         self.core = _law.ControllerCore(cfg)
         self._dirty = True

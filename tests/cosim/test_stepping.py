@@ -1,0 +1,108 @@
+"""The master's step control (fuzzyride/cosim/stepping.py) and the FMUs' step hints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fuzzyride.cosim.master import ClosedLoop
+from fuzzyride.cosim.scenarios import BUMP_START, BumpRunner
+from fuzzyride.cosim.stepping import StepControl, describe_step, fixed_step, step_control
+from fuzzyride.fmus.control_law import ControllerConfig, ControllerCore, inner_loop_input
+from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
+
+
+def test_tuned_m2_at_11_cm_is_step_converged_by_default(fmus):
+    """The issue's case: at the old fixed 5e-5 s step tuned-m2's 11 cm peaks were +33 %
+    off; under step control every peak is within 1 % of a 1e-5 s fixed-step run (measured
+    0.08 %), in a quarter of the reference's steps (25 481 of 100 000: this run needs
+    small steps where the fixed 5e-5 s step took 20 000 too large ones)."""
+    with BumpRunner("tuned-m2", fmus=fmus) as auto, \
+            BumpRunner("tuned-m2", fmus=fmus, step=1e-5) as fine:
+        a, ref = auto.run(0.11), fine.run(0.11)
+        steps = len(auto.trace(0.11, start_time=BUMP_START).data) - 1
+    for k in ("peak_body_acc", "peak_travel", "peak_force"):
+        assert getattr(a, k) == pytest.approx(getattr(ref, k), rel=0.01), k
+    assert steps < 40000
+
+
+def test_steps_vary_and_never_exceed_the_hints(fmus):
+    """paper-C2fs at 11 cm (saturated, stop contact): every step taken is within the
+    settings' bounds and no longer than the controller's step_limit and the plant's
+    stop_step_limit read at its start (the floor min_step / 8 for the plant's hint)."""
+    control = StepControl()
+    with BumpRunner("paper-C2fs", fmus=fmus) as r:
+        tr = r.trace(0.11, start_time=BUMP_START)
+    h = np.diff(tr["time"])
+    assert h.min() >= control.min_step / 8 * (1 - 1e-9)
+    assert h.max() <= control.max_step * (1 + 1e-9)
+    assert np.all(h <= tr["step_limit"][:-1] * (1 + 1e-9))
+    assert np.all(h <= np.maximum(tr["stop_step_limit"][:-1], control.min_step / 8)
+                  * (1 + 1e-9))
+    assert h.min() < 2e-5 < 1e-4 < h.max()  # small at the events, large in the tail
+    assert tr.step_control == control and tr["time"][-1] == pytest.approx(1.5, abs=1e-12)
+
+
+def test_the_controller_hint_follows_its_loops():
+    """step_limit: 1/lambda_t while idle, 0.25/lambda_t while tracking, 1/(k_c lambda_c)
+    from 0.9 F1 on (closed forms of the three regimes)."""
+    il = InnerLoopParameters()
+    core = ControllerCore(ControllerConfig(gains=[(-1e4, 0.0, 0.0, 0.0)], c=[], d=[],
+                                           inner=il, plant=PlantParameters()))
+    core.evaluate(0.0, 0.0, 0.0, 0.0, 0.0)
+    assert core.step_limit == pytest.approx(1.0 / il.lam_t)
+    core.evaluate(0.0, 0.0, 0.0, 0.0, 0.01 * il.F1)
+    assert core.step_limit == pytest.approx(0.25 / il.lam_t)
+    core.evaluate(0.0, 0.0, 0.0, 0.0, 0.95 * il.F1)
+    assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
+    core.evaluate(-0.3, 0.0, 0.0, 0.0, 0.0)  # |F_cmd| = 3000 N >= 0.9 F1
+    assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
+
+
+def test_hold_compensation_predicts_z2_at_the_step_midpoint():
+    """With hold_compensation 1 the valve input is the law's closed form with z2 replaced
+    by z2 + (z2 - z2_prev) / 2; with 0 (and before any advance) by z2 itself."""
+    p, il = PlantParameters(), InnerLoopParameters()
+    cfg = dict(gains=[(-2e4, 1e3, 0.0, -500.0)], c=[], d=[], inner=il, plant=p,
+               fcmd_derivative=1)
+    on, off = (ControllerCore(ControllerConfig(**cfg, hold_compensation=k)) for k in (1, 0))
+    x0, x1 = (0.01, 0.2, 0.003, 0.1, 150.0), (0.011, 0.26, 0.004, 0.12, 190.0)
+
+    def closed_form(z2):
+        F_cmd = -2e4 * x1[0] + 1e3 * z2_true + -500.0 * x1[3]
+        return inner_loop_input(z2, x1[4], F_cmd, 0.0, 0.0, 0.0, il.lam_t, il.F1,
+                                p.alpha * p.A_p ** 2, p.beta, p.gamma * p.A_p, p.Ps,
+                                1.0 / p.A_p)
+
+    z2_true = x1[1]
+    for core in (on, off):
+        assert core.evaluate(*x0) == pytest.approx(off.evaluate(*x0) if core is on else
+                                                   core.u)
+        core.advance(5e-5)
+        core.evaluate(*x1)
+    assert on.u == pytest.approx(closed_form(x1[1] + 0.5 * (x1[1] - x0[1])), rel=1e-12)
+    assert off.u == pytest.approx(closed_form(x1[1]), rel=1e-12)
+    assert on.u != pytest.approx(off.u, rel=1e-6)
+
+
+def test_step_settings_and_bad_ones():
+    assert step_control("auto") == StepControl() and step_control(5e-5) is None
+    assert fixed_step("auto", 5e-5) == 5e-5 and fixed_step(1e-4, 5e-5) == 1e-4
+    assert describe_step(5e-5) == "5e-05 s" and "tolerance" in describe_step("auto")
+    with pytest.raises(ValueError, match="number of seconds or 'auto'"):
+        step_control("fast")
+    for bad in (dict(tolerance=0.0), dict(min_step=1e-3, max_step=1e-4),
+                dict(growth=1.0), dict(watch=(("F", 0.0),))):
+        with pytest.raises(ValueError):
+            StepControl(**bad)
+
+
+def test_a_road_run_under_auto_keeps_the_fixed_grid(fmus):
+    """A road needs a uniform grid: "auto" with a road runs at the fixed step."""
+    from fuzzyride.cosim.roads import road_from_spec
+
+    road = road_from_spec("sine:0.005@2", step="auto", duration=0.2)
+    with ClosedLoop(fmus.plant) as loop:
+        tr = loop.run({"passive": True}, stop_time=0.2, step="auto", road=road)
+    assert tr.step_control is None
+    np.testing.assert_allclose(np.diff(tr["time"]), 5e-5, rtol=1e-9)
