@@ -29,6 +29,7 @@ from fuzzyride.cosim.scenarios import (
     check_step,
     scenario_amplitude,
 )
+from fuzzyride.cosim.stepping import step_control
 from fuzzyride.errors import FMUError, FMUFileError, StepAccuracyWarning, SynthesisError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
@@ -76,8 +77,9 @@ class TuningSettings:
     open_loop: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self):
-        if not (math.isfinite(self.step) and self.step > 0 and math.isfinite(self.stop_time)
-                and self.stop_time > 0.75):
+        fixed = step_control(self.step) is None  # "auto": step control
+        if not ((not fixed or (math.isfinite(self.step) and self.step > 0))
+                and math.isfinite(self.stop_time) and self.stop_time > 0.75):
             raise ValueError(f"step = {self.step!r} s must be > 0 and stop_time = "
                              f"{self.stop_time!r} s must be after the end of the bump (0.75 s)")
         for name in self.scenarios:
