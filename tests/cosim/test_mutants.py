@@ -61,14 +61,21 @@ def test_mutant_limit_hit_threshold(peak, hit):
     assert bump_metrics(tr, 0.05, 0.08).limit_hit is hit
 
 
+#: more runs than any search here needs (a bisection over 0.5 m to 0.1 mm takes 13, the
+#: upward tries of bracket_a_star from 1 cm to 0.5 m 18): a search past it does not end
+MAX_CALLS = 100
+
+
 class Threshold:
-    """A synthetic run: the limit is hit from ``a_star`` on; counts the calls."""
+    """A synthetic run: the limit is hit from ``a_star`` on; counts the calls and fails a
+    search that keeps calling (so a search that never ends fails at once)."""
 
     def __init__(self, a_star):
         self.a_star, self.calls = a_star, []
 
     def __call__(self, a):
         self.calls.append(a)
+        assert len(self.calls) <= MAX_CALLS, f"{len(self.calls)} runs: the search does not end"
         hit = a >= self.a_star
         return BumpResult(amplitude=a, peak_body_acc=1.0, peak_travel=0.0, peak_force=0.0,
                           limit_hit=hit, stop_contacts=0, cosim_seconds=0.0)
