@@ -77,6 +77,22 @@ MODULES: dict[str, dict] = {
                   "-m", "not slow"],
         "functions": ["_verify", "verified_candidate"],
     },
+    # the LMI assembly of gh2: the synthesizer (parameters, variables, passes) and the
+    # scaled coordinates and LMIs of one rule it builds from frames.py
+    "gh2_lmi": {
+        "path": "fuzzyride/synthesis/gh2.py",
+        "tests": ["tests/synthesis/test_mutants.py", "tests/synthesis/test_gh2.py",
+                  "-m", "not slow"],
+        "functions": ["GH2Synthesizer.__init__", "GH2Synthesizer._solve_in",
+                      "GH2Synthesizer.solve"],
+    },
+    "gh2_frames": {
+        "path": "fuzzyride/synthesis/frames.py",
+        "tests": ["tests/synthesis/test_mutants.py", "tests/synthesis/test_gh2.py",
+                  "-m", "not slow"],
+        "functions": ["Frame.data", "Frame.gain", "fixed_frame", "principal_frame", "sym",
+                      "rule_constraints"],
+    },
 }
 
 KEEP_OPERATORS = re.compile(

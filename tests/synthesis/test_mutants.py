@@ -1,8 +1,10 @@
 """Tests written for the survivors of the mutation campaign (benchmarks/mutation.py,
-docs/mutation.md) over the verification of synthesis/gh2.py (_verify, verified_candidate).
+docs/mutation.md) over the verification of synthesis/gh2.py (_verify, verified_candidate)
+and the LMI assembly (frames.py: the scaled coordinates and the four LMIs of a rule).
 
 The gain is a Riccati (LQR) gain and the reference norms come from scipy's Lyapunov
-solver, written out here: no LMI solve, so each test takes milliseconds.
+solver, written out here; the LMIs are evaluated at given points, not solved: each test
+takes milliseconds.
 """
 
 from __future__ import annotations
@@ -141,3 +143,171 @@ def test_mutant_verified_candidate_refuses_bad_solutions():
     with pytest.raises(gh2._VerificationError, match="exceeds delta") as err:
         gh2.verified_candidate(MODEL, FRAME, QS, Ws, 0.5 * delta_s, *args)
     np.testing.assert_allclose(err.value.K, K, rtol=1e-10)  # carried for a rescaled pass
+
+
+# --------------------------------------------------------------------- the LMI assembly
+# (frames.Frame.data, Frame.gain, fixed_frame, principal_frame, rule_constraints): the
+# matrices checked entry by entry against the inequalities of SPEC §7 written out in
+# numpy, the frames against the properties that define them.
+
+ROT = np.array([[1.0, 0.2, 0.0, -0.1], [0.0, 1.0, 0.3, 0.0], [0.1, 0.0, 1.0, 0.2],
+                [0.0, -0.2, 0.0, 1.0]])
+T2 = np.diag([0.03, 0.4, 0.007, 0.9]) @ ROT  # a full (not diagonal) change of coordinates
+FRAME2 = Frame(T=T2, Tinv=np.linalg.inv(T2), f=900.0, sigma=3.5)
+
+
+def test_mutant_frame_data_is_the_model_in_the_scaled_coordinates():
+    """z = T zs, F = f Fs, r = road_scale rs / sqrt(sigma): zs' = T^-1 A T zs + ..., so
+    T A_s = A T, T B2_s = f B2, T G_s T^T = road_scale^2 B1 B1^T / sigma, the output rows
+    C T and D f (no inverse used in the checks)."""
+    lam, road = 0.3, 0.05
+    d = FRAME2.data(MODEL, road, lam)
+    po = performance_outputs(lam, MODEL)
+    np.testing.assert_allclose(T2 @ d["A"], MODEL.A @ T2, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(T2 @ d["B2"], 900.0 * MODEL.B2, rtol=1e-12, atol=1e-16)
+    G_ref = road**2 * MODEL.B1 @ MODEL.B1.T / 3.5
+    np.testing.assert_allclose(T2 @ d["G"] @ T2.T, G_ref, rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(d["G"], d["G"].T)
+    for key, ref in (("c1", po.C1 @ T2), ("c2", po.C2 @ T2), ("d1", 900.0 * po.D1),
+                     ("d2", 900.0 * po.D2), ("dF", 900.0 * po.DF)):
+        np.testing.assert_allclose(d[key], ref, rtol=1e-12, atol=0.0, err_msg=key)
+    assert d["c1"].shape == (1, 4) and d["dF"].shape == (1, 1)
+
+
+def test_mutant_frame_gain_is_the_scaled_gain_in_original_units():
+    """F = f Fs = f Ks zs = f Ks T^-1 z: K T = f Ks."""
+    Ks = np.array([0.3, -1.2, 2.0, 0.05])
+    K_orig = FRAME2.gain(Ks.reshape(1, -1))
+    assert K_orig.shape == (4,)
+    np.testing.assert_allclose(K_orig @ T2, 900.0 * Ks, rtol=1e-12)
+
+
+def _passive_gramian(road):
+    B = MODEL.B1 * road
+    return sla.solve_continuous_lyapunov(MODEL.A, -B @ B.T)
+
+
+@pytest.mark.parametrize("scaling", ["diagonal", "absolute"])
+def test_mutant_fixed_frame_gives_unit_passive_variances(scaling):
+    """sigma: the passive ||T_e1r||^2 at lam = 1 (here from the observability Gramian,
+    B^T Lo B); the scaled states (z_l, or the absolute displacements and velocities) of the
+    passive car have unit variance relative to sigma; the force unit is FORCE_SCALE."""
+    from fuzzyride.fmus.parameters import FORCE_SCALE
+    from fuzzyride.synthesis.frames import ABSOLUTE_TO_Z, fixed_frame
+
+    road = 0.05
+    fr = fixed_frame(MODEL, road, scaling)
+    C = performance_outputs(1.0, MODEL).C1
+    Lo = sla.solve_continuous_lyapunov(MODEL.A.T, -C.T @ C)
+    B = MODEL.B1 * road
+    assert fr.sigma == pytest.approx(float((B.T @ Lo @ B)[0, 0]), rel=1e-9)
+    assert fr.f == FORCE_SCALE
+    np.testing.assert_allclose(fr.Tinv @ fr.T, np.eye(4), atol=1e-12)
+    Ps = fr.Tinv @ _passive_gramian(road) @ fr.Tinv.T / fr.sigma
+    np.testing.assert_allclose(np.diag(Ps), np.ones(4), rtol=1e-9)
+    S = ABSOLUTE_TO_Z if scaling == "absolute" else np.eye(4)
+    D = np.linalg.solve(S, fr.T)  # T = S diag(std): the rest is diagonal, positive
+    np.testing.assert_allclose(D, np.diag(np.diag(D)), atol=1e-15 * np.max(D))
+    assert np.all(np.diag(D) > 0.0)
+
+
+def test_mutant_fixed_frame_none_is_the_identity():
+    from fuzzyride.synthesis.frames import fixed_frame
+
+    fr = fixed_frame(MODEL, 0.05, "none")
+    np.testing.assert_array_equal(fr.T, np.eye(4))
+    np.testing.assert_array_equal(fr.Tinv, np.eye(4))
+    assert (fr.f, fr.sigma) == (1.0, 1.0)
+    with pytest.raises(ValueError, match="scaling must be one of"):
+        fixed_frame(MODEL, 0.05, "other")
+
+
+def test_mutant_principal_frame_factors_the_gramian():
+    """T T^T = P / sigma along P's principal axes (eigenvalues below 1e-9 of the largest
+    raised to it), T^-1 its inverse, f and sigma kept; P is symmetrised first."""
+    from fuzzyride.synthesis.frames import principal_frame
+
+    P = ROT @ np.diag([4.0, 0.5, 2e-3, 1e-5]) @ ROT.T
+    skew = np.zeros((4, 4))
+    skew[0, 1], skew[1, 0] = 1e-3, -1e-3
+    fr = principal_frame(P + skew, FRAME2)
+    assert (fr.f, fr.sigma) == (FRAME2.f, FRAME2.sigma)
+    np.testing.assert_allclose(fr.T @ fr.T.T, P / 3.5, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(fr.Tinv @ fr.T, np.eye(4), atol=1e-9)
+    # an ill-conditioned P: the small eigenvalues floored at 1e-9 of the largest
+    U, _ = np.linalg.qr(ROT)
+    ev = np.array([1e-16, 1e-12, 0.3, 2.0])
+    fr = principal_frame(3.5 * U @ np.diag(ev) @ U.T, FRAME2)
+    got = np.sort(np.linalg.eigvalsh(fr.T @ fr.T.T))
+    np.testing.assert_allclose(got, [2e-9, 2e-9, 0.3, 2.0], rtol=1e-6)
+    np.testing.assert_allclose(fr.Tinv @ fr.T, np.eye(4), atol=1e-6)
+
+
+def _lmi_values():
+    """The four LMIs' matrices at a given point (Q, W, delta), built by rule_constraints
+    from numeric data, and the same matrices written out in numpy."""
+    import cvxpy as cp
+
+    from fuzzyride.synthesis.frames import rule_constraints
+
+    d = FRAME2.data(MODEL, 0.05, 0.3)
+    Qv = QS * 0.01
+    Wv = np.array([[0.4, -0.2, 0.1, 0.3]])
+    delta_v, rho_v, margin = 1.7, 2.9, 1e-3
+    Q = cp.Variable((4, 4), symmetric=True)
+    W = cp.Variable((1, 4))
+    delta = cp.Variable()
+    Q.value, W.value, delta.value = Qv, Wv, delta_v
+    cons = rule_constraints(d, Q, W, delta, rho_v, margin)
+    # each constraint is "M is positive semidefinite"; M as the SPEC writes it
+    L = d["A"] @ Qv + Qv @ d["A"].T + d["B2"] @ Wv + Wv.T @ d["B2"].T + d["G"]
+    ref = [-margin * np.eye(4) - L]
+    for corner, row in ((delta_v, d["c1"] @ Qv + d["d1"] @ Wv),
+                        (delta_v, d["c2"] @ Qv + d["d2"] @ Wv),
+                        (rho_v - margin, d["dF"] @ Wv)):
+        ref.append(np.block([[np.array([[corner]]), row], [row.T, Qv]]))
+    return cons, ref
+
+
+def test_mutant_rule_constraints_are_the_specs_four_lmis():
+    cons, ref = _lmi_values()
+    assert len(cons) == 4
+    for i, (c, m) in enumerate(zip(cons, ref, strict=True)):
+        got = np.asarray(c.expr.value)
+        assert got.shape == m.shape, i
+        np.testing.assert_allclose(got, m, rtol=1e-12, atol=1e-15, err_msg=f"LMI {i}")
+        np.testing.assert_allclose(got, got.T, rtol=0, atol=1e-15)
+
+
+def test_mutant_rule_constraints_hold_at_a_known_feasible_point():
+    """A stabilising gain K, Q its closed-loop Gramian plus margin, W = K Q, delta and rho
+    above the norms: every LMI holds (the Lyapunov one with the margin); delta or rho
+    below the norms, or Q of a destabilising gain, violate one."""
+    import cvxpy as cp
+
+    from fuzzyride.synthesis.frames import rule_constraints
+
+    fr, road, lam, margin = FRAME2, 0.05, LAM, 1e-6
+    d = fr.data(MODEL, road, lam)
+    Ks = (K.reshape(1, -1) @ T2 / fr.f)  # the scaled gain of the Riccati gain K
+    As = d["A"] + d["B2"] @ Ks
+    Qv = sla.solve_continuous_lyapunov(As, -(d["G"] + 2 * margin * np.eye(4)))
+    Wv = Ks @ Qv
+    # the norms in the scaled frame: J / sigma (squared norms are divided by sigma)
+    j = _norms(K, lam, road)
+    Q = cp.Variable((4, 4), symmetric=True)
+    W = cp.Variable((1, 4))
+    delta = cp.Variable()
+
+    def least_eigs(delta_v, rho_v, Qv=Qv, Wv=Wv):
+        Q.value, W.value, delta.value = 0.5 * (Qv + Qv.T), Wv, delta_v
+        cons = rule_constraints(d, Q, W, delta, rho_v, margin)
+        return [float(np.min(np.linalg.eigvalsh(np.asarray(c.expr.value)))) for c in cons]
+
+    ok = least_eigs(1.01 * max(j[:2]) / fr.sigma, 1.01 * j[2] / fr.sigma + margin)
+    assert min(ok) > -1e-12
+    worst = 1 + int(j[1] > j[0])  # the block of the larger of e1, e2
+    assert least_eigs(0.98 * max(j[:2]) / fr.sigma, 1.01 * j[2] / fr.sigma + margin)[worst] < 0
+    assert least_eigs(1.01 * max(j[:2]) / fr.sigma, 0.98 * j[2] / fr.sigma)[3] < 0
+    Wbad = -3.0 * Ks @ Qv  # the gain -3 K (max Re eig = +39 /s): no Q > 0 satisfies it
+    assert least_eigs(10 * max(j[:2]), 10 * j[2], Wv=Wbad)[0] < 0
