@@ -214,6 +214,64 @@ def test_mutant_stop_never_pulls_even_by_a_fraction_of_a_newton():
     assert qc.stop_force(-zm - d, z2, zm, ks, cs) == pytest.approx(-0.5, rel=1e-6)
 
 
+@pytest.mark.parametrize("z2", [0.3, -0.3, 2.0, -2.0])
+def test_mutant_stop_force_is_zero_up_to_the_limits_included(z2):
+    """The stop acts only beyond |z1| = z1_max (docs/model.md): at the limits and inside,
+    whatever the travel rate (its damper would give cs z2), the force is 0."""
+    zm, ks, cs = P.z1_max, P.stop_stiffness, P.stop_damping
+    for z1 in (zm, -zm, zm - 1e-4, -zm + 1e-4, 0.0, 0.5 * zm, -0.5 * zm):
+        assert qc.stop_force(z1, z2, zm, ks, cs) == 0.0, z1
+
+
+def test_mutant_stop_from_above_pushes_by_a_fraction_of_a_newton_and_never_pulls():
+    zm, ks, cs = 0.08, 1e6, 2e3
+    d = 1e-4  # 0.1 mm beyond the upper limit; z2 sets ks d + cs z2 = +-0.5 N
+    z2 = (0.5 - ks * d) / cs
+    assert qc.stop_force(zm + d, z2, zm, ks, cs) == pytest.approx(0.5, rel=1e-6)
+    z2 = (-0.5 - ks * d) / cs
+    assert qc.stop_force(zm + d, z2, zm, ks, cs) == 0.0
+
+
+def _textbook_rk4(x, t, h, road):
+    """Classical RK4 on the linear passive model z' = A z + B1 r(t) (SPEC §1), the road
+    sampled at t, t + h/2 (twice) and t + h."""
+    lm = linear_model(P)
+
+    def f(tt, z):
+        return lm.A @ z + lm.B1[:, 0] * road(tt)
+
+    k1 = f(t, x)
+    k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
+    k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@pytest.mark.parametrize("bump, t_start, h, n", [
+    ((0.05, 0.3, 0.05), 0.29, 1e-3, 80),     # a late bump: before it, over it, after it
+    ((0.05, -0.02, 0.05), 0.0, 1e-3, 50),    # started before t = 0: on it from the start
+    ((0.05, 4e-4, 0.01), 0.0, 1e-3, 3),      # its start inside the first step
+])
+def test_mutant_rk4_step_is_the_classical_scheme_with_the_road_at_the_stage_times(
+        bump, t_start, h, n):
+    """Step by step against RK4 written out on the linear model: every step whose stage
+    times reach the bump samples it (no step skipped as off the bump)."""
+    c = qc.PlantConstants(P, passive=True)
+    a, t0, T = bump
+    e = 0.002  # with a road offset too
+
+    def road(tt):
+        return e + bump_road(tt, a, t0, T)
+
+    x = (0.001, 0.02, 0.001, -0.01, 0.0)
+    for k in range(n):
+        t = t_start + k * h
+        ref = _textbook_rk4(np.asarray(x[:4]), t, h, road)
+        x = qc.rk4_step(x, t, h, 0.0, e, bump, c)
+        np.testing.assert_allclose(x[:4], ref, rtol=1e-10, atol=1e-15, err_msg=f"t = {t}")
+        assert x[4] == 0.0
+
+
 def test_mutant_valve_flow_near_the_pressure_balance():
     """Pressure drop 0.5 Pa and -0.5 Pa: the flow is +-sqrt(0.5) (no step at dp = 1)."""
     inv = 1.0 / P.A_p
