@@ -49,6 +49,13 @@ def test_mutant_bump_metrics_without_a_force_command_or_with_one_point():
     assert math.isnan(bump_metrics(one, 0.01, 0.08).max_fcmd_step)
 
 
+def test_mutant_bump_metrics_of_a_two_point_trace_have_the_force_command_step():
+    tr = _trace(["time", "z1", "body_acc", "F", "F_cmd"], [[0.0, 1e-3], [0.0, 0.01],
+                                                           [0.0, 1.0], [0.0, 2.0],
+                                                           [120.0, -30.0]])
+    assert bump_metrics(tr, 0.01, 0.08).max_fcmd_step == 150.0
+
+
 @pytest.mark.parametrize("peak, hit", [
     (0.08, True),                                  # at the limit
     (0.08 * (1 - HIT_TOLERANCE), True),            # within the tolerance below it
@@ -89,6 +96,38 @@ def test_mutant_find_a_star_bisects_to_the_tolerance():
     assert len(run.calls) == 9
     assert run.calls[0] == pytest.approx(0.075)
     assert find_a_star(Threshold(0.07), 0.06, 0.06009, tol=1e-4) == (0.06, 0.06009)
+
+
+def test_mutant_find_a_star_stops_at_a_bracket_exactly_tol_wide():
+    run = Threshold(0.6)
+    assert find_a_star(run, 0.5, 0.75, tol=0.25) == (0.5, 0.75)  # 0.75 - 0.5 == 0.25
+    assert run.calls == []
+
+
+def test_mutant_bracket_a_star_ignores_misses_above_the_first_hit():
+    """A grid that is not monotone (a hit at 8 cm, none at 10 cm): the bracket is between
+    the largest miss below the first hit and that hit."""
+    run = Threshold(0.0731)
+    (lo, hi), found = bracket_a_star(run, {0.05: False, 0.08: True, 0.10: False}, tol=1e-4)
+    assert found and lo < 0.0731 <= hi and hi - lo <= 1e-4
+    assert all(0.05 < a < 0.08 for a in run.calls)
+
+
+def test_mutant_bracket_a_star_tries_up_to_half_a_metre_by_default():
+    run = Threshold(10.0)
+    (lo, hi), found = bracket_a_star(run, {0.4: False}, tol=1e-4)
+    assert not found and (lo, hi) == (0.5, math.inf)
+    assert run.calls == [0.5]  # 1.25 * 0.4 = 0.5 is tried, 0.625 is beyond the limit
+
+
+def test_mutant_bracket_a_star_counts_the_rounding_slack_as_the_limit():
+    """An amplitude above the limit by no more than the rounding slack 1e-12 is tried."""
+    run = Threshold(10.0)
+    at = 0.5 + 1e-12
+    (lo, hi), found = bracket_a_star(run, {0.25: False}, tol=1e-4,
+                                     next_above=lambda a: at if a < 0.5 else a + 1.0,
+                                     limit=0.5)
+    assert not found and lo == at and run.calls == [at]
 
 
 def test_mutant_bracket_a_star_from_the_first_hit():
@@ -138,3 +177,12 @@ def test_mutant_x_max_mid_is_the_largest_x_over_5_to_9_cm():
     assert _sweep_result(a, [9.0, 8.0, 0.5, 0.4, 0.95, 9.0]).X_max_mid == 0.95  # 9 cm in
     assert math.isnan(_sweep_result([0.02, 0.1], [1.0, 2.0]).X_max_mid)
     assert math.isnan(_sweep_result([0.06, 0.07], [math.nan, math.nan]).X_max_mid)
+
+
+def test_mutant_x_max_over_band_edges_up_to_the_rounding_slack():
+    """lo < a <= hi with a slack of 1e-12 m for rounding: an amplitude at lo + 1e-12 is
+    still lo (out), one at hi + 1e-12 still hi (in)."""
+    a = [0.05 + 1e-12, 0.07, 0.09 + 1e-12]
+    r = _sweep_result(a, [5.0, 0.5, 0.8])
+    assert r.X_max_over(0.05, 0.09) == 0.8
+    assert _sweep_result(a, [5.0, 0.5, math.nan]).X_max_over(0.05, 0.09) == 0.5
