@@ -69,7 +69,8 @@ MODULES: dict[str, dict] = {
         "tests": ["tests/cosim/test_mutants.py",
                   "tests/cosim/test_closed_loop.py", "-k",
                   "mutant or a_star or sweep or stop_is_engaged or diverged"],
-        "functions": ["bump_metrics", "find_a_star", "bracket_a_star", "SweepResult.X_max_mid"],
+        "functions": ["bump_metrics", "find_a_star", "bracket_a_star", "SweepResult.X_max_mid",
+                      "SweepResult.X_max_over"],
     },
     "gh2": {
         "path": "fuzzyride/synthesis/gh2.py",
