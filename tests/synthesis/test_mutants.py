@@ -182,28 +182,37 @@ def test_mutant_frame_gain_is_the_scaled_gain_in_original_units():
     np.testing.assert_allclose(K_orig @ T2, 900.0 * Ks, rtol=1e-12)
 
 
-def _passive_gramian(road):
-    B = MODEL.B1 * road
-    return sla.solve_continuous_lyapunov(MODEL.A, -B @ B.T)
+def _loop(model, K0):
+    return model.A + model.B2 @ K0
 
 
 @pytest.mark.parametrize("scaling", ["diagonal", "absolute"])
-def test_mutant_fixed_frame_gives_unit_passive_variances(scaling):
-    """sigma: the passive ||T_e1r||^2 at lam = 1 (here from the observability Gramian,
-    B^T Lo B); the scaled states (z_l, or the absolute displacements and velocities) of the
-    passive car have unit variance relative to sigma; the force unit is FORCE_SCALE."""
-    from fuzzyride.fmus.parameters import FORCE_SCALE
-    from fuzzyride.synthesis.frames import ABSOLUTE_TO_Z, fixed_frame
+@pytest.mark.parametrize("Ka", [None, -5000.0])
+def test_mutant_fixed_frame_gives_unit_variances_in_the_reference_loop(scaling, Ka):
+    """The first frame is taken from the reference loop: the passive car (K0 = 0) when it is
+    stable, else the loop closed by frames.reference_gain (a negative spring). sigma is
+    that loop's ||T_e1r||^2 at lam = 1 (here from the observability Gramian, B^T Lo B); its
+    scaled states (z_l, or the absolute displacements and velocities) have unit variance
+    relative to sigma; the force unit is FORCE_SCALE."""
+    from fuzzyride.fmus.parameters import FORCE_SCALE, PlantParameters
+    from fuzzyride.synthesis.frames import ABSOLUTE_TO_Z, fixed_frame, reference_gain
 
+    model = MODEL if Ka is None else linear_model(PlantParameters(Ka=Ka))
     road = 0.05
-    fr = fixed_frame(MODEL, road, scaling)
-    C = performance_outputs(1.0, MODEL).C1
-    Lo = sla.solve_continuous_lyapunov(MODEL.A.T, -C.T @ C)
-    B = MODEL.B1 * road
+    fr = fixed_frame(model, road, scaling)
+    K0 = reference_gain(model)
+    assert bool(np.any(K0 != 0.0)) is (Ka is not None)
+    Acl = _loop(model, K0)
+    assert np.max(np.linalg.eigvals(Acl).real) < 0.0
+    po = performance_outputs(1.0, model)
+    C = po.C1 + po.D1 @ K0
+    Lo = sla.solve_continuous_lyapunov(Acl.T, -C.T @ C)
+    B = model.B1 * road
     assert fr.sigma == pytest.approx(float((B.T @ Lo @ B)[0, 0]), rel=1e-9)
     assert fr.f == FORCE_SCALE
     np.testing.assert_allclose(fr.Tinv @ fr.T, np.eye(4), atol=1e-12)
-    Ps = fr.Tinv @ _passive_gramian(road) @ fr.Tinv.T / fr.sigma
+    P0 = sla.solve_continuous_lyapunov(Acl, -B @ B.T)
+    Ps = fr.Tinv @ P0 @ fr.Tinv.T / fr.sigma
     np.testing.assert_allclose(np.diag(Ps), np.ones(4), rtol=1e-9)
     S = ABSOLUTE_TO_Z if scaling == "absolute" else np.eye(4)
     D = np.linalg.solve(S, fr.T)  # T = S diag(std): the rest is diagonal, positive
