@@ -320,3 +320,122 @@ def test_mutant_rule_constraints_hold_at_a_known_feasible_point():
     assert least_eigs(1.01 * max(j[:2]) / fr.sigma, 0.98 * j[2] / fr.sigma)[3] < 0
     Wbad = -3.0 * Ks @ Qv  # the gain -3 K (max Re eig = +39 /s): no Q > 0 satisfies it
     assert least_eigs(10 * max(j[:2]), 10 * j[2], Wv=Wbad)[0] < 0
+
+
+# ------------------------------------------------------- the synthesizer's passes (gh2_lmi)
+# GH2Synthesizer.solve with its LMI solve replaced by scripted passes (the gain K above,
+# chosen deltas), and a few real solves counted through solve_quietly.
+
+
+@pytest.fixture(scope="module")
+def synth005():
+    return gh2.GH2Synthesizer(road_scale=0.05, rho_bounds="squared", rescale_passes=1)
+
+
+class Passes:
+    """Stands in for GH2Synthesizer._solve_in: pass k returns ``script[k]`` (a delta, or an
+    exception to raise) and records the frame it was given."""
+
+    def __init__(self, script):
+        self.script, self.frames = list(script), []
+
+    def __call__(self, frame, lam, rho_eff, where):
+        self.frames.append(frame)
+        step = self.script[len(self.frames) - 1]
+        if isinstance(step, Exception):
+            raise step
+        return gh2.Candidate(K=K * (1.0 + 0.01 * len(self.frames)), delta=step,
+                             h2=(1.0, 2.0, 3.0), eig=np.array([-1.0 + 0j]), status="optimal")
+
+
+def _scripted(synth, monkeypatch, script, passes=1):
+    run = Passes(script)
+    monkeypatch.setattr(synth, "_solve_in", run)
+    monkeypatch.setattr(synth, "rescale_passes", passes)
+    return run
+
+
+@pytest.mark.parametrize("deltas, kept", [([1.0, 2.0], 0), ([2.0, 1.0], 1), ([1.0, 1.0], 0),
+                                          ([3.0, 2.0, 2.5], 1), ([3.0, 2.0, 1.0], 2)])
+def test_mutant_solve_keeps_the_first_pass_with_the_least_delta(synth005, monkeypatch,
+                                                                deltas, kept):
+    run = _scripted(synth005, monkeypatch, deltas, passes=len(deltas) - 1)
+    res = synth005.solve(LAM, 1.0)
+    assert len(run.frames) == len(deltas) and res.passes == len(deltas)
+    assert type(res.kept_pass) is int and res.kept_pass == kept
+    assert res.delta == deltas[kept]
+    np.testing.assert_allclose(res.K, K * (1.0 + 0.01 * (kept + 1)), rtol=1e-15)
+
+
+def test_mutant_solve_rescales_along_the_closed_loop_gramian(synth005, monkeypatch):
+    """Pass 1 runs in the principal axes of the closed-loop Gramian of pass 0's gain, with
+    the road in road_scale units: T T^T = P / sigma."""
+    run = _scripted(synth005, monkeypatch, [1.0, 2.0])
+    synth005.solve(LAM, 1.0)
+    assert run.frames[0] is synth005._frame
+    K1 = (K * 1.01).reshape(1, -1)
+    B = MODEL.B1 * 0.05
+    P = sla.solve_continuous_lyapunov(MODEL.A + MODEL.B2 @ K1, -B @ B.T)
+    fr = run.frames[1]
+    assert fr.sigma == synth005._frame.sigma and fr.f == synth005._frame.f
+    np.testing.assert_allclose(fr.T @ fr.T.T, P / fr.sigma, rtol=1e-7,
+                               atol=1e-7 * np.max(np.abs(P)) / fr.sigma)
+
+
+def test_mutant_solve_does_not_rescale_from_a_gain_that_does_not_stabilise(synth005,
+                                                                         monkeypatch):
+    """A verification failure with an unstable gain (closed-loop eigenvalue +0.5 /s) ends
+    the passes: there are no principal axes to take from it."""
+    from scipy.signal import place_poles
+
+    K_bad = -place_poles(MODEL.A, MODEL.B2, [0.5, -10.0, -20.0, -30.0]).gain_matrix[0]
+    assert max(np.linalg.eigvals(MODEL.A + np.outer(MODEL.B2[:, 0], K_bad)).real) == \
+        pytest.approx(0.5)
+    err = gh2._VerificationError("does not stabilise", K_bad)
+    run = _scripted(synth005, monkeypatch, [err, 1.0])
+    with pytest.raises(SynthesisError, match="does not stabilise"):
+        synth005.solve(LAM, 1.0)
+    assert len(run.frames) == 1
+
+
+def test_mutant_solve_stops_at_a_pass_that_is_not_solved(synth005, monkeypatch):
+    run = _scripted(synth005, monkeypatch, [SynthesisError("infeasible"), 1.0])
+    with pytest.raises(SynthesisError, match="^infeasible$"):
+        synth005.solve(LAM, 1.0)
+    assert len(run.frames) == 1
+    run = _scripted(synth005, monkeypatch, [1.0, SynthesisError("x"), 0.5], passes=2)
+    res = synth005.solve(LAM, 1.0)
+    assert len(run.frames) == 2 and res.passes == 2 and res.kept_pass == 0
+
+
+@pytest.mark.parametrize("passes", [0, 2])
+def test_mutant_solve_counts_its_solves_and_times_them(monkeypatch, passes):
+    import time
+
+    from fuzzyride.synthesis import frames
+
+    calls = []
+    real = frames.solve_quietly
+
+    def counted(problem, options):
+        calls.append(1)
+        real(problem, options)
+
+    monkeypatch.setattr(gh2, "solve_quietly", counted)
+    s = gh2.GH2Synthesizer(rho_bounds="squared", rescale_passes=passes)
+    t0 = time.perf_counter()
+    res = s.solve(LAM, 50.0)
+    wall = time.perf_counter() - t0
+    assert res.passes == len(calls) == 1 + passes
+    assert 0.0 < res.solve_seconds <= wall
+
+
+def test_mutant_synthesizer_arguments():
+    from fuzzyride.fmus.parameters import PlantParameters
+
+    s = gh2.GH2Synthesizer(plant=PlantParameters(Mb=300.0), rescale_passes=0)
+    assert s.plant.Mb == 300.0
+    with pytest.raises(TypeError):
+        gh2.GH2Synthesizer(None, 0.1)  # the options are keyword-only
+    with pytest.raises(ValueError, match="rescale_passes"):
+        gh2.GH2Synthesizer(rescale_passes=1.5)
