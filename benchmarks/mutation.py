@@ -69,13 +69,30 @@ MODULES: dict[str, dict] = {
         "tests": ["tests/cosim/test_mutants.py",
                   "tests/cosim/test_closed_loop.py", "-k",
                   "mutant or a_star or sweep or stop_is_engaged or diverged"],
-        "functions": ["bump_metrics", "find_a_star", "bracket_a_star", "SweepResult.X_max_mid"],
+        "functions": ["bump_metrics", "find_a_star", "bracket_a_star", "SweepResult.X_max_mid",
+                      "SweepResult.X_max_over"],
     },
     "gh2": {
         "path": "fuzzyride/synthesis/gh2.py",
         "tests": ["tests/synthesis/test_mutants.py", "tests/synthesis/test_gh2.py",
                   "-m", "not slow"],
         "functions": ["_verify", "verified_candidate"],
+    },
+    # the LMI assembly of gh2: the synthesizer (parameters, variables, passes) and the
+    # scaled coordinates and LMIs of one rule it builds from frames.py
+    "gh2_lmi": {
+        "path": "fuzzyride/synthesis/gh2.py",
+        "tests": ["tests/synthesis/test_mutants.py", "tests/synthesis/test_gh2.py",
+                  "-m", "not slow"],
+        "functions": ["GH2Synthesizer.__init__", "GH2Synthesizer._solve_in",
+                      "GH2Synthesizer.solve"],
+    },
+    "gh2_frames": {
+        "path": "fuzzyride/synthesis/frames.py",
+        "tests": ["tests/synthesis/test_mutants.py", "tests/synthesis/test_gh2.py",
+                  "-m", "not slow"],
+        "functions": ["Frame.data", "Frame.gain", "fixed_frame", "principal_frame", "sym",
+                      "rule_constraints"],
     },
 }
 
