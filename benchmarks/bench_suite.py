@@ -279,6 +279,10 @@ def main(argv=None) -> int:
             # step study shows 6-12 % at 11 cm, where the default stays 5e-5 s)
             "c_coarse": lambda: loop.run(pv, cv, stop_time=STOP, step=COARSE,
                                          start_time=BUMP_START, early_stop=early),
+            # the default of every bump run: step control, same horizon as (a)
+            "c_auto": lambda: loop.run(pv, cv, stop_time=STOP, step="auto"),
+            "c_auto_bump": lambda: loop.run(pv, cv, stop_time=STOP, step="auto",
+                                            start_time=BUMP_START),
         }
         wall, outs = in_rounds(variants, reps)
     finally:
@@ -340,6 +344,25 @@ def main(argv=None) -> int:
     print(f"(c) at {COARSE:g} s from the bump on with the early stop: {t_c_coarse:.3f} s, "
           "peak errors vs reference " + ", ".join(
               f"{k} {v * 100:+.3f} %" for k, v in rel_errors(pk_c_coarse, ref).items()))
+
+    tr_auto, tr_auto_bump = out["c_auto"], out["c_auto_bump"]
+    pk_auto = peaks_of(lambda s: tr_auto[s])
+    res["c_master"]["step_control"] = {
+        "run_s": med("c_auto"), "loop_s": statistics.median(
+            r.cosim_seconds for r in outs["c_auto"]),
+        "steps": len(tr_auto["time"]) - 1, "rel_err": rel_errors(pk_auto, ref),
+        "ratio_to_a_same_horizon": ratio(wall["c_auto"], wall["a"]),
+        "from_bump": {"run_s": med("c_auto_bump"), "steps": len(tr_auto_bump["time"]) - 1,
+                      "rel_err": rel_errors(peaks_of(lambda s: tr_auto_bump[s]), ref),
+                      "ratio_to_a": ratio(wall["c_auto_bump"], wall["a"])},
+        "ratio_b_to_c": ratio(loop_b, wall["c_auto"]),
+    }
+    sc = res["c_master"]["step_control"]
+    print(f"(c) step control (the default), 0-{STOP:g} s: {sc['run_s']:.3f} s in "
+          f"{sc['steps']} steps, (c)/(a) = {sc['ratio_to_a_same_horizon']:.2f}, (b)/(c) = "
+          f"{sc['ratio_b_to_c']:.2f}; from the bump on {sc['from_bump']['run_s']:.3f} s, "
+          f"(c)/(a) = {sc['from_bump']['ratio_to_a']:.2f}; peak errors vs reference " +
+          ", ".join(f"{k} {v * 100:+.3f} %" for k, v in sc["rel_err"].items()))
 
     t_m, _ = min((model_work(design, a, 0.0, STOP, STEP) for _ in range(reps)),
                  key=lambda r: r[0])

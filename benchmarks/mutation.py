@@ -62,7 +62,10 @@ MODULES: dict[str, dict] = {
     "control_law": {
         "path": "fuzzyride/fmus/control_law.py",
         "tests": ["tests/fmus/test_control_law.py", "tests/fmus/test_properties.py",
-                  "tests/fmus/test_mutants.py"],
+                  "tests/fmus/test_mutants.py",
+                  "tests/cosim/test_stepping.py::test_the_controller_hint_follows_its_loops",
+                  "tests/cosim/test_stepping.py::"
+                  "test_hold_compensation_predicts_z2_at_the_step_midpoint"],
     },
     "scenarios": {
         "path": "fuzzyride/cosim/scenarios.py",

@@ -57,7 +57,7 @@ class StepControl:
     tolerance: float = 0.0025
     first_step: float = 5e-5  # s
     min_step: float = 5e-6  # s
-    max_step: float = 4e-4  # s
+    max_step: float = 1e-3  # s
     growth: float = 2.0
     shrink: float = 0.2
     watch: tuple[tuple[str, float], ...] = (("F", 10.0), ("body_acc", 0.05), ("z1", 5e-4),

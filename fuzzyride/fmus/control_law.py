@@ -24,7 +24,7 @@ from .parameters import InnerLoopParameters, PlantParameters
 #: actuator tracks a force command, h * lambda_t <= TRACKING_STEP (with the hold
 #: compensation the tracking error of the held input is second order in h; the master's
 #: own estimate then refines the step, fuzzyride/cosim/stepping.py; docs/cosim.md).
-TRACKING_STEP = 0.25
+TRACKING_STEP = 0.5
 #: From |F| or |F_cmd| >= SATURATION_MARGIN * F1 on, the anti-saturation loop acts (or is
 #: about to) with the rate k_c lambda_c; its sampled loop is accurate for h * k_c * lambda_c
 #: <= 1 (the default 5e-5 s of the fixed step) and unstable from 2.

@@ -44,7 +44,7 @@ def test_steps_vary_and_never_exceed_the_hints(fmus):
 
 
 def test_the_controller_hint_follows_its_loops():
-    """step_limit: 1/lambda_t while idle, 0.25/lambda_t while tracking, 1/(k_c lambda_c)
+    """step_limit: 1/lambda_t while idle, 0.5/lambda_t while tracking, 1/(k_c lambda_c)
     from 0.9 F1 on (closed forms of the three regimes)."""
     il = InnerLoopParameters()
     core = ControllerCore(ControllerConfig(gains=[(-1e4, 0.0, 0.0, 0.0)], c=[], d=[],
@@ -52,7 +52,7 @@ def test_the_controller_hint_follows_its_loops():
     core.evaluate(0.0, 0.0, 0.0, 0.0, 0.0)
     assert core.step_limit == pytest.approx(1.0 / il.lam_t)
     core.evaluate(0.0, 0.0, 0.0, 0.0, 0.01 * il.F1)
-    assert core.step_limit == pytest.approx(0.25 / il.lam_t)
+    assert core.step_limit == pytest.approx(0.5 / il.lam_t)
     core.evaluate(0.0, 0.0, 0.0, 0.0, 0.95 * il.F1)
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
     core.evaluate(-0.3, 0.0, 0.0, 0.0, 0.0)  # |F_cmd| = 3000 N >= 0.9 F1
