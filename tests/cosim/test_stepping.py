@@ -57,6 +57,16 @@ def test_the_controller_hint_follows_its_loops():
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
     core.evaluate(-0.3, 0.0, 0.0, 0.0, 0.0)  # |F_cmd| = 3000 N >= 0.9 F1
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
+    # the thresholds: 0.9 F1 and 0.001 F1 themselves belong to the regime above them
+    from fuzzyride.fmus.control_law import IDLE_FORCE, SATURATION_MARGIN
+
+    assert (SATURATION_MARGIN, IDLE_FORCE) == (0.9, 0.001)
+    core.evaluate(0.0, 0.0, 0.0, 0.0, SATURATION_MARGIN * il.F1)
+    assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
+    core.evaluate(0.0, 0.0, 0.0, 0.0, -IDLE_FORCE * il.F1)
+    assert core.step_limit == pytest.approx(0.5 / il.lam_t)
+    core.evaluate(0.0, 0.0, 0.0, 0.0, 0.5 * IDLE_FORCE * il.F1)  # 1.6 N: still idle
+    assert core.step_limit == pytest.approx(1.0 / il.lam_t)
 
 
 def test_hold_compensation_predicts_z2_at_the_step_midpoint():
@@ -66,6 +76,7 @@ def test_hold_compensation_predicts_z2_at_the_step_midpoint():
     cfg = dict(gains=[(-2e4, 1e3, 0.0, -500.0)], c=[], d=[], inner=il, plant=p,
                fcmd_derivative=1)
     on, off = (ControllerCore(ControllerConfig(**cfg, hold_compensation=k)) for k in (1, 0))
+    plain = ControllerCore(ControllerConfig(**cfg))  # the plain law unless asked for
     x0, x1 = (0.01, 0.2, 0.003, 0.1, 150.0), (0.011, 0.26, 0.004, 0.12, 190.0)
 
     def closed_form(z2):
@@ -75,13 +86,13 @@ def test_hold_compensation_predicts_z2_at_the_step_midpoint():
                                 1.0 / p.A_p)
 
     z2_true = x1[1]
-    for core in (on, off):
+    for core in (on, off, plain):
         assert core.evaluate(*x0) == pytest.approx(off.evaluate(*x0) if core is on else
                                                    core.u)
         core.advance(5e-5)
         core.evaluate(*x1)
     assert on.u == pytest.approx(closed_form(x1[1] + 0.5 * (x1[1] - x0[1])), rel=1e-12)
-    assert off.u == pytest.approx(closed_form(x1[1]), rel=1e-12)
+    assert off.u == pytest.approx(closed_form(x1[1]), rel=1e-12) and plain.u == off.u
     assert on.u != pytest.approx(off.u, rel=1e-6)
 
 
