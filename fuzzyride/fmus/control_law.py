@@ -63,15 +63,17 @@ def inner_loop_input(
     gamma_Ap: float,
     Ps: float,
     inv_Ap: float,
+    F_valve: float | None = None,
 ) -> float:
     """Servo-valve input u of SPEC §5 (finite for any finite arguments since |sat F| <= F1 <
-    Ps A_p)."""
+    Ps A_p). ``F_valve``: the force the valve's pressure drop is taken at (default F)."""
     sF = sat(F, F1)
     nu = alpha_Ap2 * z2 + (beta - lam_t) * sF + lam_t * (F_cmd + zc) + dF_cmd + dzc
+    sV = sF if F_valve is None else sat(F_valve, F1)
     if nu > 0.0:
-        dp = Ps - sF * inv_Ap
+        dp = Ps - sV * inv_Ap
     elif nu < 0.0:
-        dp = Ps + sF * inv_Ap
+        dp = Ps + sV * inv_Ap
     else:
         return 0.0
     return nu / (gamma_Ap * math.sqrt(dp))
@@ -85,7 +87,8 @@ class ControllerConfig:
     envelope_tau: 0 for h = |z1|, else the decay time [s] of a peak-hold envelope of |z1|;
     fcmd_derivative: 0 backward difference of F_cmd, 1 zero; hold_compensation: 0 the
     valve's velocity term compensated with z2 at the sample, 1 with z2 predicted at the
-    midpoint of the step the input is held over (the last step's change of z2, halved).
+    midpoint of the step the input is held over (the last step's change of z2, halved), 2
+    also the valve's pressure drop at the force predicted so (the FMU's default).
     """
 
     gains: Sequence[Sequence[float]]
@@ -125,6 +128,7 @@ class ControllerCore:
         self.zc = 0.0
         self.prev_F_cmd: float | None = None
         self.prev_z2: float | None = None  # z2 at the last advance (hold_compensation)
+        self.prev_F = 0.0  # F at the last advance (hold_compensation 2)
         self.last_step = 0.0
         self.envelope = 0.0
         # last evaluation
@@ -165,12 +169,16 @@ class ControllerCore:
         # The held u meets the velocity term alpha A_p^2 z2 over the whole step: with
         # hold_compensation it is compensated at the step's midpoint, z2 extrapolated by
         # half its change over the last step (the next step is taken to be as long).
-        z2_held = (z2 + 0.5 * (z2 - self.prev_z2)
-                   if self.hold_compensation == 1 and self.prev_z2 is not None else z2)
+        # With 2 the valve's pressure drop is taken at the force predicted the same way.
+        z2_held, F_valve = z2, None
+        if self.hold_compensation and self.prev_z2 is not None:
+            z2_held = z2 + 0.5 * (z2 - self.prev_z2)
+            if self.hold_compensation == 2:
+                F_valve = F + 0.5 * (F - self.prev_F)
         self._z2 = z2
         u = inner_loop_input(
             z2_held, F, F_cmd, dF_cmd, self.zc, dzc, self.lam_t, self.F1,
-            self.alpha_Ap2, self.beta, self.gamma_Ap, self.Ps, self.inv_Ap,
+            self.alpha_Ap2, self.beta, self.gamma_Ap, self.Ps, self.inv_Ap, F_valve,
         )
         self.h, self.eta, self.F_cmd, self.dF_cmd, self.u = h, eta, F_cmd, dF_cmd, u
         self._F = F
@@ -191,5 +199,6 @@ class ControllerCore:
         self.zc = target + (self.zc - target) * decay
         self.prev_F_cmd = self.F_cmd
         self.prev_z2 = self._z2
+        self.prev_F = F
         self.envelope = self.h
         self.last_step = step

@@ -158,13 +158,16 @@ FCMD_DERIVATIVE_OPTIONS = {
     1: "zero",  # dF_cmd/dt taken as 0 (plain tracking of F_cmd)
 }
 DEFAULT_FCMD_DERIVATIVE = 0
-#: How the sampled inner loop compensates the actuator's velocity term alpha A_p^2 z2 over
-#: the step u is held (docs/options.md): 0 with z2 at the sampling instant (first-order
-#: lag of the hold), 1 with z2 predicted at the step's midpoint from its last change.
-HOLD_COMPENSATION_OPTIONS = {0: "sample", 1: "midpoint"}
-#: Default 1: the peaks' error against a 1e-5 s run drops 5-20 fold below saturation
-#: (paper-C2fs at 5 cm and 1e-4 s: force +0.46 % -> +0.011 %; docs/cosim.md).
-DEFAULT_HOLD_COMPENSATION = 1
+#: How the sampled inner loop compensates the held step (docs/options.md): 0 the law at
+#: the sampling instant (a first-order lag of the hold), 1 the actuator's velocity term
+#: alpha A_p^2 z2 with z2 predicted at the step's midpoint from its last change, 2 also the
+#: valve's pressure drop at the force predicted so.
+HOLD_COMPENSATION_OPTIONS = {0: "sample", 1: "midpoint z2", 2: "midpoint z2 and F"}
+#: Default 2: the peaks' error against a 1e-5 s run drops 5-20 fold below saturation
+#: (paper-C2fs at 5 cm and 1e-4 s: force +0.46 % -> +0.011 % with 1) and, with 2, also
+#: in stop contact with the actuator saturated (paper-C3fs 11 cm under step control:
+#: -1.37 % with 1, -0.17 % with 2; docs/cosim.md).
+DEFAULT_HOLD_COMPENSATION = 2
 
 #: Largest number of fuzzy rules the controller FMU accepts.
 MAX_RULES = 8

@@ -149,9 +149,9 @@ def test_the_stated_trade_off_of_tuned_m2_holds(fmus):
                 BumpRunner(None, fmus=fmus, step=step) as p:
             return c.run(0.0925).peak_body_acc / p.run(0.0925).peak_body_acc
 
-    auto = X("auto")
-    assert auto == pytest.approx(X(1e-5), rel=0.005)
-    assert auto == pytest.approx(7.98, abs=0.005)
+    fine = X(1e-5)
+    assert fine == pytest.approx(7.98, abs=0.005)
+    assert X("auto") == pytest.approx(fine, rel=0.005)
 
 
 def test_progress_on_a_stderr_that_is_not_a_terminal_is_plain_lines(cli_env):

@@ -96,6 +96,31 @@ def test_hold_compensation_predicts_z2_at_the_step_midpoint():
     assert on.u != pytest.approx(off.u, rel=1e-6)
 
 
+def test_hold_compensation_2_also_takes_the_valve_at_the_predicted_force():
+    """Mode 2 (the FMU's default), written out from SPEC §5 below saturation (z_c = 0,
+    dF_cmd taken as zero): nu = alpha A_p^2 z2m + (beta - lambda_t) F + lambda_t F_cmd,
+    u = nu / (gamma A_p sqrt(Ps - sgn(nu) Fm / A_p)), z2m and Fm the midpoint predictions
+    z + (z - z_prev) / 2."""
+    import math
+
+    from fuzzyride.fmus.parameters import DEFAULT_HOLD_COMPENSATION
+
+    assert DEFAULT_HOLD_COMPENSATION == 2
+    p, il = PlantParameters(), InnerLoopParameters()
+    K = (-2e4, 1e3, 0.0, -500.0)
+    core = ControllerCore(ControllerConfig(gains=[K], c=[], d=[], inner=il, plant=p,
+                                           fcmd_derivative=1, hold_compensation=2))
+    x0, x1 = (0.01, 0.2, 0.003, 0.1, 150.0), (0.011, 0.26, 0.004, 0.12, 1900.0)
+    core.evaluate(*x0)
+    core.advance(5e-5)
+    core.evaluate(*x1)
+    z2m, Fm = x1[1] + 0.5 * (x1[1] - x0[1]), x1[4] + 0.5 * (x1[4] - x0[4])
+    F_cmd = sum(k * z for k, z in zip(K, x1[:4], strict=True))
+    nu = p.alpha * p.A_p ** 2 * z2m + (p.beta - il.lam_t) * x1[4] + il.lam_t * F_cmd
+    u = nu / (p.gamma * p.A_p * math.sqrt(p.Ps - math.copysign(1.0, nu) * Fm / p.A_p))
+    assert core.u == pytest.approx(u, rel=1e-12)
+
+
 def test_step_settings_and_bad_ones():
     assert step_control("auto") == StepControl() and step_control(5e-5) is None
     assert fixed_step("auto", 5e-5) == 5e-5 and fixed_step(1e-4, 5e-5) == 1e-4

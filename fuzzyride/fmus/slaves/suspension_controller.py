@@ -142,8 +142,9 @@ class SuspensionController(Fmi2Slave):
         self.register_variable(
             Integer(
                 "hold_compensation", causality=PAR, variability=Fmi2Variability.fixed,
-                description="How the valve's velocity term is compensated over the held "
-                "step: 0 with z2 at the sample, 1 with z2 predicted at the step's midpoint",
+                description="How the held step is compensated: 0 the law at the sample, 1 "
+                "the valve's velocity term with z2 predicted at the step's midpoint, 2 also "
+                "the valve's pressure drop at the force predicted so",
             )
         )
         for k, s in enumerate(_iface.CONTROLLER_INPUTS):
