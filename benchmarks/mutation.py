@@ -65,7 +65,9 @@ MODULES: dict[str, dict] = {
                   "tests/fmus/test_mutants.py",
                   "tests/cosim/test_stepping.py::test_the_controller_hint_follows_its_loops",
                   "tests/cosim/test_stepping.py::"
-                  "test_hold_compensation_predicts_z2_at_the_step_midpoint"],
+                  "test_hold_compensation_predicts_z2_at_the_step_midpoint",
+                  "tests/cosim/test_stepping.py::"
+                  "test_hold_compensation_2_also_takes_the_valve_at_the_predicted_force"],
     },
     "scenarios": {
         "path": "fuzzyride/cosim/scenarios.py",
