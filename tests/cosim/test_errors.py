@@ -146,14 +146,14 @@ def test_sweep_and_runner_take_a_design_name_or_say_what_to_pass(fmus):
 
 
 def test_a_diverged_run_is_recorded_and_the_sweep_goes_on(fmus):
-    """tuned-m2 diverges at a 30 cm bump at the fixed step 5e-5 s (its sampled loop blows
+    """tuned-m2 diverges at a 30 cm bump at the fixed step 1e-4 s (its sampled loop blows
     up: the plant refuses the step; under step control it does not); the sweep keeps every
     other point and marks that one as failed (JSON-able)."""
     import json
 
     from fuzzyride.cosim.scenarios import sweep
 
-    result = sweep("tuned-m2", [0.05, 0.3], fmus=fmus, step=5e-5)
+    result = sweep("tuned-m2", [0.05, 0.3], fmus=fmus, step=1e-4)
     data = result.to_dict()
     assert data["failed"] == [0.3]
     good, bad = data["curve"]
