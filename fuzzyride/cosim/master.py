@@ -36,7 +36,7 @@ from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 
 from .fmu import FMUInstance, load_fmu
 from .interrupts import POLL_EVERY, REQUEST
-from .stepping import AUTO, HINT, StepControl, adaptive_loop, step_control
+from .stepping import AUTO, HINT, StepControl, adaptive_loop, fixed_step, step_control
 
 #: Plant outputs recorded at every communication point (the first five feed the controller).
 PLANT_SIGNALS = tuple(s.name for s in interface.PLANT_OUTPUTS)
@@ -79,24 +79,28 @@ class EarlyStop:
 
 
 class _StopRule:
-    """EarlyStop evaluated on the record of a run (columns ``names`` after time)."""
+    """EarlyStop evaluated on the record of a run (columns ``names`` after time), for a
+    fixed step (checked every ``every`` rows from row ``first``) and for step control
+    (checked by time, fuzzyride/cosim/stepping.py)."""
 
-    def __init__(self, rule: EarlyStop, rec: np.ndarray, h: float, t0: float, names):
+    def __init__(self, rule: EarlyStop, names, h: float | None = None, t0: float = 0.0):
+        self.rule = rule
         self.cols = [1 + names.index(s) for s in rule.signals]
-        self.rec = rec
-        self.every = max(1, int(round(rule.window / h)))
-        self.first = max(self.every, int(math.ceil((rule.after - t0) / h - 1e-9)) + self.every)
+        if h is not None:
+            self.every = max(1, int(round(rule.window / h)))
+            self.first = max(self.every,
+                             int(math.ceil((rule.after - t0) / h - 1e-9)) + self.every)
         self.fraction = rule.fraction
         self.peak = np.zeros(len(self.cols))  # peaks of the rows up to the last check
         self.seen = 0  # rows folded into ``peak``
 
-    def settled(self, k: int) -> bool:
-        """At row k: the rows since the last check join the running peaks; True when the
-        last ``every`` rows all stay below ``fraction`` of them."""
-        new = np.abs(self.rec[self.seen : k + 1, self.cols])
+    def settled(self, rec: np.ndarray, k: int, first: int) -> bool:
+        """At row k of ``rec``: the rows since the last check join the running peaks; True
+        when rows ``first``..k all stay below ``fraction`` of them."""
+        new = np.abs(rec[self.seen : k + 1, self.cols])
         self.peak = np.maximum(self.peak, new.max(axis=0))
         self.seen = k + 1
-        recent = new[-self.every :].max(axis=0)
+        recent = np.abs(rec[first : k + 1, self.cols]).max(axis=0)
         return bool(np.all(recent <= self.fraction * self.peak))
 
 
@@ -134,7 +138,7 @@ class Trace:
         rows = self.data.view((np.float64, len(self.names)))
         if interval is not None and self.step_control is not None:
             # variable steps: the first point at or after each multiple of the interval
-            output_every(interval, self.step)  # the same refusal of a bad interval
+            check_interval(interval)
             t = rows[:, 0]
             grid = t[0] + interval * np.arange(int((t[-1] - t[0]) / interval) + 1)
             keep = np.unique(np.r_[np.searchsorted(t, grid - 1e-12), len(rows) - 1])
@@ -152,11 +156,16 @@ def csv_header(names, units: dict[str, str] = UNITS) -> str:
     return ",".join(f"{n} [{units.get(n, '')}]" for n in names)
 
 
+def check_interval(interval: float) -> None:
+    """ValueError (one line) for an output interval [s] that is not a finite number > 0."""
+    if not (math.isfinite(interval) and interval > 0):
+        raise ValueError(f"output interval {interval!r} s must be a finite number > 0")
+
+
 def output_every(interval: float, step: float) -> int:
     """Communication points per output row of ``interval`` [s] at ``step`` [s] (rounded,
     at least 1); ValueError (one line) for an interval that is not a number > 0."""
-    if not (math.isfinite(interval) and interval > 0):
-        raise ValueError(f"output interval {interval!r} s must be a finite number > 0")
+    check_interval(interval)
     return max(1, int(round(interval / step)))
 
 
@@ -241,37 +250,47 @@ class ClosedLoop:
         is sampled and the ride metrics filter on a uniform grid)."""
         control = step_control(step)
         if control is not None and (road is not None or sink is not None):
-            step, control = FIXED_STEP, None  # a road's input and record need a uniform grid
-        if control is not None:
-            return self._run_controlled(plant_values, controller_values, control,
-                                        start_time, stop_time, eta_signals, early_stop,
-                                        record_controller, road, sink)
-        if not (math.isfinite(step) and step > 0.0):
-            raise ValueError(f"communication step {step!r} s must be a finite number > 0")
+            step, control = fixed_step(step, FIXED_STEP), None  # a uniform grid for the road
         if not (math.isfinite(stop_time) and math.isfinite(start_time) and stop_time > start_time):
             raise ValueError(
                 f"stop time {stop_time!r} s must be finite and after start time {start_time!r} s"
             )
-        n = int(round((stop_time - start_time) / step))
-        if n < 1:
-            raise ValueError(f"stop time {stop_time} s gives no step of {step} s")
-        columns = 1 + len(PLANT_SIGNALS) + len(
-            _controller_columns(self.controller_fmu, eta_signals, record_controller))
-        if sink is not None:
-            if early_stop is not None:
-                raise ValueError("a streamed run (sink) cannot stop early")
-            if not (isinstance(chunk, int) and chunk >= 1):
-                raise ValueError(f"chunk {chunk!r} must be a whole number of rows >= 1")
-        size = (n + 1 if sink is None else min(n + 1, chunk)) * columns * 8
+        c_names = _controller_columns(self.controller_fmu, eta_signals, record_controller)
+        if control is not None and self.controller_fmu is not None:
+            # the step hint and the watched controller outputs are read in any case
+            wanted = (HINT, *(name for name, _ in control.watch))
+            c_names += [s for s in wanted if s in CONTROLLER_SIGNALS and s not in c_names]
+        columns = 1 + len(PLANT_SIGNALS) + len(c_names)
+        if control is None:
+            if not (math.isfinite(step) and step > 0.0):
+                raise ValueError(f"communication step {step!r} s must be a finite number > 0")
+            n = int(round((stop_time - start_time) / step))
+            if n < 1:
+                raise ValueError(f"stop time {stop_time} s gives no step of {step} s")
+            if sink is not None:
+                if early_stop is not None:
+                    raise ValueError("a streamed run (sink) cannot stop early")
+                if not (isinstance(chunk, int) and chunk >= 1):
+                    raise ValueError(f"chunk {chunk!r} must be a whole number of rows >= 1")
+            points = n + 1
+            size = (points if sink is None else min(points, chunk)) * columns * 8
+            at = f"at a step of {step:g} s is {points:.3g}"
+        else:  # at least one point per max_step
+            points = int((stop_time - start_time) / control.max_step) + 1
+            size = points * columns * 8
+            at = f"under step control is at least {points:.3g}"
         if size > MAX_RECORD_BYTES:
             raise ValueError(
-                f"{stop_time - start_time:g} s at a step of {step:g} s is {n + 1:.3g} "
-                f"communication points: their record would take {size / 2**30:.3g} GiB, "
-                f"more than the {MAX_RECORD_BYTES / 2**30:g} GiB a run may hold; shorten "
-                "the horizon (the bump's response is over by 1.5 s)")
+                f"{stop_time - start_time:g} s {at} communication points: their record "
+                f"would take {size / 2**30:.3g} GiB, more than the "
+                f"{MAX_RECORD_BYTES / 2**30:g} GiB a run may hold; shorten the horizon (the "
+                "bump's response is over by 1.5 s)")
         try:
             plant, ctrl = self._instances()
             plant_values = dict(plant_values or {})
+            if control is not None:
+                return self._controlled(plant, ctrl, plant_values, controller_values or {},
+                                        control, start_time, stop_time, c_names, early_stop)
             road_in = None
             if road is not None:
                 plant_values["road_in"] = float(road.at(start_time))
@@ -286,34 +305,18 @@ class ClosedLoop:
             self.close()  # an instance after an error is in an unknown state
             raise
 
-    def _run_controlled(self, plant_values, controller_values, control, t0, t_end,
-                        eta_signals, early_stop, record_controller, road, sink) -> Trace:
-        if not (math.isfinite(t_end) and math.isfinite(t0) and t_end > t0):
-            raise ValueError(f"stop time {t_end!r} s must be finite and after start time "
-                             f"{t0!r} s")
-        least = (t_end - t0) / control.max_step * (1 + len(PLANT_SIGNALS) + 8) * 8
-        if least > MAX_RECORD_BYTES:
-            raise ValueError(
-                f"{t_end - t0:g} s under step control is at least "
-                f"{(t_end - t0) / control.max_step:.3g} communication points: their record "
-                f"would take more than the {MAX_RECORD_BYTES / 2**30:g} GiB a run may hold; "
-                "shorten the horizon (the bump's response is over by 1.5 s)")
-        try:
-            plant, ctrl = self._instances()
-            plant.initialize(dict(plant_values or {}), t0, t_end)
-            if ctrl is not None:
-                ctrl.initialize(controller_values or {}, t0, t_end)
-            names = list(PLANT_SIGNALS)
-            c_names = _controller_columns(ctrl, eta_signals, record_controller)
-            if ctrl is not None:  # the step hint and the watched command are read always
-                c_names += [s for s in (HINT, "F_cmd") if s not in c_names]
-            rec, stopped, wall = adaptive_loop(plant, ctrl, t0, t_end, control, names,
-                                               c_names, early_stop)
-            return _finish(plant, ctrl, rec, ["time", *names, *c_names], wall,
-                           control.first_step, stopped, control)
-        except BaseException:
-            self.close()
-            raise
+    def _controlled(self, plant, ctrl, plant_values, controller_values, control, t0, t_end,
+                    c_names, early_stop) -> Trace:
+        """A run under step control (fuzzyride/cosim/stepping.py)."""
+        plant.initialize(plant_values, t0, t_end)
+        if ctrl is not None:
+            ctrl.initialize(controller_values, t0, t_end)
+        names = list(PLANT_SIGNALS)
+        stop = _StopRule(early_stop, names) if early_stop else None
+        rec, stopped, wall = adaptive_loop(plant, ctrl, t0, t_end, control, names, c_names,
+                                           stop)
+        return _finish(plant, ctrl, rec, ["time", *names, *c_names], wall,
+                       control.first_step, stopped, control)
 
     # The explicit loop: everything the master does, in order.
     def _loop(self, plant, ctrl, plant_values, controller_values, t0, h, n, eta_signals,
@@ -338,7 +341,7 @@ class ClosedLoop:
         rows = n + 1 if sink is None else min(n + 1, chunk)
         rec = _record(t0, h, rows - 1, np_ + len(c_names))
         base = 0  # the step of the record's first row (moves on as chunks are streamed)
-        stop_rule = _StopRule(early_stop, rec, h, t0, names) if early_stop else None
+        stop_rule = _StopRule(early_stop, names, h, t0) if early_stop else None
         check_at = stop_rule.first if stop_rule else n + 1
         poll_at = POLL_EVERY  # a deferred Ctrl-C is raised here, between FMI calls
         flush_at = rows - 1 if sink is not None else n + 1  # the last row of a chunk
@@ -370,7 +373,7 @@ class ClosedLoop:
                     if REQUEST.requested:
                         raise KeyboardInterrupt
                 if k == check_at:
-                    if stop_rule.settled(k):
+                    if stop_rule.settled(rec, k - base, k - base + 1 - stop_rule.every):
                         break
                     check_at += stop_rule.every
                 if k == flush_at:  # a full chunk: streamed, the record reused

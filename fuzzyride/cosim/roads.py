@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fuzzyride.fmus.interface import DEFAULT_STEP
 from fuzzyride.fmus.parameters import RoadBump
 
 from .scenarios import MAX_BUMP_AMPLITUDE, check_amplitude
@@ -208,11 +209,11 @@ def read_csv_road(path: str | Path, *, speed: float | None = None) -> Road:
 
 
 def road_from_spec(spec: str, *, speed: float = 20.0, length: float = 200.0,
-                   step: float | str = 5e-5, seed: int = 1, duration: float = 1.5,
+                   step: float | str = DEFAULT_STEP, seed: int = 1, duration: float = 1.5,
                    lead_in: float = DEFAULT_LEAD_IN) -> Road:
     """The road of a spec string (module docstring); ``duration`` [s] for the shapes;
     ValueError (one line) for a spec or value that is not one."""
-    step = fixed_step(step, 5e-5)  # "auto": a road is sampled on a fixed grid
+    step = fixed_step(step, DEFAULT_STEP)  # "auto": a road is sampled on a fixed grid
     kind, _, arg = str(spec).partition(":")
     try:
         if kind == "iso8608":

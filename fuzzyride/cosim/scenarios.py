@@ -221,6 +221,7 @@ class BumpRunner:
         self.fmus = fmus or ensure_fmus()
         self.plant = plant or PlantParameters()
         self.step = step
+        self.step_controlled = step_control(step) is not None
         self.stop_time = stop_time
         self.controller_values = design.controller_start_values() if design else None
         self.loop = ClosedLoop(self.fmus.plant, self.fmus.controller if design else None)
@@ -251,7 +252,7 @@ class BumpRunner:
     def coarse(self, result: BumpResult) -> bool:
         """Whether ``result`` (a run of this runner) is not step-converged: its force
         command moved by more than COARSE_FCMD_JUMP * F1 in one step."""
-        return (self.design is not None and step_control(self.step) is None
+        return (self.design is not None and not self.step_controlled
                 and result.max_fcmd_step > COARSE_FCMD_JUMP * self.design.inner.F1)
 
     def close(self) -> None:

@@ -106,31 +106,14 @@ def fixed_step(step, default: float) -> float:
     return default if step_control(step) is not None else step
 
 
-class _TimedStop:
-    """EarlyStop on a record of variable steps: checked every ``window`` seconds of
-    simulated time from ``after`` on, over the rows of the last window."""
-
-    def __init__(self, rule, cols):
-        self.rule, self.cols = rule, cols
-        self.next = rule.after + rule.window
-        self.peak = np.zeros(len(cols))
-        self.seen = 0
-
-    def settled(self, rec, k: int, t: float) -> bool:
-        new = np.abs(rec[self.seen : k + 1, self.cols])
-        self.peak = np.maximum(self.peak, new.max(axis=0))
-        self.seen = k + 1
-        first = int(np.searchsorted(rec[: k + 1, 0], t - self.rule.window, side="right"))
-        recent = np.abs(rec[first : k + 1, self.cols]).max(axis=0)
-        self.next = t + self.rule.window
-        return bool(np.all(recent <= self.rule.fraction * self.peak))
-
-
 def adaptive_loop(plant, ctrl, t0: float, t_end: float, control: StepControl,
-                  names: list, c_names: list, early_stop=None):
+                  names: list, c_names: list, stop=None):
     """Step plant and controller (instances initialised) from t0 to t_end under step
     control. Returns (record rows, stopped early, wall seconds); raises the FMUError of a
-    failed call. ``names``/``c_names``: the plant and controller outputs recorded."""
+    failed call. ``names``/``c_names``: the plant and controller outputs recorded (the
+    latter with the hint and the watched outputs); ``stop``: the master's early-stop rule,
+    checked here every ``window`` seconds of simulated time over the rows of the last
+    window."""
     clock, hstep = c_double(t0), c_double(control.first_step)
     p_get, p_set, p_step, p_val, p_arr = plant.fast_calls(names, ["u"], hstep, clock)
     if ctrl is not None:
@@ -154,11 +137,9 @@ def adaptive_loop(plant, ctrl, t0: float, t_end: float, control: StepControl,
     lo, hi = control.min_step, control.max_step
     cap = max(1024, int(1.5 * (t_end - t0) / control.first_step))
     rec = np.empty((cap, cols))
-    stop = None
-    if early_stop is not None:
-        stop = _TimedStop(early_stop, [1 + names.index(s) for s in early_stop.signals])
-    check_at = stop.next if stop else math.inf
+    check_at = stop.rule.after + stop.rule.window if stop else math.inf
     poll_at = POLL_EVERY
+    end_slack = 1e-12 * (1.0 + abs(t_end))  # the end is reached (rounding of the sum t)
 
     t, h, k, failed, status, stopped = t0, control.first_step, 0, None, 0, False
     wall = _time.perf_counter()
@@ -183,7 +164,7 @@ def adaptive_loop(plant, ctrl, t0: float, t_end: float, control: StepControl,
                 break
             row[1 + np_ :] = c_arr
         remaining = t_end - t
-        if remaining <= 1e-12 * (1.0 + abs(t_end)):
+        if remaining <= end_slack:
             break
         # the change of the watched signals over the step just taken
         worst = 0.0
@@ -204,19 +185,25 @@ def adaptive_loop(plant, ctrl, t0: float, t_end: float, control: StepControl,
             f = 0.9 / e if e > 0.0 else growth
             h *= growth if f > growth else (shrink if f < shrink else f)
             h = lo if h < lo else (hi if h > hi else h)
-        if hint is not None and h > c_val[hint]:
-            h = c_val[hint]
-        if p_hint is not None and h > p_val[p_hint]:
-            h = p_val[p_hint] if p_val[p_hint] > floor_step else floor_step
+        if hint is not None:
+            limit = c_val[hint]
+            if h > limit:
+                h = limit
+        if p_hint is not None:
+            limit = p_val[p_hint]
+            if h > limit:
+                h = limit if limit > floor_step else floor_step
         if k >= poll_at:
             poll_at += POLL_EVERY
             if REQUEST.requested:
                 raise KeyboardInterrupt
         if t >= check_at:
-            if stop.settled(rec, k, t):
+            window = stop.rule.window
+            first = int(np.searchsorted(rec[: k + 1, 0], t - window, side="right"))
+            if stop.settled(rec, k, first):
                 stopped = True
                 break
-            check_at = stop.next
+            check_at = t + window
         if h >= remaining * (1.0 - 1e-9):
             h = remaining
         hstep.value = h

@@ -139,7 +139,11 @@ class ControllerCore:
         self.u = 0.0
         self._F = 0.0
         self._z2 = 0.0
-        self.step_limit = 1.0 / self.lam_t
+        # the step hint's force thresholds [N] and its three values [s] (evaluate)
+        self._hint_levels = (SATURATION_MARGIN * self.F1, IDLE_FORCE * self.F1)
+        self._hints = (1.0 / (self.k_c * self.lam_c), TRACKING_STEP / self.lam_t,
+                       1.0 / self.lam_t)
+        self.step_limit = self._hints[2]
 
     def schedule(self, z1: float) -> float:
         a = abs(z1)
@@ -182,13 +186,12 @@ class ControllerCore:
         )
         self.h, self.eta, self.F_cmd, self.dF_cmd, self.u = h, eta, F_cmd, dF_cmd, u
         self._F = F
-        active = abs(F) if abs(F) > abs(F_cmd) else abs(F_cmd)
-        if active >= SATURATION_MARGIN * self.F1:
-            self.step_limit = 1.0 / (self.k_c * self.lam_c)
-        elif active >= IDLE_FORCE * self.F1:
-            self.step_limit = TRACKING_STEP / self.lam_t
-        else:
-            self.step_limit = 1.0 / self.lam_t
+        active = abs(F)
+        if abs(F_cmd) > active:
+            active = abs(F_cmd)
+        saturating, idle = self._hint_levels
+        self.step_limit = self._hints[0 if active >= saturating else
+                                      1 if active >= idle else 2]
         return u
 
     def advance(self, step: float) -> None:

@@ -20,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from fuzzyride.cosim.master import FIXED_STEP as DEFAULT_STEP
+from fuzzyride.cosim.master import FIXED_STEP
 from fuzzyride.cosim.scenarios import BumpRunner
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.interop.export import export_design
@@ -29,7 +29,7 @@ from fuzzyride.synthesis.design import resolve_design
 
 AMPLITUDES = (0.05, 0.11)
 #: (label, tool, step [s])
-RUNS = (("fmpy-SSP", "fmpy", DEFAULT_STEP), ("libcosim", "libcosim", DEFAULT_STEP),
+RUNS = (("fmpy-SSP", "fmpy", FIXED_STEP), ("libcosim", "libcosim", FIXED_STEP),
         ("libcosim", "libcosim", 1e-5))
 
 
@@ -44,22 +44,23 @@ def foreign(tool: str, ssp: Path, amplitude: float, step: float) -> dict[str, fl
 def crosscheck(design_ref: str = "paper-C2fs") -> dict:
     design = resolve_design(design_ref)
     zero = dataclasses.replace(design, fcmd_derivative="zero")
-    out = {"design": design.name, "our_step": DEFAULT_STEP, "rows": []}
+    out = {"design": design.name, "our_step": FIXED_STEP, "rows": []}
     with tempfile.TemporaryDirectory(prefix="fuzzyride_crosscheck_") as tmp:
         ex = export_design(design, tmp, ssp=True)
         paths = FMUPaths(plant=ex.plant, controller=ex.controller)
-        with BumpRunner(design, fmus=paths) as a, BumpRunner(zero, fmus=paths) as b:
+        with BumpRunner(design, fmus=paths, step=FIXED_STEP) as a, \
+                BumpRunner(zero, fmus=paths, step=FIXED_STEP) as b:
             ours = {x: a.run(x) for x in AMPLITUDES}
             ours_zero = {x: b.run(x) for x in AMPLITUDES}
         for x in AMPLITUDES:
             ref = {"body_acc": ours[x].peak_body_acc, "z1": ours[x].peak_travel,
                    "F": ours[x].peak_force}
             z = ours_zero[x]
-            runs = [{"master": "ours (fmpy, Gauss-Seidel)", "step": DEFAULT_STEP, **ref}]
+            runs = [{"master": "ours (fmpy, Gauss-Seidel)", "step": FIXED_STEP, **ref}]
             for label, tool, h in RUNS:
                 runs.append({"master": f"{label} (Jacobi)", "step": h,
                              **foreign(tool, ex.ssp, x, h)})
-            runs.append({"master": "ours, fcmd_derivative = zero", "step": DEFAULT_STEP,
+            runs.append({"master": "ours, fcmd_derivative = zero", "step": FIXED_STEP,
                          "body_acc": z.peak_body_acc, "z1": z.peak_travel, "F": z.peak_force})
             for r in runs:
                 r["diff_percent"] = {s: 100.0 * (r[s] / ref[s] - 1.0) for s in PEAKS}

@@ -195,14 +195,11 @@ class QuarterCarPlant(Fmi2Slave):
         fs = _qc.stop_force(z1, z2, c.zmax, c.ks, c.cs)
         r = self.road_in + _params.bump_road(t, *self._bump)
         ft = _qc.tire_force(z3, r, c)
-        gap = c.zmax - abs(z1)  # > 0 inside the rattle space
-        rate = z2 if z1 >= 0.0 else -z2  # > 0 moving towards the stop
-        if gap > 0.0 and rate > 0.0:
-            hint = 0.5 * gap / rate
-        elif gap < 0.0 and rate < 0.0:
-            hint = 0.5 * gap / rate
-        else:
-            hint = 1.0
+        # stop_step_limit: half the time to the stop (gap > 0, moving out: rate > 0) or out
+        # of it (gap < 0, moving back: rate < 0); 1 s when not approaching either
+        gap = c.zmax - abs(z1)
+        rate = z2 if z1 >= 0.0 else -z2
+        hint = 0.5 * gap / rate if gap * rate > 0.0 else 1.0
         self._vector[:] = (
             z1, z2, z3, z4, F,
             _qc.body_acceleration(z1, z2, F, c, fs),
