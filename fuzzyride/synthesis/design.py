@@ -327,8 +327,12 @@ def load_design(ref: str | Path, plant: PlantParameters | None = None) -> Design
     return design
 
 
-#: Largest relative difference between a file's gains and those its lam and rho give.
-GAINS_RTOL = 1e-6
+#: Largest difference between a file's gains and those its lam and rho give, relative to
+#: the largest gain of the rule. Not tighter: the interior-point solution of an LMI moves
+#: with the machine's floating point (tuned-m3's second rule comes out 1.2e-4 of its
+#: largest gain, 2.3e-3 of one entry, off the file's on another CPU; the other shipped
+#: rules within 5e-7); a gain edited by hand moves by far more.
+GAINS_RTOL = 1e-3
 
 
 def check_gains_agree(design: Design, plant: PlantParameters | None = None,
@@ -337,13 +341,13 @@ def check_gains_agree(design: Design, plant: PlantParameters | None = None,
     ones lam and rho synthesize (as ``fuzzyride tune`` and ``synthesize --out`` write
     them): DesignError naming the difference otherwise."""
     fresh = synthesize_design(replace(design, gains=None), plant).gains
-    worst = max(abs(k - f) / max(abs(f), 1e-12)
-                for row, frow in zip(design.gains, fresh, strict=True)
-                for k, f in zip(row, frow, strict=True))
+    worst = max(max(abs(k - f) for k, f in zip(row, frow, strict=True))
+                / max(max(abs(f) for f in frow), 1e-12)
+                for row, frow in zip(design.gains, fresh, strict=True))
     if worst > GAINS_RTOL:
         raise DesignError(
             f"the gains differ from those lam and rho synthesize (by up to {worst:.3g} "
-            "relative): remove gains to synthesize them from lam and rho, or remove lam "
+            "of the rule's largest gain): remove gains to synthesize them from lam and rho, or remove lam "
             "and rho to use the gains as given", field="gains", source=source)
 
 

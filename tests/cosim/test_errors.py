@@ -173,8 +173,13 @@ def test_a_design_with_gains_that_lam_and_rho_do_not_give_is_refused(tmp_path):
     text = (DESIGN_DIR / "tuned-m2.toml").read_text()
     assert load_design("tuned-m2").gains is not None  # as shipped: consistent
     data = tomllib.loads(text)
-    k = data["gains"][0][0]
+    k = data["gains"][0][0]  # the largest gain of the first rule
+    assert abs(k) == max(abs(v) for v in data["gains"][0])
     edited = tmp_path / "edited.toml"
     edited.write_text(text.replace(repr(k), repr(k * 1.01), 1))
-    with pytest.raises(DesignError, match=r"gains: the gains differ .*by up to 0.01 relative"):
+    with pytest.raises(DesignError, match=r"gains: the gains differ .*by up to 0.01 of the "
+                       r"rule's largest gain"):
         load_design(edited)
+    # within the solver's reproducibility across machines (1e-3 of the largest gain)
+    edited.write_text(text.replace(repr(k), repr(k * (1 + 5e-4)), 1))
+    assert load_design(edited).gains[0][0] == pytest.approx(k * (1 + 5e-4), rel=1e-15)
