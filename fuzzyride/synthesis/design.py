@@ -347,8 +347,9 @@ def check_gains_agree(design: Design, plant: PlantParameters | None = None,
     if worst > GAINS_RTOL:
         raise DesignError(
             f"the gains differ from those lam and rho synthesize (by up to {worst:.3g} "
-            "of the rule's largest gain): remove gains to synthesize them from lam and rho, or remove lam "
-            "and rho to use the gains as given", field="gains", source=source)
+            "of the rule's largest gain): remove gains to synthesize them from lam and "
+            "rho, or remove lam and rho to use the gains as given", field="gains",
+            source=source)
 
 
 def synthesize_rule_gains(design: Design, plant: PlantParameters | None = None):
