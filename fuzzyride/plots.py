@@ -260,3 +260,36 @@ def plot_robust(study: dict, path: str | Path, title: str = "") -> Path:
     if title:
         fig.suptitle(title)
     return _save(fig, path, dpi=110)
+
+
+def plot_front(names: Sequence[str], front, others=(), references=(), path: str | Path = "",
+               title: str = "") -> Path:
+    """A Pareto front: each pair of objectives (``names``) in a panel; ``front`` rows of
+    objective values (labelled with their index in the front), ``others`` the rest of the
+    feasible evaluations (grey), ``references`` (label, row) pairs (stars)."""
+    import itertools
+
+    pairs = list(itertools.combinations(range(len(names)), 2))
+    cols = min(3, len(pairs))
+    rows = -(-len(pairs) // cols)
+    fig = Figure(figsize=(4.6 * cols, 4.0 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, (i, j) in zip(axes, pairs, strict=False):
+        if len(others):
+            ax.plot([r[i] for r in others], [r[j] for r in others], ".", color="0.75",
+                    ms=3, label="feasible, dominated")
+        ax.plot([r[i] for r in front], [r[j] for r in front], "o", color="C0", ms=5,
+                label="front")
+        for k, r in enumerate(front):
+            ax.annotate(str(k), (r[i], r[j]), fontsize=6, xytext=(2, 2),
+                        textcoords="offset points")
+        for n, (label, r) in enumerate(references):
+            ax.plot([r[i]], [r[j]], "*", ms=12, color=f"C{n + 1}", label=label)
+        ax.set_xlabel(names[i])
+        ax.set_ylabel(names[j])
+        ax.grid(True, alpha=0.3)
+    for ax in axes[len(pairs):]:
+        ax.set_visible(False)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title or f"Pareto front ({len(front)} designs)")
+    return _save(fig, path)

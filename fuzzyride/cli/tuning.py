@@ -9,6 +9,7 @@ tuned and on what) or of :func:`fuzzyride.tuning.driver.tune` (how the run goes)
 
 from __future__ import annotations
 
+import argparse
 import json
 
 from fuzzyride.files import folder_lock
@@ -30,11 +31,55 @@ from .options import (
 )
 
 
+def fitness_of(args):
+    """The fitness of the tune options: the paper's J (default), the robust worst case
+    (--objective robust) or NSGA-II objectives (--pareto); CLIError for options that do
+    not go together."""
+    from fuzzyride.cosim.plants import plant_value
+    from fuzzyride.tuning.fitness import (
+        DEFAULT_VARIANTS,
+        RIDE_OBJECTIVES,
+        PaperFitness,
+        RobustFitness,
+    )
+
+    robust = args.objective == "robust" or args.pareto
+    extras = [f for f, given in (("--variant", args.variant), ("--ride", args.ride),
+                                 ("--limit", args.limit), ("--on-variants", args.on_variants))
+              if given]
+    if not robust:
+        if extras:
+            raise CLIError(f"{', '.join(extras)}: only with --objective robust or --pareto")
+        return PaperFitness.with_small_bumps(args.small_bumps)
+    if args.small_bumps:
+        raise CLIError("--small-bumps is the paper's J's; the robust objectives have their "
+                       "own bump grid (docs/tuning.md)")
+    variants = DEFAULT_VARIANTS
+    if args.variant:
+        variants = ((), *({name: plant_value(name, text) for name, text in v}
+                          for v in args.variant))
+    names = tuple(args.pareto or ())
+    limits = tuple((k, float(v)) for k, v in args.limit or ())
+    ride = args.ride
+    if ride is None and any(n in RIDE_OBJECTIVES for n in (*names, *(k for k, _ in limits))):
+        ride = DEFAULT_RIDE
+    try:
+        return RobustFitness(variants=variants, ride=ride, objectives=names, limits=limits,
+                             on_variants=args.on_variants or "large")
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+
+
+#: The ride of --pareto/--limit when an objective needs one and --ride is not given:
+#: class C at 20 m/s over 50 m, road seed 1 (benchmarks/ride_length.py: it ranks the
+#: designs as 200 m does).
+DEFAULT_RIDE = ("C", 20.0, 50.0, 1)
+
+
 def cmd_tune(args) -> int:
     from fuzzyride.synthesis.design import load_design
     from fuzzyride.tuning.driver import tune
     from fuzzyride.tuning.evaluation import TuningSettings
-    from fuzzyride.tuning.fitness import PaperFitness
     from fuzzyride.tuning.outputs import save_tuning
     from fuzzyride.tuning.space import SearchSpace
 
@@ -46,7 +91,7 @@ def cmd_tune(args) -> int:
     settings = TuningSettings(
         space=SearchSpace(args.rules, rho_min=args.rho_min, rho_max=args.rho_max),
         base=base, step=args.step, stop_time=args.stop_time, early_stop=args.early_stop,
-        fitness=PaperFitness.with_small_bumps(args.small_bumps))
+        fitness=fitness_of(args))
     fmus = fmus_of(args)
     state = {"gen": 0, "best": None, "evals": 0, "bar": None}
 
@@ -93,7 +138,8 @@ def cmd_tune(args) -> int:
         finally:
             if state["bar"] is not None:
                 state["bar"].close()
-        files = save_tuning(result, args.out)
+        references = reference_points(result, fmus) if result.front else None
+        files = save_tuning(result, args.out, references=references)
     metrics = result.metrics()
     if args.json:
         print(json.dumps({**metrics, "files": {k: str(v) for k, v in vars(files).items()},
@@ -107,7 +153,8 @@ def cmd_tune(args) -> int:
     print(f"design        {result.design.name} ({result.design.rules} rules, seed "
           f"{result.seed}, {result.evaluations} evaluations, {result.wall_seconds:.1f} s)")
     note = "" if b.ok else f", {b.status}: {b.message}"
-    print(f"J             {b.J:.6g}   (J1 + J2 + J3 = {b.cost:.6g}){note}")
+    terms = " + ".join(f"J{i + 1}" for i in range(len(b.terms or (0, 0, 0))))
+    print(f"J             {b.J:.6g}   ({terms} = {b.cost:.6g}){note}")
     print(f"X(5 cm)       {num(metrics['X_5cm'], '.4f')}")
     print(f"X(11 cm)      {num(metrics['X_11cm'], '.4f')}")
     hit = "  limit hit" if metrics["limit_hit_11cm"] else ""
@@ -116,9 +163,37 @@ def cmd_tune(args) -> int:
     print(f"d [cm]        {', '.join(f'{100 * v:.4f}' for v in result.design.d)}")
     print(f"lam           {', '.join(f'{v:.4f}' for v in result.design.lam)}")
     print(f"rho           {', '.join(f'{v:.4f}' for v in result.design.rho)}")
+    if result.front:
+        names = result.settings.fitness.objectives
+        print(f"front         {len(result.front)} designs of {len(result.feasible)} feasible "
+              f"({', '.join(names)}); best.toml is the member of lowest robust cost")
+        for ref, row in (references or {}).items():
+            print(f"{ref:<14}{', '.join(f'{n} {v:.4g}' for n, v in zip(names, row, strict=True))}")
     print(f"wrote         {files.design}, {files.metrics.name}, {files.history.name}, "
-          f"{files.plot.name}")
+          f"{files.plot.name}" + (f", {files.front.name} (.csv, .png)" if files.front else ""))
     return 0
+
+
+#: Designs evaluated on a Pareto run's objectives for its plot and front.json.
+REFERENCES = ("paper-C2fs",)
+
+
+def reference_points(result, fmus) -> dict[str, list[float]]:
+    """The objectives of the reference designs (when they fit the run's rule count)."""
+    from fuzzyride.synthesis.design import load_design
+    from fuzzyride.tuning.evaluation import evaluate_in_process
+    from fuzzyride.tuning.space import embed_design
+
+    out = {}
+    for name in REFERENCES:
+        try:  # skipped where it does not fit the search space (more rules, rho range)
+            x = embed_design(load_design(name), result.settings.space)
+        except ValueError:
+            continue
+        ev = evaluate_in_process(result.settings, fmus, x)
+        if ev.objectives is not None:
+            out[name] = list(ev.objectives)
+    return out
 
 
 def add_commands(sub) -> None:
@@ -156,8 +231,83 @@ def add_commands(sub) -> None:
     p.add_argument("--small-bumps", type=small_bumps, default=(), metavar="A[,A...]",
                    help="also simulate these bump amplitudes [m]; J1 takes the largest X over "
                    "them and 5 cm, closer to X(0,5) (default: none, the paper's J)")
+    o = p.add_argument_group("robust objectives (docs/tuning.md)")
+    o.add_argument("--objective", choices=("paper", "robust"), default="paper",
+                   help="paper: the paper's J (default); robust: the worst case over plant "
+                   "variants of J1 + J2 + J3 over a bump grid, + 100 max(0, X_max_mid - 1), "
+                   "+ 1000 a_w with --ride, + a large cost past each --limit")
+    o.add_argument("--pareto", type=objective_names, default=None, metavar="OBJ,OBJ[,OBJ]",
+                   help="NSGA-II over these objectives, each the worst over the variants: "
+                   "X_0_5, X_max_mid, X_11, aw, tire_load, lift_off; constraints: no stop "
+                   "contact at 11 cm on any variant and the --limit bounds. Writes "
+                   "front.json/.csv/.png; a member loads as a design with front.json#INDEX")
+    o.add_argument("--variant", type=variant_setting, action="append", default=None,
+                   metavar="NAME=VALUE[,NAME=VALUE]",
+                   help="a plant variant besides the nominal car (repeatable; SI units or "
+                   "+P%%/-P%%; default: Mb=250 and Mb=350)")
+    o.add_argument("--on-variants", choices=("large", "bumps", "all"), default=None,
+                   help="what each variant runs: large: the 11 cm bump only, the rest on the "
+                   "nominal car (default); bumps: every bump; all: the ride too")
+    o.add_argument("--ride", type=ride_setting, default=None, metavar="CLASS,SPEED,LENGTH,SEED",
+                   help="an ISO 8608 ride (m/s, m, road seed), e.g. C,20,50,1 (the default "
+                   "when an objective or limit needs a ride)")
+    o.add_argument("--limit", type=limit_setting, action="append", default=None,
+                   metavar="NAME=VALUE", help="a bound on an objective's worst case, e.g. "
+                   "tire_load=0.391 (repeatable)")
     add_run_options(p)
     add_early_stop(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(execute=cmd_tune)
+
+
+def objective_names(text: str) -> tuple[str, ...]:
+    from fuzzyride.tuning.fitness import OBJECTIVES
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in OBJECTIVES]
+    if bad or not 2 <= len(names) <= 4:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: need 2 to 4 of {', '.join(OBJECTIVES)}, comma-separated")
+    return names
+
+
+def variant_setting(text: str) -> tuple[tuple[str, str], ...]:
+    from fuzzyride.cosim.plants import plant_value
+
+    pairs = [p.partition("=") for p in text.split(",")]
+    if any(not sep or not k.strip() for k, sep, _ in pairs):
+        raise argparse.ArgumentTypeError(f"{text!r}: need NAME=VALUE[,NAME=VALUE], e.g. "
+                                         "Mb=350 or Mb=350,Kt=-10%")
+    try:
+        for k, _, v in pairs:
+            plant_value(k.strip(), v.strip())
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return tuple((k.strip(), v.strip()) for k, _, v in pairs)
+
+
+def ride_setting(text: str) -> tuple[str, float, float, int]:
+    from fuzzyride.tuning.scenario_set import parse_scenario
+
+    try:
+        sc = parse_scenario(f"ride:{text}")
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: need CLASS,SPEED,LENGTH,SEED (ISO 8608 "
+                                         "class A-H, m/s, m, road seed), e.g. C,20,50,1"
+                                         ) from None
+    return sc.road_class, sc.speed, sc.length, sc.road_seed
+
+
+def limit_setting(text: str) -> tuple[str, float]:
+    from fuzzyride.tuning.fitness import OBJECTIVES
+
+    k, sep, v = text.partition("=")
+    try:
+        value = float(v)
+    except ValueError:
+        value = float("nan")
+    if not sep or k.strip() not in OBJECTIVES or value != value:
+        raise argparse.ArgumentTypeError(f"{text!r}: need NAME=VALUE with NAME one of "
+                                         f"{', '.join(OBJECTIVES)}, e.g. tire_load=0.391")
+    return k.strip(), value

@@ -300,7 +300,11 @@ def shipped_designs() -> list[str]:
 
 
 def load_design(ref: str | Path, plant: PlantParameters | None = None) -> Design:
-    """Load a design by shipped name (e.g. ``paper-C2fs``) or from a TOML/JSON file."""
+    """Load a design by shipped name (e.g. ``paper-C2fs``), from a TOML/JSON file, or a
+    member of a Pareto front (``front.json#INDEX``, written by ``tune --pareto``)."""
+    member = _front_member(str(ref))
+    if member is not None:
+        return member
     path = Path(ref)
     if not path.is_file():
         shipped = DESIGN_DIR / f"{ref}.toml"
@@ -325,6 +329,26 @@ def load_design(ref: str | Path, plant: PlantParameters | None = None) -> Design
     if design.gains is not None and design.lam is not None and design.rho is not None:
         check_gains_agree(design, plant, source=str(path))
     return design
+
+
+def _front_member(ref: str) -> Design | None:
+    """The design of ``FILE#INDEX`` (a tune --pareto front.json); None when ref is not of
+    that form; DesignError for a file that is not a front or an index it does not hold."""
+    file, sep, index = ref.rpartition("#")
+    if not sep or not Path(file).is_file():
+        return None
+    try:
+        doc = json.loads(Path(file).read_bytes())
+        members = doc["members"] if doc.get("format") == "fuzzyride-front" else None
+    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError, KeyError):
+        members = None
+    if members is None:
+        raise DesignError("not a Pareto front (front.json of fuzzyride tune --pareto)",
+                          source=file)
+    if not index.isdigit() or int(index) >= len(members):
+        raise DesignError(f"#{index}: the front has members 0 to {len(members) - 1}",
+                          source=file)
+    return design_from_dict(members[int(index)]["design"], source=ref)
 
 
 #: Largest difference between a file's gains and those its lam and rho give, relative to

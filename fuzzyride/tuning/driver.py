@@ -28,8 +28,9 @@ from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.synthesis.design import Design
 
 from .checkpoint import check_same_run, load_checkpoint, save_checkpoint
-from .evaluation import EvaluateCandidate, Evaluation, TuningSettings
+from .evaluation import PENALTY_COST, EvaluateCandidate, Evaluation, TuningSettings
 from .executors import Executor, make_executor
+from .fitness import PaperFitness
 from .space import SearchSpace, embed_design
 
 
@@ -65,6 +66,11 @@ class TuningResult:
     evaluations: int
     wall_seconds: float
     resumed_from: int = 0  # generations already done when the run was resumed
+    #: a multi-objective run's feasible non-dominated evaluations (pareto_front); the
+    #: best design is then the front member of lowest cost
+    front: tuple[Evaluation, ...] = ()
+    #: every feasible evaluation of a multi-objective run (the front's among them)
+    feasible: tuple[Evaluation, ...] = ()
 
     def metrics(self) -> dict:
         """The best design's metrics and the run's settings (JSON-able). Besides the
@@ -76,7 +82,8 @@ class TuningResult:
         def get(name, key):
             return getattr(sc[name], key) if name in sc else None
 
-        small = self.settings.scenarios[2:]
+        small = self.settings.scenarios[2:] if isinstance(self.settings.fitness,
+                                                          PaperFitness) else ()
         return {
             "design": self.design.name,
             "rules": self.design.rules,
@@ -93,6 +100,10 @@ class TuningResult:
             "peak_body_acc_11cm": get(eleven, "peak_body_acc"),
             "peak_travel_5cm": get(five, "peak_travel"),
             "scenarios": {n: dataclasses.asdict(s) for n, s in sc.items()},
+            **({"objectives": dict(zip(self.settings.fitness.objectives, b.objectives,
+                                       strict=True)),
+                "constraints": list(b.constraints), "front_size": len(self.front)}
+               if b.objectives is not None else {}),
             "status": b.status,
             "x": list(b.x),
             "x_names": list(self.settings.space.names),
@@ -124,12 +135,22 @@ class RunState:
 
 
 # ---------------------------------------------------------------------- the algorithm
-def make_problem(space: SearchSpace):
+def make_problem(space: SearchSpace, n_obj: int = 1, n_constr: int = 0):
     """The pymoo problem of ``space``: bounds only. Evaluation happens in the driver, so
     the problem (and with it the pickled algorithm) holds no executor and no FMU."""
     from pymoo.core.problem import Problem
 
-    return Problem(n_var=space.n_var, n_obj=1, xl=space.xl, xu=space.xu)
+    return Problem(n_var=space.n_var, n_obj=n_obj, n_ieq_constr=n_constr, xl=space.xl,
+                   xu=space.xu)
+
+
+def objective_shape(settings: TuningSettings) -> tuple[int, int]:
+    """(objectives, constraints) of the run: (1, 0) for a fitness J, else those of the
+    settings' multi-objective fitness (NSGA-II)."""
+    n_obj = int(getattr(settings.fitness, "n_obj", 0) or 0)
+    if n_obj <= 1:
+        return 1, 0
+    return n_obj, 1 + len(settings.fitness.limits)
 
 
 def tournament_compare(pop, P, random_state=None, **kwargs):
@@ -143,11 +164,14 @@ def tournament_compare(pop, P, random_state=None, **kwargs):
     return comp_by_cv_and_fitness(pop, P, random_state=random_state, **kwargs)
 
 
-def make_algorithm(space: SearchSpace, population: int, seed: int, initial=()):
+def make_algorithm(space: SearchSpace, population: int, seed: int, initial=(),
+                   shape: tuple[int, int] = (1, 0)):
     """pymoo GA (random sampling, binary tournament, SBX, polynomial mutation), set up on
     the problem of ``space`` with its own seeded Generator; termination is the driver's.
     ``initial``: individuals (rows of x) that replace the first random ones of the first
-    generation."""
+    generation. ``shape`` (objectives, constraints) other than (1, 0): NSGA-II with the
+    same sampling and variation (its own binary tournament on rank and crowding)."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.config import Config
     from pymoo.core.termination import NoTermination
@@ -157,17 +181,16 @@ def make_algorithm(space: SearchSpace, population: int, seed: int, initial=()):
     from pymoo.operators.selection.tournament import TournamentSelection
 
     Config.warnings["not_compiled"] = False
-    algorithm = GA(
-        pop_size=population,
-        sampling=FloatRandomSampling() if not len(initial) else _seeded(initial),
-        selection=TournamentSelection(func_comp=tournament_compare),
-        crossover=SBX(prob=0.9, eta=15),
-        mutation=PM(eta=20),
-        eliminate_duplicates=True,
-        seed=seed,
-    )
+    common = dict(pop_size=population,
+                  sampling=FloatRandomSampling() if not len(initial) else _seeded(initial),
+                  crossover=SBX(prob=0.9, eta=15), mutation=PM(eta=20),
+                  eliminate_duplicates=True, seed=seed)
+    if shape == (1, 0):
+        algorithm = GA(selection=TournamentSelection(func_comp=tournament_compare), **common)
+    else:
+        algorithm = NSGA2(**common)
     # the driver counts generations itself (so a resumed run may extend ``generations``)
-    algorithm.setup(make_problem(space), termination=NoTermination(), verbose=False)
+    algorithm.setup(make_problem(space, *shape), termination=NoTermination(), verbose=False)
     return algorithm
 
 
@@ -237,8 +260,14 @@ def _generation(run: RunState, executor: Executor, gen: int,
     for i, ev in zip(todo, executor.map([X[i] for i in todo], on_result=tick), strict=True):
         results[i] = run.cache[keys[i]] = ev
     evs = [results[i] for i in range(len(X))]
-    F = np.array([[ev.cost] for ev in evs])
-    run.algorithm.evaluator.eval(StaticProblem(run.algorithm.problem, F=F), pop)
+    problem = run.algorithm.problem
+    if problem.n_obj == 1:
+        F = np.array([[ev.cost] for ev in evs])
+        static = StaticProblem(problem, F=F)
+    else:
+        F, G = objective_rows(evs, problem.n_obj, problem.n_ieq_constr)
+        static = StaticProblem(problem, F=F, G=G)
+    run.algorithm.evaluator.eval(static, pop)
     run.algorithm.tell(infills=pop)
     run.evaluations += len(evs)
     for ev in evs:  # ties: the first found stays
@@ -246,11 +275,47 @@ def _generation(run: RunState, executor: Executor, gen: int,
             run.best = ev
     rec = GenerationRecord(
         generation=gen, evaluations=run.evaluations, best_cost=run.best.cost,
-        best_J=run.best.J, generation_best_cost=float(F.min()),
-        generation_median_cost=float(np.median(F)), penalised=sum(not e.ok for e in evs),
+        best_J=run.best.J, generation_best_cost=min(ev.cost for ev in evs),
+        generation_median_cost=float(np.median([ev.cost for ev in evs])),
+        penalised=sum(not e.ok for e in evs),
         seconds=time.perf_counter() - t_gen)
     run.history.append(rec)
     return rec
+
+
+def objective_rows(evs: Sequence[Evaluation], n_obj: int, n_constr: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(F, G) of evaluations for NSGA-II: a candidate without objectives (penalised) gets
+    PENALTY_COST in every objective and constraint."""
+    F = np.array([ev.objectives if ev.objectives is not None else (PENALTY_COST,) * n_obj
+                  for ev in evs], dtype=float)
+    G = np.array([ev.constraints if ev.constraints is not None else (PENALTY_COST,) * n_constr
+                  for ev in evs], dtype=float)
+    return F, G
+
+
+def feasible_evaluations(evaluations) -> list[Evaluation]:
+    """The evaluated candidates with objectives and every constraint <= 0, each x once."""
+    seen, out = set(), []
+    for ev in evaluations:
+        if (ev.ok and ev.objectives is not None and all(g <= 0.0 for g in ev.constraints)
+                and ev.x not in seen):
+            seen.add(ev.x)
+            out.append(ev)
+    return out
+
+
+def pareto_front(evaluations: Sequence[Evaluation]) -> list[Evaluation]:
+    """The feasible non-dominated evaluations (every constraint <= 0), in the order of
+    their objectives; duplicates of one x once."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    feasible = feasible_evaluations(evaluations)
+    if not feasible:
+        return []
+    F = np.array([ev.objectives for ev in feasible])
+    idx = NonDominatedSorting().do(F, only_non_dominated_front=True)
+    return sorted((feasible[i] for i in idx), key=lambda ev: (ev.objectives, ev.x))
 
 
 def tune(
@@ -321,7 +386,8 @@ def tune(
             raise TuningError(f"{ckpt}: {len(run.history)} generations are done already, "
                               f"more than the {generations} asked for")
     else:
-        run = RunState(algorithm=make_algorithm(settings.space, population, seed, initial_x))
+        run = RunState(algorithm=make_algorithm(settings.space, population, seed, initial_x,
+                                                shape=objective_shape(settings)))
     done, elapsed = len(run.history), run.wall_seconds
     if on_start is not None:
         on_start(tuple(run.history))
@@ -344,10 +410,14 @@ def tune(
     finally:
         if own:
             executor.close()
-    best = run.best
+    front = feasible = ()
+    if objective_shape(settings)[0] > 1:
+        feasible = tuple(feasible_evaluations(run.cache.values()))
+        front = tuple(pareto_front(feasible))
+    best = min(front, key=lambda ev: ev.cost) if front else run.best
     return TuningResult(design=settings.design(best.x, gains=best.gains), best=best,
                         history=tuple(run.history), settings=settings, seed=seed,
                         population=population, generations=generations,
                         evaluations=run.evaluations,
                         wall_seconds=elapsed + time.perf_counter() - t_start,
-                        resumed_from=done)
+                        resumed_from=done, front=front, feasible=feasible)

@@ -22,13 +22,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
-from fuzzyride.cosim.scenarios import (
-    BumpResult,
-    BumpRunner,
-    PassiveResults,
-    check_step,
-    scenario_amplitude,
-)
+from fuzzyride.cosim.plants import plant_changes
+from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, PassiveResults, check_step
 from fuzzyride.cosim.stepping import step_control
 from fuzzyride.errors import FMUError, FMUFileError, StepAccuracyWarning, SynthesisError
 from fuzzyride.fmus.build import FMUPaths
@@ -38,6 +33,7 @@ from fuzzyride.synthesis.design import Design
 
 from .executors import ShipsFMUs
 from .fitness import Fitness, PaperFitness
+from .scenario_set import Scenario, parse_scenario
 from .space import SearchSpace
 
 #: Cost (J1 + J2 + J3, minimised) of a candidate that could not be evaluated: above any
@@ -83,25 +79,39 @@ class TuningSettings:
             raise ValueError(f"step = {self.step!r} s must be > 0 and stop_time = "
                              f"{self.stop_time!r} s must be after the end of the bump (0.75 s)")
         for name in self.scenarios:
-            scenario_amplitude(name)  # only bump scenarios run here so far
+            parse_scenario(name)  # ValueError for a name that is not a scenario
         # refused or warned here, once; the workers' runners are quiet about it
         check_step(self.step, (self.base.inner if self.base else InnerLoopParameters()).lam_t)
-        if self.open_loop and {n for n, _ in self.open_loop} != set(self.scenarios):
-            raise ValueError(f"open_loop needs one passive peak per scenario "
-                             f"{list(self.scenarios)}, has {[n for n, _ in self.open_loop]}")
+        if self.open_loop and {n for n, _ in self.open_loop} != set(self.bump_scenarios):
+            raise ValueError(f"open_loop needs one passive peak per bump scenario "
+                             f"{list(self.bump_scenarios)}, has "
+                             f"{[n for n, _ in self.open_loop]}")
 
     @property
     def scenarios(self) -> tuple[str, ...]:
         """The named scenarios every candidate is simulated on (the fitness's)."""
         return tuple(self.fitness.scenarios)
 
+    @property
+    def bump_scenarios(self) -> tuple[str, ...]:
+        """The bump scenarios (those whose X needs a passive peak)."""
+        return tuple(n for n in self.scenarios if parse_scenario(n).kind == "bump")
+
     def with_open_loop(self, fmus: FMUPaths | None = None) -> TuningSettings:
-        """These settings with the passive peaks of every scenario (simulated once here)."""
-        amplitudes = [scenario_amplitude(n) for n in self.scenarios]
-        peaks = open_loop_peaks(fmus, step=self.step, stop_time=self.stop_time,
-                                plant=self.plant, amplitudes=amplitudes)
-        return dataclasses.replace(self, open_loop=tuple(zip(self.scenarios, peaks,
-                                                             strict=True)))
+        """These settings with the passive peak of every bump scenario, each on its own
+        plant variant's passive car (simulated once here)."""
+        by_variant: dict = {}
+        for n in self.bump_scenarios:
+            sc = parse_scenario(n)
+            by_variant.setdefault(sc.variant, []).append((n, sc.amplitude))
+        peaks = {}
+        for items in by_variant.values():
+            plant = parse_scenario(items[0][0]).plant(self.plant)
+            values = open_loop_peaks(fmus, step=self.step, stop_time=self.stop_time,
+                                     plant=plant, amplitudes=[a for _, a in items])
+            peaks.update(zip((n for n, _ in items), values, strict=True))
+        return dataclasses.replace(self, open_loop=tuple((n, peaks[n])
+                                                         for n in self.bump_scenarios))
 
     def design(self, x: Sequence[float], gains=None) -> Design:
         """The candidate design of x (no gains unless given); abscissas not checked."""
@@ -172,6 +182,24 @@ class BumpScore:
 
 
 @dataclass(frozen=True)
+class RideScore:
+    """Metrics of a candidate on one ride scenario (docs/ride.md): a_w [m/s^2], RMS
+    dynamic tire load ratio [1], lift-off fraction [1], largest travel [m], stop contacts."""
+
+    aw_body_acc: float
+    rms_tire_load_ratio: float
+    lift_off_fraction: float
+    max_travel: float
+    stop_contacts: int
+
+    @classmethod
+    def of(cls, m) -> RideScore:
+        return cls(aw_body_acc=m.aw_body_acc, rms_tire_load_ratio=m.rms_tire_load_ratio,
+                   lift_off_fraction=m.lift_off_fraction, max_travel=m.max_travel,
+                   stop_contacts=int(m.stop_contacts))
+
+
+@dataclass(frozen=True)
 class Evaluation:
     """Result of one candidate. ``cost`` = J1 + J2 + J3 (minimised; PENALTY_COST when the
     candidate could not be evaluated), ``J`` = 1 / cost; ``scenarios`` its metrics by
@@ -181,8 +209,11 @@ class Evaluation:
     status: str
     cost: float
     J: float
-    scenarios: Mapping[str, BumpScore] = field(default_factory=dict)
+    scenarios: Mapping[str, BumpScore | RideScore] = field(default_factory=dict)
     terms: tuple[float, ...] | None = None
+    #: multi-objective fitness (NSGA-II): objectives (minimised) and constraints (<= 0)
+    objectives: tuple[float, ...] | None = None
+    constraints: tuple[float, ...] | None = None
     gains: tuple[tuple[float, ...], ...] | None = None
     message: str = ""
     seconds: float = field(default=0.0, compare=False)  # wall time, not part of the result
@@ -196,6 +227,8 @@ class Evaluation:
             "x": list(self.x), "status": self.status, "cost": self.cost, "J": self.J,
             "scenarios": {k: dataclasses.asdict(v) for k, v in self.scenarios.items()},
             "terms": list(self.terms) if self.terms else None,
+            **({"objectives": list(self.objectives), "constraints": list(self.constraints)}
+               if self.objectives is not None else {}),
             "gains": [list(g) for g in self.gains] if self.gains else None,
             "message": self.message, "seconds": self.seconds,
         }
@@ -220,7 +253,9 @@ class CandidateEvaluator:
         self.settings = settings
         self.fmus = fmus
         self._synth = None
-        self._runner: BumpRunner | None = None
+        self._runners: dict = {}  # plant variant -> BumpRunner
+        self._ride_loops: dict = {}  # plant variant -> ClosedLoop of the rides
+        self._roads: dict = {}
         self._gain_cache: dict[tuple[float, float], tuple[float, ...]] = {}
         self.lock = threading.Lock()
 
@@ -245,18 +280,46 @@ class CandidateEvaluator:
             out.append(self._gain_cache[key])
         return out
 
-    def _bump_runner(self, design: Design) -> BumpRunner:
+    def _bump_runner(self, design: Design, scenario: Scenario) -> BumpRunner:
         s = self.settings
-        if self._runner is None:
+        runner = self._runners.get(scenario.variant)
+        if runner is None:
             with warnings.catch_warnings():  # the settings have warned once already
                 warnings.simplefilter("ignore", StepAccuracyWarning)
-                self._runner = BumpRunner(design, fmus=self.fmus, plant=s.plant,
-                                          step=s.step, stop_time=s.stop_time,
-                                          early_stop=s.early_stop)
-        else:  # same FMU instances (reset between runs), the candidate's start values
-            self._runner.design = design
-            self._runner.controller_values = design.controller_start_values()
-        return self._runner
+                runner = self._runners[scenario.variant] = BumpRunner(
+                    design, fmus=self.fmus, plant=scenario.plant(s.plant), step=s.step,
+                    stop_time=s.stop_time, early_stop=s.early_stop)
+        elif runner.design is not design:  # same FMU instances, the candidate's values
+            runner.design = design
+            runner.controller_values = design.controller_start_values()
+        return runner
+
+    def _ride(self, design: Design, scenario: Scenario) -> RideScore:
+        from fuzzyride.cosim.master import FIXED_STEP, ClosedLoop
+        from fuzzyride.cosim.ride import ride
+        from fuzzyride.cosim.roads import road_from_spec
+        from fuzzyride.cosim.stepping import fixed_step
+
+        s = self.settings
+        step = fixed_step(s.step, FIXED_STEP)  # a road run keeps its uniform grid
+        road = self._roads.get(scenario.name)
+        if road is None:
+            road = self._roads[scenario.name] = road_from_spec(
+                f"iso8608:{scenario.road_class}", speed=scenario.speed,
+                length=scenario.length, step=step, seed=scenario.road_seed)
+        loop = self._ride_loops.get(scenario.variant)
+        if loop is None:
+            loop = self._ride_loops[scenario.variant] = ClosedLoop(self.fmus.plant,
+                                                                   self.fmus.controller)
+        changes = plant_changes(scenario.plant(s.plant))
+        return RideScore.of(ride(design, road, step=step, plant=changes, loop=loop,
+                                 spectra=False))
+
+    def _simulate(self, design: Design, name: str) -> BumpResult | RideScore:
+        sc = parse_scenario(name)
+        if sc.kind == "ride":
+            return self._ride(design, sc)
+        return self._bump_runner(design, sc).run(sc.amplitude)
 
     def evaluate(self, x: Sequence[float]) -> Evaluation:
         """Evaluate one candidate; never raises for a bad candidate (penalty instead)."""
@@ -276,17 +339,21 @@ class CandidateEvaluator:
             return penalty(x, "infeasible", str(exc), time.perf_counter() - t0)
         design = design.with_gains(gains)
         try:
-            runner = self._bump_runner(design)
-            results = [runner.run(scenario_amplitude(n)) for n in s.scenarios]
+            results = [self._simulate(design, n) for n in s.scenarios]
         except (FMUError, FMUFileError) as exc:
             self.close()  # instances in an error state: fresh ones next time
             return penalty(x, "failed", str(exc), time.perf_counter() - t0)
         open_loop = dict(s.open_loop)
-        scores = {n: BumpScore.of(r, open_loop[n])
+        scores = {n: r if isinstance(r, RideScore) else BumpScore.of(r, open_loop[n])
                   for n, r in zip(s.scenarios, results, strict=True)}
         common = dict(scenarios=scores, gains=tuple(gains))
         try:
             J, terms = s.fitness(scores, s.plant.z1_max)
+            if getattr(s.fitness, "n_obj", 0):
+                F, G = s.fitness.objectives_of(scores, s.plant.z1_max)
+                if not all(math.isfinite(v) for v in (*F, *G)):
+                    raise ArithmeticError(f"objectives {F} / constraints {G} not finite")
+                common.update(objectives=tuple(F), constraints=tuple(G))
         except (ValueError, ArithmeticError) as exc:
             return dataclasses.replace(penalty(x, "failed", f"fitness: {exc}"), **common,
                                        seconds=time.perf_counter() - t0)
@@ -298,10 +365,11 @@ class CandidateEvaluator:
 
     def close(self) -> None:
         """Free the FMU instances (new ones are made on the next evaluation)."""
-        if self._runner is not None:
-            runner, self._runner = self._runner, None
+        loops = [*self._runners.values(), *self._ride_loops.values()]
+        self._runners, self._ride_loops = {}, {}
+        for loop in loops:
             try:
-                runner.close()
+                loop.close()
             except FMUError:
                 pass
 

@@ -15,6 +15,8 @@ from typing import Protocol
 
 from fuzzyride.cosim.scenarios import bump_scenario, scenario_amplitude
 
+from .scenario_set import as_variant, bump_on, ride_on
+
 #: Bump amplitudes of the paper's fitness [m].
 SMALL_BUMP = 0.05
 LARGE_BUMP = 0.11
@@ -125,3 +127,171 @@ class PaperFitness:
         if self.small_bumps:  # only when on, as the paper's J has none
             out["small_bumps"] = list(self.small_bumps)
         return out
+
+
+# ------------------------------------------------------------------ robust objectives
+#: Cost per unit of X_max_mid above 1 (J4 of the robust fitness; J2's slope over X(11 cm)
+#: is 150, so a mid-range bump that doubles the passive peak costs 100).
+MID_WEIGHT = 100.0
+#: Cost per m/s^2 of a_w on the ride (J5; a_w 0.68 m/s^2, paper-C2fs on class C at
+#: 20 m/s, costs 680 - of the order of J1 at X(0,5) = 0.4).
+RIDE_WEIGHT = 1000.0
+#: The objectives and limits a robust fitness knows: (worst over the variants of) ...
+OBJECTIVES = {
+    "X_0_5": "the largest X over the small bumps",
+    "X_max_mid": "the largest X over the mid-range bumps",
+    "X_11": "X at the large bump",
+    "aw": "a_w on the ride [m/s^2]",
+    "tire_load": "the RMS dynamic tire load ratio on the ride",
+    "lift_off": "the lift-off fraction on the ride",
+}
+RIDE_OBJECTIVES = ("aw", "tire_load", "lift_off")
+#: The robust fitness's default plant variants: the nominal car, 40 kg lighter and
+#: 60 kg heavier (SPEC §11's payload range 250-350 kg).
+DEFAULT_VARIANTS = ((), (("Mb", 250.0),), (("Mb", 350.0),))
+#: What each plant variant runs besides the large bump (``on_variants``); the rest comes
+#: from the nominal car. Default "large": the payload moves a* most (docs/robust.md) and
+#: X over the small bumps least, and a robust run keeps to an hour on 2 cores.
+VARIANT_SCOPES = {"large": (), "bumps": ("bumps",), "all": ("bumps", "ride")}
+DEFAULT_SMALL = (0.03, 0.05)
+DEFAULT_MID = (0.065, 0.08)
+
+
+@dataclass(frozen=True)
+class RobustFitness:
+    """A worst case over plant variants of bumps over the whole range and, optionally, a
+    ride (docs/tuning.md "Robust objectives").
+
+    For each plant variant v (the nominal car with ``variants[k]`` changed; the open loop
+    of X is the passive car of v; by default (``on_variants`` "large") a variant runs only
+    the large bump and takes the other values from the nominal car, "bumps" runs every
+    bump on every variant, "all" the ride too):
+
+        X_0_5(v) = max X over ``small`` [m],   X_max_mid(v) = max X over ``mid`` [m],
+        X_11(v), Z1(v) at ``large`` [m],       a_w(v), tire load, lift-off on ``ride``
+        cost(v) = J1(X_0_5) + J2(X_11) + J3(Z1) + J4 + J5 + J6
+        J4 = MID_WEIGHT max(0, X_max_mid - 1)   J5 = RIDE_WEIGHT a_w (with a ride, else 0)
+        J6 = 1e6 (1 + excess) for each ``limits`` entry (name, bound) exceeded
+
+    and the cost is the worst cost(v) (J = 1 / cost, terms those of the worst variant).
+    With ``objectives`` (names of :data:`OBJECTIVES`, each the worst over the variants)
+    the fitness is also a multi-objective problem for NSGA-II (:meth:`objectives_of`):
+    the constraints are no stop contact at ``large`` on any variant and the ``limits``.
+    """
+
+    small: tuple[float, ...] = DEFAULT_SMALL
+    mid: tuple[float, ...] = DEFAULT_MID
+    large: float = LARGE_BUMP
+    variants: tuple[tuple[tuple[str, float], ...], ...] = DEFAULT_VARIANTS
+    ride: tuple[str, float, float, int] | None = None  # (class, m/s, m, road seed)
+    objectives: tuple[str, ...] = ()
+    limits: tuple[tuple[str, float], ...] = ()
+    on_variants: str = "large"
+
+    def __post_init__(self):
+        if self.on_variants not in VARIANT_SCOPES:
+            raise ValueError(f"on_variants {self.on_variants!r} is not one of "
+                             f"{', '.join(VARIANT_SCOPES)}")
+        if not self.small or not self.mid:
+            raise ValueError("a robust fitness needs small and mid-range bumps")
+        check_small_bumps(self.small)
+        for a in (*self.mid, self.large):
+            if not (math.isfinite(a) and 0.0 < a <= 0.5):
+                raise ValueError(f"bump {a!r} m must be > 0 and <= 0.5 m")
+        if not self.variants or self.variants[0] != ():
+            raise ValueError("the first plant variant of a robust fitness is the nominal "
+                             "car, ()")
+        object.__setattr__(self, "variants", tuple(as_variant(v) for v in self.variants))
+        names = (*self.objectives, *(k for k, _ in self.limits))
+        for name in names:
+            if name not in OBJECTIVES:
+                raise ValueError(f"objective {name!r} is not one of {', '.join(OBJECTIVES)}")
+        if len(set(self.objectives)) != len(self.objectives):
+            raise ValueError(f"objectives {list(self.objectives)} name one twice")
+        if any(n in RIDE_OBJECTIVES for n in names) and self.ride is None:
+            raise ValueError(f"{', '.join(n for n in names if n in RIDE_OBJECTIVES)} "
+                             "need a ride (RobustFitness(ride=(class, speed, length, seed)))")
+        if self.ride is not None:
+            ride_on(*self.ride)  # ValueError for a road that is not one
+
+    def _names(self, variant) -> tuple[list[str], list[str], str, str | None]:
+        """The scenarios giving each of a variant's values (the nominal car's where the
+        variant does not run its own, :attr:`on_variants`)."""
+        scope = VARIANT_SCOPES[self.on_variants]
+
+        def on(kind):
+            return variant if kind in scope else ()
+
+        small = [bump_on(a, on("bumps")) for a in self.small]
+        mid = [bump_on(a, on("bumps")) for a in self.mid]
+        ride = ride_on(*self.ride, on("ride")) if self.ride is not None else None
+        return small, mid, bump_on(self.large, variant), ride
+
+    @property
+    def scenarios(self) -> tuple[str, ...]:
+        """Every variant's scenarios; the nominal car's 5 cm bump (when it is a small
+        bump) and large bump first, as in the paper's fitness."""
+        out = []
+        for v in self.variants:
+            small, mid, large, ride = self._names(v)
+            out += [*small, *mid, large] + ([ride] if ride else [])
+        first = [n for n in (bump_scenario(SMALL_BUMP), bump_scenario(self.large))
+                 if n in out]
+        return tuple(dict.fromkeys([*first, *out]))
+
+    @property
+    def n_obj(self) -> int:
+        return len(self.objectives)
+
+    def per_variant(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float
+                    ) -> list[dict[str, float]]:
+        """The values of :data:`OBJECTIVES` (and Z1, the peak travel at the large bump
+        [m]) for each variant."""
+        out = []
+        for v in self.variants:
+            small, mid, large, ride = self._names(v)
+            row = {"X_0_5": max(metrics[n].X for n in small),
+                   "X_max_mid": max(metrics[n].X for n in mid),
+                   "X_11": metrics[large].X, "Z1": metrics[large].peak_travel}
+            if ride is not None:
+                r = metrics[ride]
+                row.update(aw=r.aw_body_acc, tire_load=r.rms_tire_load_ratio,
+                           lift_off=r.lift_off_fraction)
+            z1 = dict(v).get("z1_max", z1_max)
+            row["stop_margin"] = z1 * (1.0 - 1e-4) - row["Z1"]  # < 0: hit the stop
+            out.append(row)
+        return out
+
+    def _cost(self, row: Mapping[str, float]) -> tuple[float, ...]:
+        z1 = row["Z1"] + row["stop_margin"]  # z1_max (1 - 1e-4)
+        J1, J2, J3 = fitness_terms(row["X_0_5"], row["X_11"], row["Z1"], z1 / (1.0 - 1e-4))
+        J4 = MID_WEIGHT * max(0.0, row["X_max_mid"] - 1.0)
+        J5 = RIDE_WEIGHT * row["aw"] if "aw" in row else 0.0
+        J6 = sum(1e6 * (1.0 + (row[k] - b) / max(abs(b), 1e-12))
+                 for k, b in self.limits if row[k] > b)
+        return J1, J2, J3, J4, J5, J6
+
+    def __call__(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float
+                 ) -> tuple[float, tuple[float, ...]]:
+        costs = [self._cost(row) for row in self.per_variant(metrics, z1_max)]
+        worst = max(costs, key=math.fsum)
+        total = math.fsum(worst)
+        return (math.inf if total == 0.0 else 1.0 / total), worst
+
+    def objectives_of(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float
+                      ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(F, G) for NSGA-II: each objective's worst over the variants (minimised) and
+        the constraints (feasible where <= 0): the stop at the large bump on every
+        variant [m of travel past the limit], then each limit's excess."""
+        rows = self.per_variant(metrics, z1_max)
+        F = tuple(max(r[n] for r in rows) for n in self.objectives)
+        G = (max(-r["stop_margin"] for r in rows),
+             *(max(r[k] for r in rows) - b for k, b in self.limits))
+        return F, G
+
+    def describe(self) -> dict:
+        return {"fitness": "robust", "small": list(self.small), "mid": list(self.mid),
+                "large": self.large, "variants": [dict(v) for v in self.variants],
+                "ride": list(self.ride) if self.ride else None,
+                "objectives": list(self.objectives),
+                "limits": {k: b for k, b in self.limits}, "on_variants": self.on_variants}

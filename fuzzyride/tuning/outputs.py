@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -9,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from fuzzyride.files import atomic_write
-from fuzzyride.plots import plot_convergence
+from fuzzyride.plots import plot_convergence, plot_front
 
 from .driver import TuningResult
 
@@ -20,12 +21,18 @@ class TuningFiles:
     metrics: Path
     history: Path
     plot: Path
+    front: Path | None = None  # a multi-objective run's front.json (.csv, .png beside it)
 
 
-def save_tuning(result: TuningResult, out_dir: str | Path) -> TuningFiles:
+FRONT_FORMAT = "fuzzyride-front"
+
+
+def save_tuning(result: TuningResult, out_dir: str | Path,
+                references: dict | None = None) -> TuningFiles:
     """Write what a run leaves into ``out_dir``: ``best.toml`` (the design with its gains,
     :meth:`Design.save`), ``best.metrics.json`` (its metrics and the run's settings),
-    ``history.json`` (per generation) and ``convergence.png``."""
+    ``history.json`` (per generation) and ``convergence.png``; for a multi-objective run
+    also the front (:func:`save_front`)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     design = result.design.save(out / "best.toml")
@@ -34,7 +41,55 @@ def save_tuning(result: TuningResult, out_dir: str | Path) -> TuningFiles:
     history = atomic_write(out / "history.json",
                            json.dumps([r.to_dict() for r in result.history], indent=2) + "\n")
     plot = plot_convergence(result.history, out / "convergence.png")
-    return TuningFiles(design=design, metrics=metrics, history=history, plot=plot)
+    front = save_front(result, out, references) if result.front else None
+    return TuningFiles(design=design, metrics=metrics, history=history, plot=plot,
+                       front=front)
+
+
+def front_members(result: TuningResult) -> list[dict]:
+    """The front of a multi-objective run as JSON-able members: index, objectives by
+    name, constraints, J and cost of the robust fitness, the design (with gains: a design
+    file's content) and the metrics by scenario."""
+    names = result.settings.fitness.objectives
+    out = []
+    for i, ev in enumerate(result.front):
+        design = result.settings.design(ev.x, gains=ev.gains)
+        design = dataclasses.replace(design, name=f"{design.name}-front{i}",
+                                     description=f"member {i} of the Pareto front of "
+                                     f"{design.name} (fuzzyride tune --pareto)")
+        out.append({"index": i, "objectives": dict(zip(names, ev.objectives, strict=True)),
+                    "constraints": list(ev.constraints), "J": ev.J, "cost": ev.cost,
+                    "x": list(ev.x), "design": design.to_dict(),
+                    "scenarios": {k: dataclasses.asdict(v) for k, v in ev.scenarios.items()}})
+    return out
+
+
+def save_front(result: TuningResult, out: Path, references: dict | None = None) -> Path:
+    """``front.json`` (format fuzzyride-front: objectives, constraints, members; a member
+    loads as a design with ``front.json#INDEX``), ``front.csv`` (one row per member) and
+    ``front.png`` (each pair of objectives; the dominated feasible evaluations in grey;
+    ``references``: name -> objectives row of reference designs, starred)."""
+    names = list(result.settings.fitness.objectives)
+    members = front_members(result)
+    doc = {"format": FRONT_FORMAT, "objectives": names,
+           "constraints": ["stop_large_bump", *(f"{k}<={b!r}" for k, b in
+                                                result.settings.fitness.limits)],
+           "design": result.design.name, "evaluations": result.evaluations,
+           "references": references or {}, "members": members,
+           "settings": result.settings.describe()}
+    path = atomic_write(out / "front.json", json.dumps(_jsonable(doc), indent=2) + "\n")
+    lines = [",".join(["index", *names, "J", *result.settings.space.names])]
+    for m in members:
+        lines.append(",".join(repr(float(v)) if not isinstance(v, int) else str(v) for v in
+                              (m["index"], *m["objectives"].values(), m["J"], *m["x"])))
+    atomic_write(out / "front.csv", "\n".join(lines) + "\n")
+    on_front = {ev.x for ev in result.front}
+    others = [ev.objectives for ev in result.feasible if ev.x not in on_front]
+    plot_front(names, [ev.objectives for ev in result.front], others,
+               [(k, list(v)) for k, v in (references or {}).items()], out / "front.png",
+               title=f"{result.design.name}: Pareto front, {len(members)} of "
+               f"{result.evaluations} evaluations")
+    return path
 
 
 def _jsonable(v: Any) -> Any:
