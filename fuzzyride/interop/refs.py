@@ -57,10 +57,14 @@ def plant_inputs() -> np.ndarray:
 def controller_inputs(fmus) -> np.ndarray:
     """The plant's outputs over a 5 cm bump under the paper-C2fs controller (our master
     at 5e-5 s), sampled every STEP."""
+    from fuzzyride.cosim.master import FIXED_STEP
     from fuzzyride.cosim.scenarios import BumpRunner
     from fuzzyride.synthesis.design import resolve_design
 
-    with BumpRunner(resolve_design(CONTROLLER_DESIGN), fmus=fmus, stop_time=STOP) as r:
+    # a fixed step: under step control the steps taken follow the last digits of the
+    # gains, which the LMI solver gives a little differently on each machine
+    with BumpRunner(resolve_design(CONTROLLER_DESIGN), fmus=fmus, stop_time=STOP,
+                    step=FIXED_STEP) as r:
         tr = r.trace(0.05)
     t = _grid()
     return _table(t, {s: np.interp(t, tr["time"], tr[s]) for s in CONTROLLER_INPUTS})
