@@ -1,8 +1,14 @@
-"""Throughput of GA evaluations (synthesis + 5 cm and 11 cm bumps + fitness); a benchmark,
-not a test.
+"""Throughput of GA evaluations (synthesis + the fitness's scenarios + fitness); a
+benchmark, not a test.
 
     PYTHONPATH=. python benchmarks/bench_tuning.py [--out benchmarks/results/tuning.json]
         [--candidates 12] [--rules 2] [--stop-time S] [--step S] [--seed 0]
+        [--objective paper|robust]
+
+``--objective paper`` (default): the paper's J, 5 cm and 11 cm bumps. ``robust``: the
+robust objectives of ``tune --pareto``/``--objective robust`` with their defaults and
+the 50 m class C ride (bumps 3, 5, 6.5, 8 and 11 cm on the nominal car, 11 cm at
+Mb = 250 and 350 kg), written to results/tuning_robust.json unless --out is given.
 
 Measures evaluations per second for: 1 local worker process, 2 local worker processes, and
 a Dask LocalCluster of 2 worker processes (loopback), plus the in-process evaluator for
@@ -28,6 +34,7 @@ from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.tuning.evaluation import EvaluateCandidate, TuningSettings
 from fuzzyride.tuning.executors import DaskExecutor, InlineExecutor, ProcessExecutor
+from fuzzyride.tuning.fitness import DEFAULT_RIDE, PaperFitness, RobustFitness
 from fuzzyride.tuning.space import SearchSpace
 
 
@@ -50,20 +57,27 @@ def measure(label: str, executor, settings, fmus, warmup, xs) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path,
-                    default=Path(__file__).parent / "results" / "tuning.json")
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--objective", choices=("paper", "robust"), default="paper")
     ap.add_argument("--candidates", type=int, default=12)
     ap.add_argument("--rules", type=int, default=2)
     ap.add_argument("--stop-time", type=float, default=DEFAULT_STOP_TIME)
     ap.add_argument("--step", type=float, default=DEFAULT_STEP)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
+    if args.out is None:
+        name = "tuning.json" if args.objective == "paper" else "tuning_robust.json"
+        args.out = Path(__file__).parent / "results" / name
 
     load_before = os.getloadavg()
     fmus = ensure_fmus()
     sim = {"stop_time": args.stop_time, "step": args.step}
     space = SearchSpace(args.rules)
-    settings = TuningSettings(space=space, **sim).with_open_loop(fmus)
+    fitness = (PaperFitness() if args.objective == "paper"
+               else RobustFitness(ride=DEFAULT_RIDE, objectives=("X_0_5", "aw", "tire_load")))
+    # the robust runs end each bump once it has died out (tune --early-stop), as shipped
+    settings = TuningSettings(space=space, fitness=fitness,
+                              early_stop=args.objective == "robust", **sim).with_open_loop(fmus)
     rng = np.random.default_rng(args.seed)
 
     def draw(n):
@@ -94,7 +108,8 @@ def main(argv=None) -> int:
         "rules": args.rules,
         "stop_time_s": args.stop_time,
         "step_s": args.step,
-        "bumps_per_evaluation": 2,
+        "objective": args.objective,
+        "scenarios_per_evaluation": list(settings.scenarios),
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                     "platform": platform.platform(),
                     # other work on the machine slows the multi-worker figures down

@@ -37,6 +37,7 @@ def fitness_of(args):
     not go together."""
     from fuzzyride.cosim.plants import plant_value
     from fuzzyride.tuning.fitness import (
+        DEFAULT_RIDE,
         DEFAULT_VARIANTS,
         RIDE_OBJECTIVES,
         PaperFitness,
@@ -68,12 +69,6 @@ def fitness_of(args):
                              on_variants=args.on_variants or "large")
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-
-
-#: The ride of --pareto/--limit when an objective needs one and --ride is not given:
-#: class C at 20 m/s over 50 m, road seed 1 (benchmarks/ride_length.py: it ranks the
-#: designs as 200 m does).
-DEFAULT_RIDE = ("C", 20.0, 50.0, 1)
 
 
 def cmd_tune(args) -> int:

@@ -339,13 +339,15 @@ class CandidateEvaluator:
             return penalty(x, "infeasible", str(exc), time.perf_counter() - t0)
         design = design.with_gains(gains)
         try:
-            results = [self._simulate(design, n) for n in s.scenarios]
+            open_loop = dict(s.open_loop)
+            rides = tuple(getattr(s.fitness, "rides", ()))
+            scores = {n: BumpScore.of(self._simulate(design, n), open_loop[n])
+                      for n in s.scenarios if n not in rides}
+            if rides and s.fitness.bumps_feasible(scores, s.plant.z1_max):
+                scores.update((n, self._simulate(design, n)) for n in rides)
         except (FMUError, FMUFileError) as exc:
             self.close()  # instances in an error state: fresh ones next time
             return penalty(x, "failed", str(exc), time.perf_counter() - t0)
-        open_loop = dict(s.open_loop)
-        scores = {n: r if isinstance(r, RideScore) else BumpScore.of(r, open_loop[n])
-                  for n, r in zip(s.scenarios, results, strict=True)}
         common = dict(scenarios=scores, gains=tuple(gains))
         try:
             J, terms = s.fitness(scores, s.plant.z1_max)

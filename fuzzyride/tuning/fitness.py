@@ -136,6 +136,8 @@ MID_WEIGHT = 100.0
 #: Cost per m/s^2 of a_w on the ride (J5; a_w 0.68 m/s^2, paper-C2fs on class C at
 #: 20 m/s, costs 680 - of the order of J1 at X(0,5) = 0.4).
 RIDE_WEIGHT = 1000.0
+#: The ride values of a candidate not driven on the road (infeasible on the bumps).
+NOT_DRIVEN = 1e9
 #: The objectives and limits a robust fitness knows: (worst over the variants of) ...
 OBJECTIVES = {
     "X_0_5": "the largest X over the small bumps",
@@ -153,6 +155,10 @@ DEFAULT_VARIANTS = ((), (("Mb", 250.0),), (("Mb", 350.0),))
 #: from the nominal car. Default "large": the payload moves a* most (docs/robust.md) and
 #: X over the small bumps least, and a robust run keeps to an hour on 2 cores.
 VARIANT_SCOPES = {"large": (), "bumps": ("bumps",), "all": ("bumps", "ride")}
+#: The ride when an objective or limit needs one and none is given (``tune --ride``):
+#: class C at 20 m/s over 50 m, road seed 1 (benchmarks/ride_length.py: it ranks designs
+#: as the 200 m ride of the ride tables does, in a quarter of the time).
+DEFAULT_RIDE = ("C", 20.0, 50.0, 1)
 DEFAULT_SMALL = (0.03, 0.05)
 DEFAULT_MID = (0.065, 0.08)
 
@@ -230,14 +236,15 @@ class RobustFitness:
     @property
     def scenarios(self) -> tuple[str, ...]:
         """Every variant's scenarios; the nominal car's 5 cm bump (when it is a small
-        bump) and large bump first, as in the paper's fitness."""
+        bump) and large bump first, as in the paper's fitness, the rides last."""
         out = []
         for v in self.variants:
             small, mid, large, ride = self._names(v)
             out += [*small, *mid, large] + ([ride] if ride else [])
         first = [n for n in (bump_scenario(SMALL_BUMP), bump_scenario(self.large))
                  if n in out]
-        return tuple(dict.fromkeys([*first, *out]))
+        bumps = [n for n in out if not n.startswith("ride:")]
+        return tuple(dict.fromkeys([*first, *bumps, *(n for n in out if n not in bumps)]))
 
     @property
     def n_obj(self) -> int:
@@ -253,10 +260,12 @@ class RobustFitness:
             row = {"X_0_5": max(metrics[n].X for n in small),
                    "X_max_mid": max(metrics[n].X for n in mid),
                    "X_11": metrics[large].X, "Z1": metrics[large].peak_travel}
-            if ride is not None:
+            if ride is not None and ride in metrics:
                 r = metrics[ride]
                 row.update(aw=r.aw_body_acc, tire_load=r.rms_tire_load_ratio,
                            lift_off=r.lift_off_fraction)
+            elif ride is not None:  # not driven (see bumps_feasible)
+                row.update(aw=NOT_DRIVEN, tire_load=NOT_DRIVEN, lift_off=NOT_DRIVEN)
             z1 = dict(v).get("z1_max", z1_max)
             row["stop_margin"] = z1 * (1.0 - 1e-4) - row["Z1"]  # < 0: hit the stop
             out.append(row)
@@ -266,10 +275,34 @@ class RobustFitness:
         z1 = row["Z1"] + row["stop_margin"]  # z1_max (1 - 1e-4)
         J1, J2, J3 = fitness_terms(row["X_0_5"], row["X_11"], row["Z1"], z1 / (1.0 - 1e-4))
         J4 = MID_WEIGHT * max(0.0, row["X_max_mid"] - 1.0)
-        J5 = RIDE_WEIGHT * row["aw"] if "aw" in row else 0.0
+        J5 = RIDE_WEIGHT * row["aw"] if row.get("aw", NOT_DRIVEN) != NOT_DRIVEN else 0.0
         J6 = sum(1e6 * (1.0 + (row[k] - b) / max(abs(b), 1e-12))
-                 for k, b in self.limits if row[k] > b)
+                 for k, b in self.limits if row[k] > b and row[k] != NOT_DRIVEN)
         return J1, J2, J3, J4, J5, J6
+
+    @property
+    def rides(self) -> tuple[str, ...]:
+        """The ride scenarios (simulated last, and only for a candidate the bumps find
+        feasible: :meth:`bumps_feasible`)."""
+        return tuple(n for n in self.scenarios if n.startswith("ride:"))
+
+    def bumps_feasible(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float) -> bool:
+        """Whether the bumps of ``metrics`` leave the candidate feasible: no stop contact
+        at the large bump on any variant, every limit on a bump value kept. A candidate
+        that is not is not driven on the road (its ride saves a few seconds, its cost
+        and constraints come from the bumps alone: 1e6 and more already, and NSGA-II
+        ranks infeasible candidates by their constraints only); its ride objectives
+        read NOT_DRIVEN."""
+        for v in self.variants:
+            small, mid, large, _ = self._names(v)
+            row = {"X_0_5": max(metrics[n].X for n in small),
+                   "X_max_mid": max(metrics[n].X for n in mid), "X_11": metrics[large].X}
+            z1 = dict(v).get("z1_max", z1_max)
+            if metrics[large].peak_travel > z1 * (1.0 - 1e-4):
+                return False
+            if any(row[k] > b for k, b in self.limits if k in row):
+                return False
+        return True
 
     def __call__(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float
                  ) -> tuple[float, tuple[float, ...]]:
@@ -286,7 +319,8 @@ class RobustFitness:
         rows = self.per_variant(metrics, z1_max)
         F = tuple(max(r[n] for r in rows) for n in self.objectives)
         G = (max(-r["stop_margin"] for r in rows),
-             *(max(r[k] for r in rows) - b for k, b in self.limits))
+             *(max(r[k] for r in rows if r[k] != NOT_DRIVEN) - b
+               if any(r[k] != NOT_DRIVEN for r in rows) else 0.0 for k, b in self.limits))
         return F, G
 
     def describe(self) -> dict:

@@ -31,7 +31,13 @@ from fuzzyride.tuning.evaluation import (
     TuningSettings,
     open_loop_peaks,
 )
-from fuzzyride.tuning.fitness import MID_WEIGHT, RIDE_WEIGHT, RobustFitness, fitness_terms
+from fuzzyride.tuning.fitness import (
+    MID_WEIGHT,
+    NOT_DRIVEN,
+    RIDE_WEIGHT,
+    RobustFitness,
+    fitness_terms,
+)
 from fuzzyride.tuning.outputs import save_tuning
 from fuzzyride.tuning.scenario_set import bump_on, parse_scenario, ride_on
 from fuzzyride.tuning.space import SearchSpace, embed_design
@@ -120,6 +126,16 @@ def test_robust_cost_is_the_worst_variant_with_hand_values():
     J_lim, lim_terms = lim(m, Z)
     assert lim_terms[5] == pytest.approx(1e6 * (1 + 0.02 / 0.38))
     assert lim.objectives_of(m, Z)[1][1] == pytest.approx(0.4 - 0.38)
+    # the bumps decide whether the road is driven: not after a stop contact
+    assert fit.rides == (ride_on(*RIDE), ride_on(*RIDE, heavy))
+    assert fit.scenarios[-2:] == fit.rides  # simulated last
+    assert fit.bumps_feasible(m, Z) and not fit.bumps_feasible(hit, Z)
+    assert not dataclasses.replace(fit, limits=(("X_max_mid", 2.9),)).bumps_feasible(m, Z)
+    undriven = {k: v for k, v in hit.items() if k not in fit.rides}
+    _, und_terms = lim(undriven, Z)
+    assert und_terms[4] == 0.0 and und_terms[5] == 0.0 and und_terms[2] == 1e6
+    F_u, G_u = lim.objectives_of(undriven, Z)
+    assert F_u[2] == NOT_DRIVEN and G_u[0] > 0 and G_u[1] == 0.0
 
 
 def test_the_default_variants_run_only_the_large_bump():
