@@ -303,3 +303,47 @@ def test_tune_cli_refuses_bad_robust_options(args, message, cli_env, tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 2, out.stderr
     assert message in out.stderr and "Traceback" not in out.stderr
+
+
+def _pareto_args(out):
+    """A small ``fuzzyride tune --pareto`` run on short simulations (workers 0)."""
+    return ["tune", "--rules", "2", "--pareto", "X_0_5,aw", "--ride", "C,20,10,1",
+            "--population", "4", "--generations", "3", "--seed", "5", "--workers", "0",
+            "--initial", "paper-C2fs", "--stop-time", str(SHORT["stop_time"]), "--step",
+            str(SHORT["step"]), "--out", str(out), "--quiet", "--json"]
+
+
+def test_a_sigkilled_pareto_run_resumes_to_the_uninterrupted_front(cli_env, tmp_path):
+    """SIGKILL during generation 2 of ``fuzzyride tune --pareto``, then ``--resume``: the
+    same front.json members and best design as an uninterrupted run."""
+    import time
+
+    whole = tmp_path / "whole"
+    done = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", *_pareto_args(whole)],
+                          env=cli_env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    expected = json.loads((whole / "front.json").read_text())
+    assert expected["references"]["paper-C2fs"]  # the reference starred on the plot
+    out = tmp_path / "run"
+    ckpt = out / "checkpoint.pkl"
+    proc = subprocess.Popen([sys.executable, "-m", "fuzzyride.cli.main", *_pareto_args(out)],
+                            env=cli_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 300
+        while not ckpt.exists():  # generation 1 done: generation 2 is being evaluated
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        proc.kill()
+    finally:
+        proc.wait(timeout=60)
+        proc.stderr.close()
+    assert 1 <= len(load_checkpoint(ckpt)["history"]) < 3 and not (out / "front.json").exists()
+    resumed = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", *_pareto_args(out),
+                              "--resume"], env=cli_env, capture_output=True, text=True,
+                             timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    got = json.loads((out / "front.json").read_text())
+    assert got["members"] == expected["members"] and got["references"] == expected["references"]
+    assert (out / "best.toml").read_text() == (whole / "best.toml").read_text()
+    assert json.loads(resumed.stdout)["front_size"] == len(expected["members"])
