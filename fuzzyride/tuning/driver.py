@@ -307,7 +307,7 @@ def feasible_evaluations(evaluations) -> list[Evaluation]:
 
 def pareto_front(evaluations: Sequence[Evaluation]) -> list[Evaluation]:
     """The feasible non-dominated evaluations (every constraint <= 0), in the order of
-    their objectives; duplicates of one x once."""
+    their objectives; of candidates with equal objectives the one of lowest cost."""
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
     feasible = feasible_evaluations(evaluations)
@@ -315,7 +315,12 @@ def pareto_front(evaluations: Sequence[Evaluation]) -> list[Evaluation]:
         return []
     F = np.array([ev.objectives for ev in feasible])
     idx = NonDominatedSorting().do(F, only_non_dominated_front=True)
-    return sorted((feasible[i] for i in idx), key=lambda ev: (ev.objectives, ev.x))
+    # candidates with the same objectives (rules a design does not reach, say): the one
+    # of lowest cost stands for them
+    by_objectives: dict[tuple[float, ...], Evaluation] = {}
+    for ev in sorted((feasible[i] for i in idx), key=lambda ev: (ev.cost, ev.x)):
+        by_objectives.setdefault(ev.objectives, ev)
+    return sorted(by_objectives.values(), key=lambda ev: (ev.objectives, ev.x))
 
 
 def tune(

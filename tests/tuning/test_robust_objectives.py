@@ -166,8 +166,8 @@ def test_bad_robust_fitnesses_are_refused(kw, message):
 
 
 # ----------------------------------------------------------------- the front (unit)
-def _ev(i, F, G=(-1.0,), status="ok"):
-    return Evaluation(x=(float(i),), status=status, cost=1.0, J=1.0,
+def _ev(i, F, G=(-1.0,), status="ok", cost=1.0):
+    return Evaluation(x=(float(i),), status=status, cost=cost, J=1.0 / cost,
                       objectives=tuple(F), constraints=tuple(G))
 
 
@@ -188,6 +188,9 @@ def test_pareto_front_against_a_brute_force_dominance_check():
     assert {ev.x[0] for ev in front} == expected and len(front) == len(expected)
     assert [ev.objectives for ev in front] == sorted(ev.objectives for ev in front)
     assert pareto_front([_ev(1, (1, 1), (0.1,))]) == []
+    # equal objectives, other x: the one of lowest cost stands for them
+    twins = [_ev(1, (0.5, 0.5), cost=3.0), _ev(2, (0.5, 0.5), cost=2.0), _ev(3, (0.4, 0.9))]
+    assert [ev.x for ev in pareto_front(twins)] == [(3.0,), (2.0,)]
 
 
 # -------------------------------------------------- evaluation with real FMUs
