@@ -28,7 +28,7 @@ from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.errors import SynthesisError
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.membership import check_abscissas
-from fuzzyride.synthesis.design import load_design, synthesize_design
+from fuzzyride.synthesis.design import resolve_design, synthesize_design
 from fuzzyride.tuning.evaluation import TuningSettings
 from fuzzyride.tuning.space import SearchSpace
 
@@ -63,7 +63,7 @@ def main(argv=None) -> int:
                     default=Path(__file__).parent / "results" / "ride_length.json")
     args = ap.parse_args(argv)
     fmus = ensure_fmus()
-    designs = [load_design(d) if d else None for d in SHIPPED] + random_designs(args.random)
+    designs = [resolve_design(d) if d else None for d in SHIPPED] + random_designs(args.random)
     lengths = (args.short, args.long)
     roads = {L: road_from_spec("iso8608:C", speed=20.0, length=L, step=FIXED_STEP, seed=1)
              for L in lengths}

@@ -250,24 +250,30 @@ class RobustFitness:
     def n_obj(self) -> int:
         return len(self.objectives)
 
+    def _bump_row(self, variant, metrics: Mapping[str, ScenarioMetrics], z1_max: float
+                  ) -> tuple[dict[str, float], str | None]:
+        """A variant's bump values (and its ride's scenario name, None without a ride)."""
+        small, mid, large, ride = self._names(variant)
+        row = {"X_0_5": max(metrics[n].X for n in small),
+               "X_max_mid": max(metrics[n].X for n in mid),
+               "X_11": metrics[large].X, "Z1": metrics[large].peak_travel}
+        z1 = dict(variant).get("z1_max", z1_max)
+        row["stop_margin"] = z1 * (1.0 - 1e-4) - row["Z1"]  # < 0: hit the stop
+        return row, ride
+
     def per_variant(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float
                     ) -> list[dict[str, float]]:
         """The values of :data:`OBJECTIVES` (and Z1, the peak travel at the large bump
-        [m]) for each variant."""
+        [m], and the stop margin [m]) for each variant."""
         out = []
         for v in self.variants:
-            small, mid, large, ride = self._names(v)
-            row = {"X_0_5": max(metrics[n].X for n in small),
-                   "X_max_mid": max(metrics[n].X for n in mid),
-                   "X_11": metrics[large].X, "Z1": metrics[large].peak_travel}
+            row, ride = self._bump_row(v, metrics, z1_max)
             if ride is not None and ride in metrics:
                 r = metrics[ride]
                 row.update(aw=r.aw_body_acc, tire_load=r.rms_tire_load_ratio,
                            lift_off=r.lift_off_fraction)
             elif ride is not None:  # not driven (see bumps_feasible)
                 row.update(aw=NOT_DRIVEN, tire_load=NOT_DRIVEN, lift_off=NOT_DRIVEN)
-            z1 = dict(v).get("z1_max", z1_max)
-            row["stop_margin"] = z1 * (1.0 - 1e-4) - row["Z1"]  # < 0: hit the stop
             out.append(row)
         return out
 
@@ -294,13 +300,8 @@ class RobustFitness:
         ranks infeasible candidates by their constraints only); its ride objectives
         read NOT_DRIVEN."""
         for v in self.variants:
-            small, mid, large, _ = self._names(v)
-            row = {"X_0_5": max(metrics[n].X for n in small),
-                   "X_max_mid": max(metrics[n].X for n in mid), "X_11": metrics[large].X}
-            z1 = dict(v).get("z1_max", z1_max)
-            if metrics[large].peak_travel > z1 * (1.0 - 1e-4):
-                return False
-            if any(row[k] > b for k, b in self.limits if k in row):
+            row, _ = self._bump_row(v, metrics, z1_max)
+            if row["stop_margin"] < 0 or any(row[k] > b for k, b in self.limits if k in row):
                 return False
         return True
 
