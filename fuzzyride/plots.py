@@ -265,8 +265,9 @@ def plot_robust(study: dict, path: str | Path, title: str = "") -> Path:
 def plot_front(names: Sequence[str], front, others=(), references=(), path: str | Path = "",
                title: str = "") -> Path:
     """A Pareto front: each pair of objectives (``names``) in a panel; ``front`` rows of
-    objective values (labelled with their index in the front), ``others`` the rest of the
-    feasible evaluations (grey), ``references`` (label, row) pairs (stars)."""
+    objective values, ``others`` the rest of the
+    feasible evaluations (grey), ``references`` (label, row) pairs (stars). Members are
+    labelled with their index when there are 30 or fewer."""
     import itertools
 
     pairs = list(itertools.combinations(range(len(names)), 2))
@@ -280,7 +281,7 @@ def plot_front(names: Sequence[str], front, others=(), references=(), path: str 
                     ms=3, label="feasible, dominated")
         ax.plot([r[i] for r in front], [r[j] for r in front], "o", color="C0", ms=5,
                 label="front")
-        for k, r in enumerate(front):
+        for k, r in enumerate(front if len(front) <= 30 else ()):  # more: unreadable
             ax.annotate(str(k), (r[i], r[j]), fontsize=6, xytext=(2, 2),
                         textcoords="offset points")
         for n, (label, r) in enumerate(references):
