@@ -62,7 +62,8 @@ def main(argv=None) -> int:
     ap.add_argument("--candidates", type=int, default=12)
     ap.add_argument("--rules", type=int, default=2)
     ap.add_argument("--stop-time", type=float, default=DEFAULT_STOP_TIME)
-    ap.add_argument("--step", type=float, default=DEFAULT_STEP)
+    ap.add_argument("--step", type=lambda v: v if v == "auto" else float(v),
+                    default=DEFAULT_STEP)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     if args.out is None:
