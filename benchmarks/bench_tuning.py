@@ -25,6 +25,7 @@ import argparse
 import json
 import os
 import platform
+import tempfile
 import time
 from pathlib import Path
 
@@ -95,9 +96,11 @@ def main(argv=None) -> int:
     from distributed import Client, LocalCluster
 
     t0 = time.perf_counter()
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=40) as cluster, \
-            Client(cluster, set_as_default=False) as client:
+    with tempfile.TemporaryDirectory() as scratch, \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                         dashboard_address=None, silence_logs=40,
+                         local_directory=scratch) as cluster, \
+            Client(cluster, set_as_default=False) as client:  # scratch removed at the end
         start = time.perf_counter() - t0
         with DaskExecutor(client=client) as ex:
             row = measure("Dask LocalCluster, 2 workers", ex, settings, fmus, draw(2), xs)
