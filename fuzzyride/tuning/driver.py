@@ -9,6 +9,11 @@ tells the costs back and writes a checkpoint. The algorithm object never holds t
 executor, so a checkpoint is the pickled algorithm (with its ``numpy.random.Generator``)
 plus the run's records; after unpickling the driver attaches the executor again and
 continues where the run stopped, to the same result.
+
+A fitness with several objectives (``RobustFitness(objectives=...)``, ``tune --pareto``)
+runs pymoo's NSGA-II the same way, with the objectives and constraints of each evaluation;
+the result then carries the feasible non-dominated evaluations of the whole run
+(:func:`pareto_front`).
 """
 
 from __future__ import annotations
