@@ -96,7 +96,10 @@ def main(argv=None) -> int:
     from distributed import Client, LocalCluster
 
     t0 = time.perf_counter()
+    import dask
+
     with tempfile.TemporaryDirectory() as scratch, \
+            dask.config.set({"temporary-directory": scratch}), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                          dashboard_address=None, silence_logs=40,
                          local_directory=scratch) as cluster, \
