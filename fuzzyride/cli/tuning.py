@@ -35,7 +35,6 @@ def fitness_of(args):
     """The fitness of the tune options: the paper's J (default), the robust worst case
     (--objective robust) or NSGA-II objectives (--pareto); CLIError for options that do
     not go together."""
-    from fuzzyride.cosim.plants import plant_value
     from fuzzyride.tuning.fitness import (
         DEFAULT_RIDE,
         DEFAULT_VARIANTS,
@@ -55,10 +54,7 @@ def fitness_of(args):
     if args.small_bumps:
         raise CLIError("--small-bumps is the paper's J's; the robust objectives have their "
                        "own bump grid (docs/tuning.md)")
-    variants = DEFAULT_VARIANTS
-    if args.variant:
-        variants = ((), *({name: plant_value(name, text) for name, text in v}
-                          for v in args.variant))
+    variants = ((), *args.variant) if args.variant else DEFAULT_VARIANTS
     names = tuple(args.pareto or ())
     limits = tuple((k, float(v)) for k, v in args.limit or ())
     ride = args.ride
@@ -267,7 +263,8 @@ def objective_names(text: str) -> tuple[str, ...]:
     return names
 
 
-def variant_setting(text: str) -> tuple[tuple[str, str], ...]:
+def variant_setting(text: str) -> dict[str, float]:
+    """``NAME=VALUE[,NAME=VALUE]`` -> {name: value in SI units} (VALUE or +P%/-P%)."""
     from fuzzyride.cosim.plants import plant_value
 
     pairs = [p.partition("=") for p in text.split(",")]
@@ -275,11 +272,9 @@ def variant_setting(text: str) -> tuple[tuple[str, str], ...]:
         raise argparse.ArgumentTypeError(f"{text!r}: need NAME=VALUE[,NAME=VALUE], e.g. "
                                          "Mb=350 or Mb=350,Kt=-10%")
     try:
-        for k, _, v in pairs:
-            plant_value(k.strip(), v.strip())
+        return {k.strip(): plant_value(k.strip(), v.strip()) for k, _, v in pairs}
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
-    return tuple((k.strip(), v.strip()) for k, _, v in pairs)
 
 
 def ride_setting(text: str) -> tuple[str, float, float, int]:

@@ -21,10 +21,12 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
+from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME, FIXED_STEP, ClosedLoop
 from fuzzyride.cosim.plants import plant_changes
+from fuzzyride.cosim.ride import ride
+from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, PassiveResults, check_step
-from fuzzyride.cosim.stepping import step_control
+from fuzzyride.cosim.stepping import fixed_step, step_control
 from fuzzyride.errors import FMUError, FMUFileError, StepAccuracyWarning, SynthesisError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
@@ -295,11 +297,6 @@ class CandidateEvaluator:
         return runner
 
     def _ride(self, design: Design, scenario: Scenario) -> RideScore:
-        from fuzzyride.cosim.master import FIXED_STEP, ClosedLoop
-        from fuzzyride.cosim.ride import ride
-        from fuzzyride.cosim.roads import road_from_spec
-        from fuzzyride.cosim.stepping import fixed_step
-
         s = self.settings
         step = fixed_step(s.step, FIXED_STEP)  # a road run keeps its uniform grid
         road = self._roads.get(scenario.name)

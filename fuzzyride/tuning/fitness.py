@@ -217,12 +217,14 @@ class RobustFitness:
         if any(n in RIDE_OBJECTIVES for n in names) and self.ride is None:
             raise ValueError(f"{', '.join(n for n in names if n in RIDE_OBJECTIVES)} "
                              "need a ride (RobustFitness(ride=(class, speed, length, seed)))")
-        if self.ride is not None:
-            ride_on(*self.ride)  # ValueError for a road that is not one
+        # the scenario names of every variant, made once (read on every evaluation);
+        # not a field: equality, hash and repr stay those of the fields
+        object.__setattr__(self, "_by_variant", tuple(self._make_names(v)
+                                                      for v in self.variants))
 
-    def _names(self, variant) -> tuple[list[str], list[str], str, str | None]:
+    def _make_names(self, variant) -> tuple[list[str], list[str], str, str | None]:
         """The scenarios giving each of a variant's values (the nominal car's where the
-        variant does not run its own, :attr:`on_variants`)."""
+        variant does not run its own, :attr:`on_variants`); ValueError for a bad road."""
         scope = VARIANT_SCOPES[self.on_variants]
 
         def on(kind):
@@ -238,8 +240,7 @@ class RobustFitness:
         """Every variant's scenarios; the nominal car's 5 cm bump (when it is a small
         bump) and large bump first, as in the paper's fitness, the rides last."""
         out = []
-        for v in self.variants:
-            small, mid, large, ride = self._names(v)
+        for small, mid, large, ride in self._by_variant:
             out += [*small, *mid, large] + ([ride] if ride else [])
         first = [n for n in (bump_scenario(SMALL_BUMP), bump_scenario(self.large))
                  if n in out]
@@ -250,24 +251,23 @@ class RobustFitness:
     def n_obj(self) -> int:
         return len(self.objectives)
 
-    def _bump_row(self, variant, metrics: Mapping[str, ScenarioMetrics], z1_max: float
-                  ) -> tuple[dict[str, float], str | None]:
-        """A variant's bump values (and its ride's scenario name, None without a ride)."""
-        small, mid, large, ride = self._names(variant)
-        row = {"X_0_5": max(metrics[n].X for n in small),
-               "X_max_mid": max(metrics[n].X for n in mid),
-               "X_11": metrics[large].X, "Z1": metrics[large].peak_travel}
-        z1 = dict(variant).get("z1_max", z1_max)
-        row["stop_margin"] = z1 * (1.0 - 1e-4) - row["Z1"]  # < 0: hit the stop
-        return row, ride
+    def _bump_rows(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float):
+        """Each variant's bump values with its ride's scenario name (None without a ride)."""
+        for variant, (small, mid, large, ride) in zip(self.variants, self._by_variant,
+                                                      strict=True):
+            row = {"X_0_5": max(metrics[n].X for n in small),
+                   "X_max_mid": max(metrics[n].X for n in mid),
+                   "X_11": metrics[large].X, "Z1": metrics[large].peak_travel}
+            z1 = dict(variant).get("z1_max", z1_max)
+            row["stop_margin"] = z1 * (1.0 - 1e-4) - row["Z1"]  # < 0: hit the stop
+            yield row, ride
 
     def per_variant(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float
                     ) -> list[dict[str, float]]:
         """The values of :data:`OBJECTIVES` (and Z1, the peak travel at the large bump
         [m], and the stop margin [m]) for each variant."""
         out = []
-        for v in self.variants:
-            row, ride = self._bump_row(v, metrics, z1_max)
+        for row, ride in self._bump_rows(metrics, z1_max):
             if ride is not None and ride in metrics:
                 r = metrics[ride]
                 row.update(aw=r.aw_body_acc, tire_load=r.rms_tire_load_ratio,
@@ -299,11 +299,9 @@ class RobustFitness:
         and constraints come from the bumps alone: 1e6 and more already, and NSGA-II
         ranks infeasible candidates by their constraints only); its ride objectives
         read NOT_DRIVEN."""
-        for v in self.variants:
-            row, _ = self._bump_row(v, metrics, z1_max)
-            if row["stop_margin"] < 0 or any(row[k] > b for k, b in self.limits if k in row):
-                return False
-        return True
+        return not any(row["stop_margin"] < 0
+                       or any(row[k] > b for k, b in self.limits if k in row)
+                       for row, _ in self._bump_rows(metrics, z1_max))
 
     def __call__(self, metrics: Mapping[str, ScenarioMetrics], z1_max: float
                  ) -> tuple[float, tuple[float, ...]]:

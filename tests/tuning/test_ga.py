@@ -352,7 +352,8 @@ def _tune_args(out, population, generations, seed, workers):
             str(SHORT["stop_time"]), "--step", str(SHORT["step"]), "--out", str(out), "--quiet"]
 
 
-def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, tmp_path):
+def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, tmp_path,
+                                                           sigkill_when):
     """SIGKILL during generation 2 of ``fuzzyride tune``, then ``--resume``: the same best
     design as the uninterrupted run with the same seed."""
     result, _ = baseline
@@ -360,18 +361,7 @@ def test_killed_cli_run_resumes_to_the_uninterrupted_result(baseline, cli_env, t
     ckpt = out / "checkpoint.pkl"
     args = _tune_args(out, population=4, generations=3, seed=11, workers=0)
     cmd, kw = _cli(args, cli_env)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
-    try:
-        deadline = time.monotonic() + 120
-        while not ckpt.exists():  # generation 1 done: generation 2 is being evaluated
-            assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline
-            time.sleep(0.01)
-        proc.kill()
-    finally:
-        proc.wait(timeout=60)
-        proc.stdout.close()
-        proc.stderr.close()
+    sigkill_when(cmd, kw["env"], ckpt)  # generation 1 done: generation 2 is being evaluated
     done = len(load_checkpoint(ckpt)["history"])
     assert 1 <= done < 3 and not (out / "best.toml").exists()
     cmd, kw = _cli([*args, "--resume", "--json"], cli_env)

@@ -316,11 +316,10 @@ def _pareto_args(out):
             str(SHORT["step"]), "--out", str(out), "--quiet", "--json"]
 
 
-def test_a_sigkilled_pareto_run_resumes_to_the_uninterrupted_front(cli_env, tmp_path):
+def test_a_sigkilled_pareto_run_resumes_to_the_uninterrupted_front(cli_env, tmp_path,
+                                                                 sigkill_when):
     """SIGKILL during generation 2 of ``fuzzyride tune --pareto``, then ``--resume``: the
     same front.json members and best design as an uninterrupted run."""
-    import time
-
     whole = tmp_path / "whole"
     done = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", *_pareto_args(whole)],
                           env=cli_env, capture_output=True, text=True, timeout=600)
@@ -329,18 +328,9 @@ def test_a_sigkilled_pareto_run_resumes_to_the_uninterrupted_front(cli_env, tmp_
     assert expected["references"]["paper-C2fs"]  # the reference starred on the plot
     out = tmp_path / "run"
     ckpt = out / "checkpoint.pkl"
-    proc = subprocess.Popen([sys.executable, "-m", "fuzzyride.cli.main", *_pareto_args(out)],
-                            env=cli_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 300
-        while not ckpt.exists():  # generation 1 done: generation 2 is being evaluated
-            assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline
-            time.sleep(0.01)
-        proc.kill()
-    finally:
-        proc.wait(timeout=60)
-        proc.stderr.close()
+    # generation 1 done: generation 2 is being evaluated
+    sigkill_when([sys.executable, "-m", "fuzzyride.cli.main", *_pareto_args(out)], cli_env,
+                 ckpt, timeout=300)
     assert 1 <= len(load_checkpoint(ckpt)["history"]) < 3 and not (out / "front.json").exists()
     resumed = subprocess.run([sys.executable, "-m", "fuzzyride.cli.main", *_pareto_args(out),
                               "--resume"], env=cli_env, capture_output=True, text=True,
