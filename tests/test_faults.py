@@ -55,7 +55,9 @@ def test_nan_input_is_refused_and_outputs_stay_finite(plant):
 
 def test_diverging_state_is_refused_and_outputs_stay_finite(plant):
     plant.initialize({}, 0.0, 1.0)
-    plant.set_values({"u": 1e300})  # absurd valve input: F overflows within a step
+    # an absurd road: the tire force overflows within a step (an absurd valve input no
+    # longer does: the force of a valve opened that far settles at the supply limit)
+    plant.set_values({"road_in": 1e306})
     with pytest.raises(FMUError, match="state diverged"):
         plant.call("doStep", 0.0, 1e-4)
     assert _outputs_finite(plant)

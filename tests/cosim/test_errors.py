@@ -145,20 +145,25 @@ def test_sweep_and_runner_take_a_design_name_or_say_what_to_pass(fmus):
         BumpRunner(42, fmus=fmus)
 
 
-def test_a_diverged_run_is_recorded_and_the_sweep_goes_on(fmus):
-    """tuned-m2 diverges at a 30 cm bump at the fixed step 1e-4 s (its sampled loop blows
-    up: the plant refuses the step; under step control it does not); the sweep keeps every
-    other point and marks that one as failed (JSON-able)."""
+def test_a_failed_run_is_recorded_and_the_sweep_goes_on(fmus):
+    """tuned-m2 with its second rule's gains times 1e300: a 5 cm bump stays in the first
+    rule, a 30 cm bump brings the second in, its force command overflows and the
+    controller refuses the step (u = inf); the sweep keeps every other point and marks
+    that one as failed (JSON-able)."""
+    import dataclasses
     import json
 
     from fuzzyride.cosim.scenarios import sweep
 
-    result = sweep("tuned-m2", [0.05, 0.3], fmus=fmus, step=1e-4)
+    base = load_design("tuned-m2")
+    absurd = dataclasses.replace(base, lam=None, rho=None, gains=(
+        base.gains[0], tuple(k * 1e300 for k in base.gains[1])))
+    result = sweep(absurd, [0.05, 0.3], fmus=fmus)
     data = result.to_dict()
     assert data["failed"] == [0.3]
     good, bad = data["curve"]
     assert good["X"] > 0 and "error" not in good
-    assert bad["X"] is None and "state diverged" in bad["error"]
+    assert bad["X"] is None and "u = inf" in bad["error"]
     assert result.X_0_5 == good["X"]
     json.dumps(data, allow_nan=False)  # no NaN in the output
 

@@ -6,10 +6,23 @@ import numpy as np
 import pytest
 
 from fuzzyride.cosim.master import ClosedLoop
+from fuzzyride.cosim.monolithic import simulate_monolithic
 from fuzzyride.cosim.scenarios import BUMP_START, BumpRunner
 from fuzzyride.cosim.stepping import StepControl, describe_step, fixed_step, step_control
 from fuzzyride.fmus.control_law import ControllerConfig, ControllerCore, inner_loop_input
 from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
+from fuzzyride.synthesis.design import Design
+
+#: A candidate of a GA run (rules of up to -1.96e6 N/m): at 11 cm its force command reaches
+#: 40 F1 and the valve is held at its supply limit |F| = Ps A_p for tens of milliseconds.
+VALVE_AT_LIMIT = Design(
+    name="valve-at-limit", c=(0.004376443413869886, 0.035790740103423146),
+    d=(0.030538999102719643, 0.05173680787793635),
+    gains=((16319.207844427345, 471.3486427056476, -426.0347348653206, -498.1712620280102),
+           (-10491.478878290804, -1594.2132814064173, -4261.089491042537,
+            -1561.4418727606303),
+           (-1960185.9390216216, -18041.13911934252, -128464.63231885653,
+            -6647.364204421817)))
 
 
 def test_tuned_m2_at_11_cm_is_step_converged_by_default(fmus):
@@ -24,6 +37,23 @@ def test_tuned_m2_at_11_cm_is_step_converged_by_default(fmus):
     for k in ("peak_body_acc", "peak_travel", "peak_force"):
         assert getattr(a, k) == pytest.approx(getattr(ref, k), rel=0.01), k
     assert steps < 40000
+
+
+def test_a_valve_held_at_its_supply_limit_matches_the_monolithic_reference(fmus):
+    """Where the valve's force rate is stiff (|F| -> Ps A_p, its slope ~1e8 1/s) the plant
+    steps F implicitly: the default run's peaks are within 0.5 % of the monolithic scipy
+    solution (BDF-family LSODA; measured +0.26 / +0.02 / +0.07 %), and step control is
+    not pinned at its smallest step by a chatter of the force (15 585 points; with RK4
+    alone, 55 318, and peaks 4.9 % off)."""
+    with BumpRunner(VALVE_AT_LIMIT, fmus=fmus) as r:
+        tr = r.trace(0.11, start_time=BUMP_START)
+    ref = simulate_monolithic(VALVE_AT_LIMIT, 0.11, rtol=1e-6, atol_scale=1e-6,
+                              sample_step=1e-5, f_cmd=False)
+    assert np.abs(ref.F).max() > 4 * PlantParameters().max_force  # the stop pumps it
+    for got, want in ((tr["body_acc"], ref.body_acc), (tr["z1"], ref.z[:, 0]),
+                      (tr["F"], ref.F)):
+        assert np.abs(got).max() == pytest.approx(np.abs(want).max(), rel=0.005)
+    assert len(tr.data) < 25000
 
 
 def test_steps_vary_and_never_exceed_the_hints(fmus):

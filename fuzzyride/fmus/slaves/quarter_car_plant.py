@@ -222,8 +222,8 @@ class QuarterCarPlant(Fmi2Slave):
                     return self.fail_step(reason)
             if step_size != self._substeps[0]:
                 self._substeps = (step_size, _qc.substeps(step_size, self.max_substep))
-            if self._substeps[1] == 1:  # the usual case: one RK4 step per communication step
-                x = _qc.rk4_step(self.x, current_time, step_size, self.u, self.road_in,
+            if self._substeps[1] == 1:  # the usual case: one step per communication step
+                x = _qc.step(self.x, current_time, step_size, self.u, self.road_in,
                                  self._bump, self.c)
             else:
                 x = _qc.integrate(self.x, current_time, step_size, self.u, self.road_in,
