@@ -139,19 +139,23 @@ def test_synthesize_says_what_a_design_trades_and_what_the_stability_line_means(
 
 def test_the_stated_trade_off_of_tuned_m2_holds(fmus):
     """The figure README, docs/tuning.md and the design's description give, X(9.25 cm) =
-    7.98 under step control, is the step-converged one: within 0.5 % of a 1e-5 s fixed
-    step (the earlier 10.05 came from the fixed 5e-5 s step, which is not converged
-    there: 9.29 with the hold compensation)."""
+    7.98, is that of the monolithic scipy solution (7.983), and the default run and a
+    1e-5 s fixed step are within 0.5 % of it (measured +0.08 / +0.05 %; the earlier 10.05
+    came from the fixed 5e-5 s step, which is not converged there)."""
+    from fuzzyride.cosim.monolithic import simulate_monolithic
     from fuzzyride.cosim.scenarios import BumpRunner
+    from fuzzyride.synthesis.design import load_design
 
     def X(step):
         with BumpRunner("tuned-m2", fmus=fmus, step=step) as c, \
                 BumpRunner(None, fmus=fmus, step=step) as p:
             return c.run(0.0925).peak_body_acc / p.run(0.0925).peak_body_acc
 
-    fine = X(1e-5)
-    assert fine == pytest.approx(7.98, abs=0.005)
-    assert X("auto") == pytest.approx(fine, rel=0.005)
+    ref = (simulate_monolithic(load_design("tuned-m2"), 0.0925, f_cmd=False).peak_body_acc
+           / simulate_monolithic(None, 0.0925).peak_body_acc)
+    assert ref == pytest.approx(7.98, abs=0.005)
+    assert X(1e-5) == pytest.approx(ref, rel=0.005)
+    assert X("auto") == pytest.approx(ref, rel=0.005)
 
 
 def test_progress_on_a_stderr_that_is_not_a_terminal_is_plain_lines(cli_env):
