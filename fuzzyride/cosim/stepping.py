@@ -5,8 +5,9 @@ controller's output u is held over a step while the plant moves, and the control
 the plant only at the communication points. Over a step h a signal y that changes by
 Δy is misrepresented by about Δy / 2 (the hold lags by h / 2), so the master keeps the
 change per step of a few watched signals (actuator force F, body acceleration, travel z1,
-force command F_cmd) below ``2 * tolerance`` of each signal's scale (its peak so far, not
-less than a floor): after each step it takes the next one
+force command F_cmd, and the held valve input u itself) below ``2 * tolerance`` of each
+signal's scale (its peak so far, not less than a floor): after each step it takes the
+next one
 
     h_next = h * min(growth, max(shrink, 0.9 / e)),   e = max_j |Δy_j| / (2 tol scale_j),
 
@@ -61,7 +62,7 @@ class StepControl:
     growth: float = 2.0
     shrink: float = 0.2
     watch: tuple[tuple[str, float], ...] = (("F", 10.0), ("body_acc", 0.05), ("z1", 5e-4),
-                                            ("F_cmd", 10.0))
+                                            ("F_cmd", 10.0), ("u", 1e-3))
     use_hint: bool = True
 
     def __post_init__(self):

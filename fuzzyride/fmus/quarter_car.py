@@ -297,6 +297,16 @@ def step(
     return stiff_step(x, t, h, u, road_extra, bump, c)
 
 
+#: Default longest RK4 substep [s] (the plant FMU's ``max_substep``). The plant's fastest
+#: mode is the actuator held closed (a spring of alpha A_p^2 = 5.07e6 N/m on the reduced
+#: mass: 320 rad/s; the bump stop's is 290 rad/s): h omega = 0.16 at 5e-4 s, an RK4 error
+#: of (h omega)^5 / 120 = 9e-7 per step. Under step control the tail of a run takes
+#: steps up to 7.9e-4 s (the controller's idle hint); 1e-4 s made those 4-8 substeps each,
+#: a quarter of a GA evaluation's time, for GA costs that move by 4e-5 at most
+#: (docs/cosim.md). The fixed 5e-5 s step is one substep with either.
+MAX_SUBSTEP = 5e-4
+
+
 def substeps(h: float, max_substep: float) -> int:
     """Number of equal RK4 substeps no longer than ``max_substep`` in a step h [s]."""
     return max(1, math.ceil(h / max_substep - 1e-9))

@@ -39,6 +39,25 @@ def test_tuned_m2_at_11_cm_is_step_converged_by_default(fmus):
     assert steps < 40000
 
 
+@pytest.mark.parametrize("design, amplitude", [
+    ("paper-C3fs", 0.05),  # rule transition: +0.62 % on the acceleration without u watched
+    ("paper-C4fs", 0.09),  # rule transition: +0.57 % so
+    ("tuned-m3", 0.11),  # saturated, stop contact
+    ("paper-C2fs", 0.005),  # the smallest bump of the table
+    (None, 0.12),  # passive, the largest
+])
+def test_default_peaks_are_within_half_a_percent_of_a_fine_fixed_step(fmus, design,
+                                                                      amplitude):
+    """A representative subset of docs/cosim.md's table (benchmarks/step_control.py): the
+    default run's peaks against a 1e-5 s fixed-step run of the same FMUs."""
+    with BumpRunner(design, fmus=fmus) as auto, \
+            BumpRunner(design, fmus=fmus, step=1e-5) as fine:
+        got, ref = auto.run(amplitude), fine.run(amplitude)
+    for k in ("peak_body_acc", "peak_travel", "peak_force"):
+        if getattr(ref, k) > 0:
+            assert getattr(got, k) == pytest.approx(getattr(ref, k), rel=0.005), k
+
+
 def test_a_valve_held_at_its_supply_limit_matches_the_monolithic_reference(fmus):
     """Where the valve's force rate is stiff (|F| -> Ps A_p, its slope ~1e8 1/s) the plant
     steps F implicitly: the default run's peaks are within 0.5 % of the monolithic scipy

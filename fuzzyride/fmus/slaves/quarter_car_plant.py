@@ -97,7 +97,7 @@ class QuarterCarPlant(Fmi2Slave):
         self.bump_duration = _params.RoadBump().duration
         self.passive = False
         self.tire_lift_off = False
-        self.max_substep = 1e-4
+        self.max_substep = _qc.MAX_SUBSTEP
         self.u = 0.0
         self.road_in = 0.0
         self.x = (0.0, 0.0, 0.0, 0.0, 0.0)
