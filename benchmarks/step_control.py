@@ -74,10 +74,16 @@ def main(argv=None) -> int:
     def worst(key):
         return max(abs(x) for r in rows for x in r[key]["error"] if x is not None)
 
+    def beyond(key, limit=0.005):
+        return sum(max(abs(x) for x in r[key]["error"] if x is not None) > limit
+                   for r in rows)
+
     summary = {
         "tolerance": args.tolerance,
         "worst_error_auto": worst("auto"),
         "worst_error_fixed_5e-5": worst("fixed_5e-5"),
+        "runs_beyond_0.5%_auto": beyond("auto"),
+        "runs_beyond_0.5%_fixed_5e-5": beyond("fixed_5e-5"),
         "steps_auto": sum(r["auto"]["steps"] for r in rows),
         "steps_fixed_5e-5": sum(r["fixed_5e-5"]["steps"] for r in rows),
         "wall_auto": sum(r["auto"]["wall"] for r in rows),

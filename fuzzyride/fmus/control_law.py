@@ -23,8 +23,10 @@ from .parameters import InnerLoopParameters, PlantParameters
 #: Step hint (``ControllerCore.step_limit``), for a master with step control: while the
 #: actuator tracks a force command, h * lambda_t <= TRACKING_STEP (with the hold
 #: compensation the tracking error of the held input is second order in h; the master's
-#: own estimate then refines the step, fuzzyride/cosim/stepping.py; docs/cosim.md).
-TRACKING_STEP = 0.5
+#: own estimate then refines the step, fuzzyride/cosim/stepping.py; docs/cosim.md). 1, as
+#: the idle hint: at 0.5 a quarter of a GA evaluation's steps sat at this bound in the
+#: response's tail, for peaks that do not move (docs/cosim.md, "Step control").
+TRACKING_STEP = 1.0
 #: From |F| or |F_cmd| >= SATURATION_MARGIN * F1 on, the anti-saturation loop acts (or is
 #: about to) with the rate k_c lambda_c; its sampled loop is accurate for h * k_c * lambda_c
 #: <= 1 (the default 5e-5 s of the fixed step) and unstable from 2.
@@ -33,6 +35,13 @@ SATURATION_MARGIN = 0.9
 #: the hint is then half the tracking loop's stability limit, 1 / lambda_t, so that a
 #: sudden excitation finds the sampled loop stable.
 IDLE_FORCE = 0.001
+#: While the piston pumps the force beyond the valve's supply limit |F| = Ps A_p (the car
+#: running onto the bump stop at 1.6 m/s: alpha A_p^2 z2 = 8e6 N/s) and the valve's flow
+#: term is the weaker of the two, the force runs at the piston's rate and its peak is
+#: decided by how the sampled anti-saturation loop reopens the valve: the hint is then
+#: PUMPED_STEP / (k_c lambda_c) (robust-m3 at 12 cm: force peak -5.9 % off at 1 / (k_c
+#: lambda_c), -0.32 % at 0.2 / (k_c lambda_c); docs/cosim.md).
+PUMPED_STEP = 0.2
 
 
 def sat(x: float, limit: float) -> float:
@@ -143,6 +152,8 @@ class ControllerCore:
         self._hint_levels = (SATURATION_MARGIN * self.F1, IDLE_FORCE * self.F1)
         self._hints = (1.0 / (self.k_c * self.lam_c), TRACKING_STEP / self.lam_t,
                        1.0 / self.lam_t)
+        self._supply = p.Ps * p.A_p  # the valve's supply limit [N]
+        self._pumped_hint = PUMPED_STEP / (self.k_c * self.lam_c)
         self.step_limit = self._hints[2]
 
     def schedule(self, z1: float) -> float:
@@ -192,6 +203,11 @@ class ControllerCore:
         saturating, idle = self._hint_levels
         self.step_limit = self._hints[0 if active >= saturating else
                                       1 if active >= idle else 2]
+        if F > self._supply or F < -self._supply:  # pumped past the supply limit
+            dp = self.Ps - F * self.inv_Ap if u > 0.0 else self.Ps + F * self.inv_Ap
+            if (self.gamma_Ap * math.sqrt(dp if dp > 0.0 else -dp) * abs(u)
+                    < abs(self.alpha_Ap2 * z2)):
+                self.step_limit = self._pumped_hint
         return u
 
     def advance(self, step: float) -> None:

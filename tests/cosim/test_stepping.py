@@ -61,9 +61,9 @@ def test_default_peaks_are_within_half_a_percent_of_a_fine_fixed_step(fmus, desi
 def test_a_valve_held_at_its_supply_limit_matches_the_monolithic_reference(fmus):
     """Where the valve's force rate is stiff (|F| -> Ps A_p, its slope ~1e8 1/s) the plant
     steps F implicitly: the default run's peaks are within 0.5 % of the monolithic scipy
-    solution (BDF-family LSODA; measured +0.26 / +0.02 / +0.07 %), and step control is
-    not pinned at its smallest step by a chatter of the force (15 585 points; with RK4
-    alone, 55 318, and peaks 4.9 % off)."""
+    solution (LSODA; measured +0.10 / +0.007 / +0.03 %), and step control is not pinned
+    at its smallest step by a chatter of the force (26 716 points, of them the pumped
+    hint's; with RK4 alone 55 318, and peaks 4.9 % off)."""
     with BumpRunner(VALVE_AT_LIMIT, fmus=fmus) as r:
         tr = r.trace(0.11, start_time=BUMP_START)
     ref = simulate_monolithic(VALVE_AT_LIMIT, 0.11, rtol=1e-6, atol_scale=1e-6,
@@ -72,7 +72,7 @@ def test_a_valve_held_at_its_supply_limit_matches_the_monolithic_reference(fmus)
     for got, want in ((tr["body_acc"], ref.body_acc), (tr["z1"], ref.z[:, 0]),
                       (tr["F"], ref.F)):
         assert np.abs(got).max() == pytest.approx(np.abs(want).max(), rel=0.005)
-    assert len(tr.data) < 25000
+    assert len(tr.data) < 40000
 
 
 def test_steps_vary_and_never_exceed_the_hints(fmus):
@@ -93,15 +93,19 @@ def test_steps_vary_and_never_exceed_the_hints(fmus):
 
 
 def test_the_controller_hint_follows_its_loops():
-    """step_limit: 1/lambda_t while idle, 0.5/lambda_t while tracking, 1/(k_c lambda_c)
-    from 0.9 F1 on (closed forms of the three regimes)."""
+    """step_limit: 1/lambda_t while idle, TRACKING_STEP/lambda_t while tracking,
+    1/(k_c lambda_c) from 0.9 F1 on, PUMPED_STEP/(k_c lambda_c) while the piston pumps the
+    force past the supply limit faster than the valve's flow can hold it (closed forms of
+    the regimes)."""
+    from fuzzyride.fmus.control_law import PUMPED_STEP, TRACKING_STEP
+
     il = InnerLoopParameters()
     core = ControllerCore(ControllerConfig(gains=[(-1e4, 0.0, 0.0, 0.0)], c=[], d=[],
                                            inner=il, plant=PlantParameters()))
     core.evaluate(0.0, 0.0, 0.0, 0.0, 0.0)
     assert core.step_limit == pytest.approx(1.0 / il.lam_t)
     core.evaluate(0.0, 0.0, 0.0, 0.0, 0.01 * il.F1)
-    assert core.step_limit == pytest.approx(0.5 / il.lam_t)
+    assert core.step_limit == pytest.approx(TRACKING_STEP / il.lam_t)
     core.evaluate(0.0, 0.0, 0.0, 0.0, 0.95 * il.F1)
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
     core.evaluate(-0.3, 0.0, 0.0, 0.0, 0.0)  # |F_cmd| = 3000 N >= 0.9 F1
@@ -113,9 +117,18 @@ def test_the_controller_hint_follows_its_loops():
     core.evaluate(0.0, 0.0, 0.0, 0.0, SATURATION_MARGIN * il.F1)
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
     core.evaluate(0.0, 0.0, 0.0, 0.0, -IDLE_FORCE * il.F1)
-    assert core.step_limit == pytest.approx(0.5 / il.lam_t)
+    assert core.step_limit == pytest.approx(TRACKING_STEP / il.lam_t)
     core.evaluate(0.0, 0.0, 0.0, 0.0, 0.5 * IDLE_FORCE * il.F1)  # 1.6 N: still idle
     assert core.step_limit == pytest.approx(1.0 / il.lam_t)
+    # pumped: F 10 % past -Ps A_p with the travel rate at -1.6 m/s: the valve's flow term
+    # (u = 2.8e-3: 6.6e6 N/s) is weaker than the piston's (8.1e6 N/s). The same force
+    # with the piston at rest: the saturation hint.
+    supply = PlantParameters().max_force
+    core.evaluate(0.0, -1.6, 0.0, 0.0, -1.1 * supply)
+    assert core.step_limit == pytest.approx(PUMPED_STEP / (il.k_c * il.lam_c))
+    core.evaluate(0.0, 0.0, 0.0, 0.0, -1.1 * supply)
+    assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
+    assert (TRACKING_STEP, PUMPED_STEP) == (1.0, 0.2)
 
 
 def test_hold_compensation_predicts_z2_at_the_step_midpoint():
