@@ -13,8 +13,9 @@ next one
 
 bounded by ``min_step`` and ``max_step`` - and by the controller's own hint, its output
 ``step_limit``: the largest step its sampled loops are accurate for at the present
-inputs (h * lambda_t <= 0.1 while the force is tracked, h * k_c * lambda_c <= 1 near
-saturation; fuzzyride/fmus/control_law.py). That second bound is what keeps the sampled
+inputs (h * lambda_t <= 1 while the force is tracked, h * k_c * lambda_c <= 1 near
+saturation, 0.2 while the piston pumps the force past the valve's supply limit;
+fuzzyride/fmus/control_law.py). That second bound is what keeps the sampled
 anti-saturation loop stable: a change-based estimate alone sees its chatter only once it
 has started. The evidence (every shipped design and passive, 0.5-12 cm, against 1e-5 s
 fixed steps) is in docs/cosim.md, "Step control".
