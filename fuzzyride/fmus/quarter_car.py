@@ -120,11 +120,14 @@ def rk4_step(
     road_extra: float,
     bump: tuple[float, float, float],
     c: PlantConstants,
+    stage_forces: tuple[float, float] | None = None,
 ) -> tuple[float, float, float, float, float]:
     """One classical Runge-Kutta step of length h [s] from time t.
 
     u and road_extra are held over the step; the built-in bump (amplitude, start,
-    duration) is evaluated at the stage times.
+    duration) is evaluated at the stage times. ``stage_forces`` (Fm, Fe): the actuator
+    force at the two midpoint stages and at the end stage instead of RK4's own (the
+    returned F is then RK4's, which :func:`stiff_step` replaces).
     """
     a, t0, T = bump
     z1, z2, z3, z4, F = x
@@ -137,15 +140,16 @@ def rk4_step(
     h2 = 0.5 * h
     k1 = derivatives(z1, z2, z3, z4, F, u, r0, c)
     k2 = derivatives(
-        z1 + h2 * k1[0], z2 + h2 * k1[1], z3 + h2 * k1[2], z4 + h2 * k1[3], F + h2 * k1[4],
-        u, rm, c,
+        z1 + h2 * k1[0], z2 + h2 * k1[1], z3 + h2 * k1[2], z4 + h2 * k1[3],
+        F + h2 * k1[4] if stage_forces is None else stage_forces[0], u, rm, c,
     )
     k3 = derivatives(
-        z1 + h2 * k2[0], z2 + h2 * k2[1], z3 + h2 * k2[2], z4 + h2 * k2[3], F + h2 * k2[4],
-        u, rm, c,
+        z1 + h2 * k2[0], z2 + h2 * k2[1], z3 + h2 * k2[2], z4 + h2 * k2[3],
+        F + h2 * k2[4] if stage_forces is None else stage_forces[0], u, rm, c,
     )
     k4 = derivatives(
-        z1 + h * k3[0], z2 + h * k3[1], z3 + h * k3[2], z4 + h * k3[3], F + h * k3[4], u, r1, c
+        z1 + h * k3[0], z2 + h * k3[1], z3 + h * k3[2], z4 + h * k3[3],
+        F + h * k3[4] if stage_forces is None else stage_forces[1], u, r1, c,
     )
     h6 = h / 6.0
     return (
@@ -231,36 +235,14 @@ def stiff_step(
     force - h/6 (f0 + 4 fm + f1) for the rates, h^2/6 (f0 + 2 fm) for the travels - is
     exact for the force's path from F0 to F1 (:func:`_transient_moments`): F moves most
     of the way within a fraction of the step, which a stage at the midpoint cannot see."""
-    a, t0, T = bump
-    z1, z2, z3, z4, F = x
-    if t - t0 > T or (t + h) - t0 < 0.0:
-        r0 = rm = r1 = road_extra + 0.0
-    else:
-        r0 = road_extra + bump_road(t, a, t0, T)
-        rm = road_extra + bump_road(t + 0.5 * h, a, t0, T)
-        r1 = road_extra + bump_road(t + h, a, t0, T)
-    h2 = 0.5 * h
-    k1 = derivatives(z1, z2, z3, z4, F, u, r0, c)
-    F1 = implicit_force(F, z2 + h2 * k1[1], u, h, c)
+    z2, F = x[1], x[4]
+    z2_rate = derivatives(*x, u, road_extra + bump_road(t, *bump), c)[1]
+    F1 = implicit_force(F, z2 + 0.5 * h * z2_rate, u, h, c)
     I0, I1 = _transient_moments(h * (force_stiffness(F, u, c) - c.beta))
     fm = 0.5 * (6.0 * I1 - 1.0)  # stage values of phi: 1 at the start, fm, fe
     fe = 6.0 * I0 - 1.0 - 4.0 * fm
-    Fm = F1 + (F - F1) * fm
-    Fe = F1 + (F - F1) * fe
-    k2 = derivatives(z1 + h2 * k1[0], z2 + h2 * k1[1], z3 + h2 * k1[2], z4 + h2 * k1[3], Fm,
-                     u, rm, c)
-    k3 = derivatives(z1 + h2 * k2[0], z2 + h2 * k2[1], z3 + h2 * k2[2], z4 + h2 * k2[3], Fm,
-                     u, rm, c)
-    k4 = derivatives(z1 + h * k3[0], z2 + h * k3[1], z3 + h * k3[2], z4 + h * k3[3], Fe, u,
-                     r1, c)
-    h6 = h / 6.0
-    return (
-        z1 + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-        z2 + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-        z3 + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-        z4 + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
-        F1,
-    )
+    y = rk4_step(x, t, h, u, road_extra, bump, c, (F1 + (F - F1) * fm, F1 + (F - F1) * fe))
+    return y[0], y[1], y[2], y[3], F1
 
 
 def step(
@@ -301,9 +283,9 @@ def step(
 #: mode is the actuator held closed (a spring of alpha A_p^2 = 5.07e6 N/m on the reduced
 #: mass: 320 rad/s; the bump stop's is 290 rad/s): h omega = 0.16 at 5e-4 s, an RK4 error
 #: of (h omega)^5 / 120 = 9e-7 per step. Under step control the tail of a run takes
-#: steps up to 7.9e-4 s (the controller's idle hint); 1e-4 s made those 4-8 substeps each,
-#: a quarter of a GA evaluation's time, for GA costs that move by 4e-5 at most
-#: (docs/cosim.md). The fixed 5e-5 s step is one substep with either.
+#: steps up to 7.9e-4 s (the controller's hints, 1 / lambda_t); 1e-4 s made those up to 8
+#: substeps each, 12 % of a GA evaluation's time (30 candidates, side by side), for GA
+#: costs that move by 4e-5 at most. The fixed 5e-5 s step is one substep with either.
 MAX_SUBSTEP = 5e-4
 
 

@@ -85,8 +85,8 @@ def test_a_saturated_valve_is_stepped_stably_and_accurately(u):
         worst = [max(w, abs(a - b)) for w, a, b in zip(worst, x, exact, strict=True)]
         worst_rk4 = max(worst_rk4, abs(rk[4] - exact[4]))
     # F within 1 N of the solution at every step (it moves 465 N within the first 3 us),
-    # 1e-3 N at the end; the mechanics within 1e-9 m and 1e-6 m/s (the force's impulse over
-    # the first step: 2.7e-2 N s)
+    # 1e-3 N at the end; the mechanics within 3e-9 m and 1e-6 m/s (5e-7 m/s measured; the
+    # force's stages at RK4's midpoint instead of its path: 7e-5 m/s)
     assert abs(x[4] - ref.sol(n * h)[4]) < 1e-3
     assert worst[4] < 1.0
     assert worst[0] < 3e-9 and worst[2] < 3e-9
