@@ -60,8 +60,10 @@ def test_sweep_of_a_variant_uses_the_variants_open_loop(cli_env):
     row = next(r for r in data["curve"] if math.isclose(r["amplitude"], 0.11))
     passive = json.loads(run(["simulate", "--amplitude", "0.11", "--passive", "--plant",
                               "Mb=350", "--json"], cli_env, check=True).stdout)
+    # the sweep steps from the bump on, simulate from 0 s: under step control their grids
+    # differ (1.6e-9 relative measured); the nominal car's peak (86.9 m/s^2) is 36 % away
     assert row["open_loop_peak_body_acc"] == pytest.approx(passive["peak_body_acc"],
-                                                           rel=1e-9)
+                                                           rel=1e-7)
 
 
 @pytest.mark.parametrize(("setting", "message"), [
