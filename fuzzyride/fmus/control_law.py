@@ -19,22 +19,20 @@ from dataclasses import dataclass
 
 from .membership import normalized_memberships
 from .parameters import InnerLoopParameters, PlantParameters
+from .quarter_car import valve_flow
 
 #: Step hint (``ControllerCore.step_limit``), for a master with step control: while the
 #: actuator tracks a force command, h * lambda_t <= TRACKING_STEP (with the hold
 #: compensation the tracking error of the held input is second order in h; the master's
-#: own estimate then refines the step, fuzzyride/cosim/stepping.py; docs/cosim.md). 1, as
-#: the idle hint: at 0.5 a quarter of a GA evaluation's steps sat at this bound in the
-#: response's tail, for peaks that do not move (docs/cosim.md, "Step control").
+#: own estimate then refines the step, fuzzyride/cosim/stepping.py; docs/cosim.md). 1: half
+#: the sampled tracking loop's stability limit, so that a sudden excitation finds it
+#: stable; at 0.5 a quarter of a GA evaluation's steps sat at this bound in the response's
+#: tail, for peaks that do not move (docs/cosim.md, "Step control").
 TRACKING_STEP = 1.0
 #: From |F| or |F_cmd| >= SATURATION_MARGIN * F1 on, the anti-saturation loop acts (or is
 #: about to) with the rate k_c lambda_c; its sampled loop is accurate for h * k_c * lambda_c
 #: <= 1 (the default 5e-5 s of the fixed step) and unstable from 2.
 SATURATION_MARGIN = 0.9
-#: Below IDLE_FORCE * F1 (|F| and |F_cmd|) the force is too small to matter for any metric;
-#: the hint is then half the tracking loop's stability limit, 1 / lambda_t, so that a
-#: sudden excitation finds the sampled loop stable.
-IDLE_FORCE = 0.001
 #: While the piston pumps the force beyond the valve's supply limit |F| = Ps A_p (the car
 #: running onto the bump stop at 1.6 m/s: alpha A_p^2 z2 = 8e6 N/s) and the valve's flow
 #: term is the weaker of the two, the force runs at the piston's rate and its peak is
@@ -148,13 +146,14 @@ class ControllerCore:
         self.u = 0.0
         self._F = 0.0
         self._z2 = 0.0
-        # the step hint's force thresholds [N] and its three values [s] (evaluate)
-        self._hint_levels = (SATURATION_MARGIN * self.F1, IDLE_FORCE * self.F1)
-        self._hints = (1.0 / (self.k_c * self.lam_c), TRACKING_STEP / self.lam_t,
-                       1.0 / self.lam_t)
-        self._supply = p.Ps * p.A_p  # the valve's supply limit [N]
+        # the step hint (evaluate): its saturation threshold [N], the valve's supply limit
+        # [N], and its values [s] while tracking, saturating and pumped
+        self._saturating = SATURATION_MARGIN * self.F1
+        self._supply = p.max_force
+        self._tracking_hint = TRACKING_STEP / self.lam_t
+        self._saturation_hint = 1.0 / (self.k_c * self.lam_c)
         self._pumped_hint = PUMPED_STEP / (self.k_c * self.lam_c)
-        self.step_limit = self._hints[2]
+        self.step_limit = self._tracking_hint
 
     def schedule(self, z1: float) -> float:
         a = abs(z1)
@@ -200,14 +199,12 @@ class ControllerCore:
         active = abs(F)
         if abs(F_cmd) > active:
             active = abs(F_cmd)
-        saturating, idle = self._hint_levels
-        self.step_limit = self._hints[0 if active >= saturating else
-                                      1 if active >= idle else 2]
-        if F > self._supply or F < -self._supply:  # pumped past the supply limit
-            dp = self.Ps - F * self.inv_Ap if u > 0.0 else self.Ps + F * self.inv_Ap
-            if (self.gamma_Ap * math.sqrt(dp if dp > 0.0 else -dp) * abs(u)
-                    < abs(self.alpha_Ap2 * z2)):
-                self.step_limit = self._pumped_hint
+        self.step_limit = (self._saturation_hint if active >= self._saturating
+                           else self._tracking_hint)
+        if (F > self._supply or F < -self._supply) and abs(  # pumped past the limit
+                self.gamma_Ap * valve_flow(F, u, self.Ps, self.inv_Ap) * u) < abs(
+                    self.alpha_Ap2 * z2):
+            self.step_limit = self._pumped_hint
         return u
 
     def advance(self, step: float) -> None:

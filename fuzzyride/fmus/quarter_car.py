@@ -43,7 +43,7 @@ class PlantConstants:
         self.Ps = p.Ps
         self.inv_Ap = 1.0 / p.A_p
         self.A_p = p.A_p
-        self.F_supply = p.Ps * p.A_p  # the valve's limit |F| (its pressure drop is 0)
+        self.F_supply = p.max_force  # the valve's limit |F| (its pressure drop is 0)
         # d(valve term)/dF = -gamma A_p |u| / (2 A_p sqrt|Ps -+ F/A_p|): its |u|-coefficient
         self.stiff_rate = 0.5 * self.gamma_Ap * self.inv_Ap
         self.passive = passive
@@ -171,16 +171,10 @@ STIFF_LIMIT = 2.0
 def force_stiffness(F: float, u: float, c: PlantConstants) -> float:
     """|dF'/dF| [1/s] of the actuator at force F and held valve input u: beta plus the
     valve term's gamma A_p |u| / (2 A_p sqrt|dp|), infinite where dp = 0."""
-    if u > 0.0:
-        dp = c.Ps - F * c.inv_Ap
-    elif u < 0.0:
-        dp = c.Ps + F * c.inv_Ap
-        u = -u
-    else:
+    if u == 0.0:
         return c.beta
-    if dp < 0.0:
-        dp = -dp
-    return c.beta + (c.stiff_rate * u / math.sqrt(dp) if dp > 0.0 else math.inf)
+    root = abs(valve_flow(F, u, c.Ps, c.inv_Ap))  # sqrt|dp|
+    return c.beta + (c.stiff_rate * abs(u) / root if root > 0.0 else math.inf)
 
 
 def implicit_force(F0: float, z2: float, u: float, h: float, c: PlantConstants) -> float:

@@ -93,7 +93,7 @@ def test_steps_vary_and_never_exceed_the_hints(fmus):
 
 
 def test_the_controller_hint_follows_its_loops():
-    """step_limit: 1/lambda_t while idle, TRACKING_STEP/lambda_t while tracking,
+    """step_limit: TRACKING_STEP/lambda_t below 0.9 F1 (down to no force at all),
     1/(k_c lambda_c) from 0.9 F1 on, PUMPED_STEP/(k_c lambda_c) while the piston pumps the
     force past the supply limit faster than the valve's flow can hold it (closed forms of
     the regimes)."""
@@ -110,15 +110,15 @@ def test_the_controller_hint_follows_its_loops():
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
     core.evaluate(-0.3, 0.0, 0.0, 0.0, 0.0)  # |F_cmd| = 3000 N >= 0.9 F1
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
-    # the thresholds: 0.9 F1 and 0.001 F1 themselves belong to the regime above them
-    from fuzzyride.fmus.control_law import IDLE_FORCE, SATURATION_MARGIN
+    # the threshold 0.9 F1 itself belongs to the regime above it
+    from fuzzyride.fmus.control_law import SATURATION_MARGIN
 
-    assert (SATURATION_MARGIN, IDLE_FORCE) == (0.9, 0.001)
+    assert SATURATION_MARGIN == 0.9
     core.evaluate(0.0, 0.0, 0.0, 0.0, SATURATION_MARGIN * il.F1)
     assert core.step_limit == pytest.approx(1.0 / (il.k_c * il.lam_c))
-    core.evaluate(0.0, 0.0, 0.0, 0.0, -IDLE_FORCE * il.F1)
+    core.evaluate(0.0, 0.0, 0.0, 0.0, -0.001 * il.F1)
     assert core.step_limit == pytest.approx(TRACKING_STEP / il.lam_t)
-    core.evaluate(0.0, 0.0, 0.0, 0.0, 0.5 * IDLE_FORCE * il.F1)  # 1.6 N: still idle
+    core.evaluate(0.0, 0.0, 0.0, 0.0, 0.0005 * il.F1)  # 1.6 N
     assert core.step_limit == pytest.approx(1.0 / il.lam_t)
     # pumped: F 10 % past -Ps A_p with the travel rate at -1.6 m/s: the valve's flow term
     # (u = 2.8e-3: 6.6e6 N/s) is weaker than the piston's (8.1e6 N/s). The same force
