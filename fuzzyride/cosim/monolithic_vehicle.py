@@ -104,10 +104,11 @@ class _Car:
         return z1, z2, acc_b, acc_w, ft
 
 
-def _road(bumps: Bumps):
-    """Per corner road displacement [m] at t of the (1 - cos) bumps."""
+def _road(bumps: Bumps, road_in=None):
+    """Per corner road displacement [m] at t of the (1 - cos) bumps, plus ``road_in``'s
+    (an object whose ``at(t)`` gives the four corners' roads, fuzzyride.cosim.tracks.CarRoad)."""
     def road(t: float) -> np.ndarray:
-        r = np.zeros(4)
+        r = np.zeros(4) if road_in is None else road_in.at(t)[0]
         for i, (a, t0, T) in enumerate(bumps):
             x = t - t0
             if a != 0.0 and 0.0 <= x <= T:
@@ -178,15 +179,18 @@ def simulate_vehicle_monolithic(
     rtol: float = 1e-9,
     atol_scale: float = 1e-9,
     method: str = "LSODA",
+    road=None,
 ) -> MonolithicVehicleResult:
     """Integrate the car (``design`` None: passive, F = 0 at every corner; otherwise
     ``design`` on the front corners and ``rear_design``, default the same, on the rear)
     over the corners' bumps ``bumps`` (per corner (amplitude [m], start [s], duration
     [s]), e.g. fuzzyride.fmus.vehicle.corner_bumps); sample every ``sample_step`` [s].
-    Tolerances: ``rtol`` and ``atol_scale`` times each state's natural scale."""
+    Tolerances: ``rtol`` and ``atol_scale`` times each state's natural scale. ``road``: a
+    road of the car (fuzzyride.cosim.tracks.CarRoad: ``at(t)``, linear between its
+    samples) added to the bumps at every corner, the co-simulation's road input."""
     vp = vehicle or VehicleParameters()
     car = _Car(vp, lift_off)
-    road = _road(bumps)
+    road_of = _road(bumps, road)
     ctrl = None
     if design is not None:
         front = _Controller(design, car)
@@ -198,7 +202,7 @@ def simulate_vehicle_monolithic(
 
     def rhs(t, x):
         qb, vb, xw, vw, F = x[0:3], x[3:6], x[6:10], x[10:14], x[14:18]
-        z1, z2, acc_b, acc_w, _ = car.mechanics(qb, vb, xw, vw, F, road(t))
+        z1, z2, acc_b, acc_w, _ = car.mechanics(qb, vb, xw, vw, F, road_of(t))
         out = np.zeros(26)
         out[0:3], out[3:6], out[6:10], out[10:14] = vb, acc_b, vw, acc_w
         if ctrl is None:
@@ -236,6 +240,8 @@ def simulate_vehicle_monolithic(
     n = int(round(stop_time / sample_step))
     t_eval = sample_step * np.arange(n + 1)
     amp = max(max(abs(b[0]) for b in bumps) / 0.05, 1e-3)
+    if road is not None:  # the states' scales follow the road's largest displacement
+        amp = max(amp, float(np.max(np.abs(road.displacement))) / 0.05)
     scale = np.concatenate([[0.01, 0.01, 0.01], [0.1, 0.1, 0.1], np.full(4, 0.01),
                             np.full(4, 0.1), np.full(8, 1000.0), np.full(4, 0.01)]) * amp
     edges = {0.0, stop_time}
@@ -283,7 +289,7 @@ def simulate_vehicle_monolithic(
                 break
     t = np.concatenate(ts)
     x = np.concatenate(xs)
-    r = np.array([road(ti) for ti in t])
+    r = np.array([road_of(ti) for ti in t])
     qb, vb, xw, vw, F = x[:, 0:3], x[:, 3:6], x[:, 6:10], x[:, 10:14], x[:, 14:18]
     z1, z2, acc_b, acc_w, ft = car.mechanics(qb, vb, xw, vw, F, r)
     z = np.stack([z1, z2, xw, vw], axis=2)

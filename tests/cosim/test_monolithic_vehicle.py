@@ -126,3 +126,52 @@ def test_controlled_car_at_11_cm_matches_the_reference(pattern):
     ref = simulate_vehicle_monolithic(design, bumps, vehicle=vp)
     got = _cosimulate(vp, bumps, design, h=5e-5)
     _compare(got, ref.peaks(), rel=0.005)
+
+
+def _ride_against_reference(fmus, name, length, lead_in, peak_rel, rms_rel):
+    """The car co-simulated over an ISO 8608 class C road (two tracks, the rear on the
+    front's delayed; real FMUs, our master at 5e-5 s, each corner's road at the step
+    midpoints) against the monolithic reference on the same road (linear between its
+    samples): every corner's peak and RMS of body acceleration, travel, force and tire
+    load, the seat's, over the measured part."""
+    from fuzzyride.cosim.car import CarRunner
+    from fuzzyride.cosim.tracks import car_road_from_spec
+    from fuzzyride.synthesis.design import resolve_design
+
+    vp = vh.VehicleParameters()
+    road = car_road_from_spec("iso8608:C", vehicle=vp, speed=SPEED, length=length,
+                              step=5e-5, seed=1, lead_in=lead_in)
+    design = resolve_design(name) if name else None
+    no_bump = ((0.0, 0.5, 0.25),) * 4
+    ref = simulate_vehicle_monolithic(design, no_bump, vehicle=vp, road=road,
+                                      stop_time=road.duration, sample_step=5e-5, rtol=1e-8)
+    with CarRunner(design, fmus=fmus, speed=SPEED, step=5e-5) as runner:
+        got = runner.drive(road)
+    np.testing.assert_allclose(got["time"], ref.time, atol=1e-9)
+    m = ref.time >= road.measure_from
+
+    def check(ours, theirs, what):
+        if np.max(np.abs(theirs[m])) < 1e-9:  # the passive car's F
+            assert np.max(np.abs(ours[m])) < 1e-9, what
+            return
+        assert np.max(np.abs(ours[m])) == pytest.approx(np.max(np.abs(theirs[m])),
+                                                       rel=peak_rel), what
+        assert np.sqrt(np.mean(ours[m] ** 2)) == pytest.approx(
+            np.sqrt(np.mean(theirs[m] ** 2)), rel=rms_rel), what
+
+    for i, k in enumerate(vh.CORNERS):
+        check(got[f"body_acc_{k}"], ref.corner_acc[:, i], f"body_acc_{k}")
+        check(got[f"z1_{k}"], ref.z[:, i, 0], f"z1_{k}")
+        check(got[f"F_{k}"], ref.F[:, i], f"F_{k}")
+        check(got[f"tire_force_{k}"], ref.tire_force[:, i], f"tire_force_{k}")
+    check(got["seat_acc"], ref.seat_acc, "seat_acc")
+    assert np.max(np.abs(got["roll_acc"][m])) > 0.1  # two tracks: the body rolls
+
+
+@pytest.mark.parametrize("name", [None, "paper-C2fs"])
+def test_car_on_a_class_c_road_matches_the_reference(fmus, name):
+    """Acceptance of the monolithic check on a road: peaks within 0.5 %, RMS within 1 %
+    (measured over 20 m at 20 m/s after a 1 s lead-in: every peak and RMS within 0.11 %,
+    the passive car's body within 1e-5 %; here 6 m after 0.2 s to keep the run short)."""
+    _ride_against_reference(fmus, name, length=6.0, lead_in=0.2, peak_rel=0.005,
+                            rms_rel=0.01)
