@@ -169,6 +169,18 @@ HOLD_COMPENSATION_OPTIONS = {0: "sample", 1: "midpoint z2", 2: "midpoint z2 and 
 #: -1.37 % with 1, -0.17 % with 2; docs/cosim.md).
 DEFAULT_HOLD_COMPENSATION = 2
 
+#: What the controller's outputs read when a host asks for them after a step and before
+#: it has set new inputs (a Jacobi master: fmpy's SSP simulator, libcosim, ecos, the
+#: container FMU; ours always sets the inputs first and is unaffected): 0 the states
+#: z1..z4 extrapolated to the output time from their last two steps (the force F as
+#: held), 1 the held inputs as they are (then dF_cmd/dt reads zero and the loop carries
+#: one step of delay).
+HELD_INPUTS_OPTIONS = {0: "extrapolate", 1: "hold"}
+#: Default 0: close to the output a Gauss-Seidel master would give: the full car's corners
+#: under fmpy's SSP simulator at 5e-5 s, peak body acceleration within 0.22 % of our
+#: master with 0, up to -6.1 % with 1 (docs/elsewhere.md, "The full car's SSP").
+DEFAULT_HELD_INPUTS = 0
+
 #: Largest number of fuzzy rules the controller FMU accepts.
 MAX_RULES = 8
 

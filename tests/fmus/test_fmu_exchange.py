@@ -10,7 +10,11 @@ import pytest
 from fuzzyride.cosim.fmu import FMUInstance
 from fuzzyride.fmus import quarter_car as qc
 from fuzzyride.fmus.control_law import ControllerConfig, ControllerCore
-from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
+from fuzzyride.fmus.parameters import (
+    DEFAULT_HOLD_COMPENSATION,
+    InnerLoopParameters,
+    PlantParameters,
+)
 
 GAINS = [[2.0e4, -900.0, -3.0e3, -1.0e3], [-5.0e4, -2.0e3, -2.0e4, -3.0e3]]
 C, D = [0.02], [0.05]
@@ -52,6 +56,43 @@ def test_controller_outputs_follow_its_inputs_in_any_list(fmus, inputs):
         core.advance(5e-5)
         assert ctrl.get_real(["zc"]) == [core.zc]
         assert ctrl.get_real(["u"]) == [core.evaluate(*inputs)]
+
+
+@pytest.mark.parametrize("held", [0, 1])
+def test_controller_outputs_between_a_step_and_new_inputs(fmus, held):
+    """A Jacobi master reads u after doStep and before it sets the plant's new outputs:
+    with held_inputs 0 the controller answers as the law does for z1..z4 extrapolated
+    linearly from their last two steps and F as held; with 1 for the inputs as held (then
+    dF_cmd reads zero). Either way the next step takes the inputs it was given."""
+    names = ["z1", "z2", "z3", "z4", "F"]
+    seq = [(0.010, 0.30, 0.0020, -0.10, 150.0), (0.012, 0.34, 0.0025, -0.08, 180.0),
+           (0.0145, 0.38, 0.0031, -0.05, 220.0)]
+    after = (0.0171, 0.41, 0.0036, -0.02, 260.0)
+    h = 5e-5
+    with FMUInstance(fmus.controller) as ctrl:
+        ctrl.initialize({**_controller_values(), "held_inputs": held}, 0.0, 1.0)
+        core = ControllerCore(ControllerConfig(  # the FMU's defaults, hold compensation too
+            gains=GAINS, c=C, d=D, inner=InnerLoopParameters(), plant=PlantParameters(),
+            hold_compensation=DEFAULT_HOLD_COMPENSATION))
+        for k, x in enumerate(seq):
+            ctrl.set_values(dict(zip(names, x, strict=True)))
+            assert ctrl.get_real(["u"]) == [core.evaluate(*x)]  # inputs set: the law at x
+            ctrl.call("doStep", k * h, h)
+            core.advance(h)
+        last, before = seq[-1], seq[-2]
+        if held == 0:
+            x_hat = [a + (a - b) for a, b in zip(last[:4], before[:4], strict=True)] + [last[4]]
+        else:
+            x_hat = list(last)
+        u = core.evaluate(*x_hat)
+        assert ctrl.get_real(["u", "F_cmd", "dF_cmd"]) == [u, core.F_cmd, core.dF_cmd]
+        assert (core.dF_cmd == 0.0) == (held == 1)
+        ctrl.call("doStep", 3 * h, h)  # no inputs set: the step takes the held ones
+        core.evaluate(*last)
+        core.advance(h)
+        ctrl.set_values(dict(zip(names, after, strict=True)))
+        u = core.evaluate(*after)
+        assert ctrl.get_real(["u", "dF_cmd", "zc"]) == [u, core.dF_cmd, core.zc]
 
 
 def test_plant_outputs_in_any_order_are_those_of_its_state(fmus):

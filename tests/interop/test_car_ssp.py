@@ -6,11 +6,11 @@ as in our master.
 
 paper-C2fs on all four corners, a 5 cm diagonal bump at 20 m/s. Both foreign masters are
 Jacobi masters and agree with each other to ecos's CSV digits (measured: every peak equal
-to 7 digits). Against our master (CarRunner, Gauss-Seidel, 5e-5 s) they differ by
-TOLERANCES below (measured, docs/elsewhere.md: travel and force within +0.19 % and
-+0.90 %; body acceleration -6.1 % fl, -4.6 % fr, +0.95 % rl, -4.3 % rr, most of it the
-Jacobi step's lost dF_cmd feedforward: ours with fcmd_derivative = zero is -4.3 % at fl),
-so body acceleration is held to 7 %, not to the 1.5 % the issue asked for.
+to 7 digits). Against our master (CarRunner, Gauss-Seidel, 5e-5 s) they differ by at most
+0.22 % (body acceleration; travel and force 0.01 %; docs/elsewhere.md), the controller
+answering a Jacobi master's read for z1..z4 extrapolated to the output time (held_inputs
+0; with the inputs as held body acceleration was up to 6.1 % low): held to the issue's
+1.5 % on every peak.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from .test_ssp import run_tool
 STEP = 5e-5
 AMPLITUDE, PATTERN, SPEED = 0.05, "diagonal", 20.0
 #: Jacobi masters against ours, relative, by signal (see the module docstring)
-TOLERANCES = {"body_acc": 0.07, "z1": 0.015, "F": 0.015}
+TOLERANCES = {"body_acc": 0.015, "z1": 0.015, "F": 0.015}
 TOOLS_AGREE = 1e-5  # ecos's CSV carries 7 significant digits
 
 

@@ -3,10 +3,11 @@ connection and the design's parameters, and runs in fmpy's SSP simulator and in 
 
 Both tools step Jacobi-style (every component steps, then the connections are applied), so
 at the same step they must agree with each other to round-off: measured 1e-13 relative,
-asserted 1e-9. Against our Gauss-Seidel master at the same step 5e-5 s the one-step delay
-and the lost dF_cmd term cost +0.07 % to +1.24 % (5 cm: |acc| +0.66 %, |z1| +0.07 %,
-|F| +0.69 %; 11 cm: +1.18 %, +1.07 %, +1.24 %): asserted within 1.5 %, and above ours
-(the delay adds, it does not scatter). docs/elsewhere.md has the table.
+asserted 1e-9. They read the controller's u before they set its new inputs; the controller
+then answers for z1..z4 extrapolated to the output time (held_inputs 0). Against our
+Gauss-Seidel master at the same step 5e-5 s: 5 cm within 0.01 %, 11 cm +0.81 % |acc|,
++0.02 % |z1|, +0.53 % |F| (with the inputs as held: +0.07 % to +1.24 %): asserted within
+1 % either way. docs/elsewhere.md has the table.
 The bump is moved to t = 0 by the override plant.bump_start and the runs stop at 1.0 s
 (the plant is at rest before the bump: the same peaks as our 0.5-1.5 s window).
 
@@ -49,7 +50,7 @@ from fuzzyride.interop.ssp import (
 from fuzzyride.synthesis.design import resolve_design
 
 STEP, STOP = 5e-5, 1.0
-JACOBI_TOL = 0.015
+JACOBI_TOL = 0.01
 TOOLS_AGREE = 1e-9
 #: OMSimulator against our master at the same step: equal to the digits of its CSV result
 OMS_AGREE = 1e-9
@@ -165,7 +166,7 @@ def test_ssp_runs_in_fmpy_and_libcosim(exported, ours, amplitude):
     expected = {"body_acc": mine.peak_body_acc, "z1": mine.peak_travel, "F": mine.peak_force}
     for s, value in expected.items():
         assert fm[s] == pytest.approx(lc[s], rel=TOOLS_AGREE), s
-        assert 0.0 < fm[s] / value - 1.0 <= JACOBI_TOL, (s, fm[s], value)
+        assert abs(fm[s] / value - 1.0) <= JACOBI_TOL, (s, fm[s], value)
 
 
 def test_libcosim_uses_the_ssp_parameter_set(exported):

@@ -2,7 +2,10 @@
 
 A thin adapter over ``fuzzyride.fmus.control_law``. Its outputs depend directly on its
 inputs (sampled controller, no delay under a Gauss-Seidel master); its state (z_c, the
-last F_cmd, the envelope of |z1|) moves in doStep.
+last F_cmd, the envelope of |z1|) moves in doStep. Asked for its outputs after a step
+and before a host has set new inputs (a Jacobi master), it answers for its inputs
+(z1..z4) extrapolated to the output time (``held_inputs``, fuzzyride/fmus/parameters.py);
+the step itself always takes the inputs it was given.
 """
 
 from __future__ import annotations
@@ -57,7 +60,15 @@ class SuspensionController(Fmi2Slave):
         self.envelope_tau = 0.0
         self.fcmd_derivative = _params.DEFAULT_FCMD_DERIVATIVE
         self.hold_compensation = _params.DEFAULT_HOLD_COMPENSATION
+        self.held_inputs = _params.DEFAULT_HELD_INPUTS
         self.inputs = [0.0] * 5
+        # which inputs the host has set since the last step; the inputs of the last two
+        # steps and their lengths (the extrapolation of held inputs)
+        self._fresh = [True] * 5
+        self._stepped: list[float] | None = None
+        self._before: list[float] | None = None
+        self._steps = (0.0, 0.0)
+        self._extrapolated = False
         self.core = None
         self._dirty = True
         # the outputs, in OUTPUTS order, refreshed when the inputs or the state have changed
@@ -115,6 +126,14 @@ class SuspensionController(Fmi2Slave):
                 "the valve's pressure drop at the force predicted so",
             )
         )
+        self.register_variable(
+            Integer(
+                "held_inputs", causality=PAR, variability=Fmi2Variability.fixed,
+                description="Outputs asked for after a step, before new inputs are set: 0 "
+                "for z1..z4 extrapolated from their last two steps (F as held), 1 for the "
+                "inputs as held",
+            )
+        )
         for k, s in enumerate(_iface.CONTROLLER_INPUTS):
             self.real(
                 s.name, INP, s.description, s.unit,
@@ -148,17 +167,19 @@ class SuspensionController(Fmi2Slave):
     # -- inputs and outputs -------------------------------------------------------------
     def _set_input(self, k: int, value: float) -> None:
         self.inputs[k] = value
+        self._fresh[k] = True
         self._dirty = True
 
     def _make_writer(self, key):
         index = self._input_index
         if not all(vr in index for vr in key):
             return super()._make_writer(key)
-        positions, inputs = tuple(index[vr] for vr in key), self.inputs
+        positions, inputs, fresh = tuple(index[vr] for vr in key), self.inputs, self._fresh
 
         def write(values):
             for k, v in zip(positions, values):
                 inputs[k] = v
+                fresh[k] = True
             self._dirty = True
 
         return write
@@ -168,13 +189,33 @@ class SuspensionController(Fmi2Slave):
             self._evaluate()
         return super().get_real(vrs)
 
-    def _evaluate(self) -> None:
+    def _held(self) -> list[float]:
+        """The inputs at the output time: each of z1..z4 the host has not set since the last
+        step extrapolated linearly from its values at the last two steps; the force F as
+        held (extrapolated, it would feed the inner loop's high-gain tracking of F_cmd a
+        one-step prediction of the actuator's own state: at the supply limit that drove
+        the 11 cm force peak 7.5 % off, docs/elsewhere.md)."""
+        (h0, h1), fresh, x, x0 = self._steps, self._fresh, self.inputs, self._before
+        r = h1 / h0
+        self._extrapolated = True
+        return [x[0] if fresh[0] else x[0] + r * (x[0] - x0[0]),
+                x[1] if fresh[1] else x[1] + r * (x[1] - x0[1]),
+                x[2] if fresh[2] else x[2] + r * (x[2] - x0[2]),
+                x[3] if fresh[3] else x[3] + r * (x[3] - x0[3]),
+                x[4]]
+
+    def _evaluate(self, exact: bool = False) -> None:
         """If the inputs or the state have changed since the last call: evaluate the control
         law for the present inputs (not after an error, nor for inputs that are not finite)
-        and refresh the outputs from it."""
+        and refresh the outputs from it. Inputs the host has not set since the last step
+        are extrapolated to the output time (``held_inputs`` 0), unless ``exact``."""
         core = self.core
         if self._dirty and core is not None:
-            v = self.inputs
+            v, fresh = self.inputs, self._fresh
+            self._extrapolated = False
+            if not (exact or fresh[0] and fresh[1] and fresh[2] and fresh[3] and fresh[4]
+                    or self.held_inputs or self._before is None):
+                v = self._held()
             if not self._error and (math.isfinite(v[0] + v[1] + v[2] + v[3] + v[4])
                                     or all(math.isfinite(x) for x in v)):
                 core.evaluate(*v)
@@ -214,6 +255,9 @@ class SuspensionController(Fmi2Slave):
         if self.fcmd_derivative not in _params.FCMD_DERIVATIVE_OPTIONS:
             return (f"fcmd_derivative = {self.fcmd_derivative} must be one of "
                     f"{sorted(_params.FCMD_DERIVATIVE_OPTIONS)}")
+        if self.held_inputs not in _params.HELD_INPUTS_OPTIONS:
+            return (f"held_inputs = {self.held_inputs} must be one of "
+                    f"{sorted(_params.HELD_INPUTS_OPTIONS)}")
         if self.hold_compensation not in _params.HOLD_COMPENSATION_OPTIONS:
             return (f"hold_compensation = {self.hold_compensation} must be one of "
                     f"{sorted(_params.HOLD_COMPENSATION_OPTIONS)}")
@@ -261,12 +305,17 @@ class SuspensionController(Fmi2Slave):
                                            dict(zip(INPUTS, v)))
                 if reason:
                     return self.fail_step(reason)
-            if self._dirty:
-                self._evaluate()
+            if self._dirty or self._extrapolated:  # the step takes the inputs it was given
+                self._dirty = True
+                self._evaluate(exact=True)
             if not math.isfinite(core.u):
                 return self.fail_step(f"u = {core.u!r} at t={current_time} s")
             core.advance(step_size)
             self._dirty = True
+            self._before, self._stepped = self._stepped, v.copy()
+            self._steps = (self._steps[1], step_size)
+            fresh = self._fresh
+            fresh[0] = fresh[1] = fresh[2] = fresh[3] = fresh[4] = False
             return True
         except Exception as exc:  # a slave must never raise into the host
             return self.fail_step(f"doStep at t={current_time} s: {type(exc).__name__}: {exc}")
