@@ -406,3 +406,93 @@ def _circle(radius: float):
     from matplotlib.patches import Circle
 
     return Circle((0.0, radius), radius, fill=False, lw=2, color="0.2")
+
+
+def plot_car_ride(series: dict, path: str | Path, measure_from: float = 0.0,
+                  title: str = "", z1_max: float | None = None) -> Path:
+    """The car on a road (the columns of a car ride's CSV by name, cosim.ride
+    car_csv_columns): each corner's road, the seat's vertical acceleration, the body's
+    pitch and roll accelerations, the four travels and the four dynamic tire load ratios
+    (over each corner's static load) against time, from ``measure_from`` [s] on (after a
+    random road's lead-in)."""
+    import numpy as np
+
+    corners = ("fl", "fr", "rl", "rr")
+    t = series["time"]
+    keep = t >= measure_from - 1e-9
+    if not keep.any():
+        keep = np.ones_like(t, dtype=bool)
+    t = t[keep]
+    fig = Figure(figsize=(8.0, 12.0))
+    axes = fig.subplots(6, 1, sharex=True)
+
+    def per_corner(ax, name, scale, label):
+        for i, k in enumerate(corners):
+            ax.plot(t, scale(k, series[f"{name}_{k}"][keep]), color=f"C{i}", lw=0.6,
+                    label=k)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+
+    per_corner(axes[0], "road", lambda k, x: 100 * x, "roads [cm]")
+    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
+    body = (("seat_acc", "seat acc. [m/s²]"), ("pitch_acc", "pitch acc. [rad/s²]"),
+            ("roll_acc", "roll acc. [rad/s²]"))
+    for ax, (name, label) in zip(axes[1:4], body, strict=True):
+        ax.plot(t, series[name][keep], color="C0", lw=0.6)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    per_corner(axes[4], "z1", lambda k, x: 100 * x, "travels z1 [cm]")
+    if z1_max is not None:
+        for s in (1, -1):
+            axes[4].axhline(s * 100 * z1_max, color="C3", lw=0.8, ls=":")
+    static = {k: float(series[f"tire_load_{k}"][0] - series[f"tire_force_{k}"][0])
+              for k in corners}
+    per_corner(axes[5], "tire_force", lambda k, x: x / static[k],
+               "dynamic / static tire load [-]")
+    axes[5].axhline(-1.0, color="C3", lw=0.8, ls=":", label="wheel leaves the ground")
+    axes[-1].set_xlabel("time [s]")
+    if title:
+        axes[0].set_title(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_car_compare(bumps: Sequence[dict], rides: Sequence[dict], path: str | Path,
+                     title: str = "") -> Path:
+    """Designs on the car side by side (the rows of cosim.car_compare): per bump row the
+    four corners' X against the passive car, and per ride row a_w at the seat, the
+    vibration total value a_v and the worst corner's RMS tire load ratio."""
+    import numpy as np
+
+    corners = ("fl", "fr", "rl", "rr")
+    panels = (["X"] if bumps else []) + (["aw_seat", "av_total", "rms_tire_load_ratio"]
+                                         if rides else [])
+    fig = Figure(figsize=(8.0, 2.8 * len(panels) + 0.6))
+    axes = np.atleast_1d(fig.subplots(len(panels), 1))
+    labels = {"aw_seat": "a_w seat (Wk) [m/s²]", "av_total": "a_v total [m/s²]",
+              "rms_tire_load_ratio": "worst RMS dynamic / static tire load"}
+    names = sorted({r["design"] for r in [*bumps, *rides]},
+                   key=[r["design"] for r in [*bumps, *rides]].index)
+    color = {n: f"C{i}" for i, n in enumerate(n for n in names if n != "passive")}
+    color["passive"] = "0.45"
+    k = 0
+    if bumps:
+        ax, x, w = axes[0], np.arange(len(bumps)), 0.2
+        for i, c in enumerate(corners):
+            ax.bar(x + (i - 1.5) * w, [np.nan if r["X"][c] is None else r["X"][c]
+                                       for r in bumps], w, label=c, color=f"C{i}")
+        ax.axhline(1.0, color="0.45", lw=0.8, ls="--")
+        ax.set_xticks(x, [f"{r['design']}\n{100 * r['amplitude']:g} cm {r['pattern']}"
+                          for r in bumps], fontsize=7)
+        ax.set_ylabel("X per corner (passive = 1)")
+        ax.legend(fontsize=7, ncol=4)
+        ax.grid(True, axis="y", alpha=0.3)
+        k = 1
+    x = np.arange(len(rides))
+    for ax, key in zip(axes[k:], panels[k:], strict=True):
+        ax.bar(x, [r[key] for r in rides], color=[color[r["design"]] for r in rides])
+        ax.set_xticks(x, [f"{r['design']}\n{r['road']['spec']}" for r in rides], fontsize=7)
+        ax.set_ylabel(labels[key], fontsize=8)
+        ax.grid(True, axis="y", alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)

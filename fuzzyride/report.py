@@ -14,6 +14,13 @@
    contacts at 11 cm for Mb = 250, 290 and 350 kg (nominal gains);
 7. the commands that give every number.
 
+With ``vehicle`` (the full car, VehicleParameters) a car section comes before the
+commands: the car's X(0,5) (the worst corner's, and per corner) and a* for the axle, left
+and diagonal bumps (car_sweep over CAR_AMPLITUDES), the car's ride on ISO 8608 C beside
+the passive car's (a_w at the seat, a_v, the worst corner's RMS tire load ratio and max
+travel), and the car's 5 cm axle and diagonal bump runs as figures (heave, pitch, roll,
+the seat and the four travels). Without it the page is the quarter car's alone.
+
 The page is made of blocks (headings, paragraphs, tables, figures, code), rendered once as
 Markdown and once as HTML (escaped, figures linked by relative paths), so both say the
 same. ``quick`` uses coarse grids and short roads (a smoke report, for tests).
@@ -30,8 +37,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fuzzyride import __version__
+from fuzzyride.cosim.car import DEFAULT_SPEED, CarRunner, car_sweep
 from fuzzyride.cosim.master import DEFAULT_STEP
-from fuzzyride.cosim.ride import ride
+from fuzzyride.cosim.ride import car_ride, ride
 from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import (
     DEFAULT_AMPLITUDES,
@@ -41,11 +49,13 @@ from fuzzyride.cosim.scenarios import (
     sweep,
 )
 from fuzzyride.cosim.stepping import describe_step
+from fuzzyride.cosim.tracks import car_road_from_spec
 from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.interface import GAIN_UNITS
 from fuzzyride.fmus.parameters import PlantParameters
-from fuzzyride.plots import plot_bump, plot_memberships, plot_sweeps
+from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
+from fuzzyride.plots import plot_bump, plot_car, plot_memberships, plot_sweeps
 from fuzzyride.synthesis.design import Design, resolve_design, synthesize_rule_gains
 from fuzzyride.synthesis.stability import common_lyapunov
 from fuzzyride.tuning.robust import RobustSettings, measure_variant
@@ -53,6 +63,10 @@ from fuzzyride.tuning.robust import RobustSettings, measure_variant
 REFERENCE = "paper-C2fs"
 CLASSES = ("A", "B", "C", "D")
 PAYLOADS = (250.0, 290.0, 350.0)
+#: The car section's bump patterns and amplitude grids (full report, --quick) [m].
+CAR_PATTERNS = ("axle", "left", "diagonal")
+CAR_AMPLITUDES = "0.01:0.12:0.01"
+CAR_AMPLITUDES_QUICK = "0.03:0.12:0.03"
 
 
 @dataclass(frozen=True)
@@ -127,9 +141,12 @@ def render_html(blocks: list[Block], title: str) -> str:
 def build_report(design_ref: str | Path | Design, out: str | Path, *,
                  fmus: FMUPaths | None = None, step: float = DEFAULT_STEP,
                  quick: bool = False,
-                 progress: Callable[[str], None] | None = None) -> Path:
+                 progress: Callable[[str], None] | None = None,
+                 vehicle: VehicleParameters | None = None,
+                 rear_design: str | Path | Design | None = None) -> Path:
     """Write the report of a design into the folder ``out`` (module docstring); returns
-    the path of report.md."""
+    the path of report.md. ``vehicle``: the car section too, ``rear_design`` on the car's
+    rear axle (default the design on all four corners)."""
     say = progress or (lambda _msg: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -250,6 +267,12 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
                      str(s["stop_contacts_11cm"])])
     blocks += [Block("h2", "Payload (nominal gains)"), Block("table", rows)]
 
+    car_commands: list[str] = []
+    if vehicle is not None:
+        car_commands = _car_section(blocks, data, design, ref, out, fmus=fmus, step=step,
+                                    quick=quick, vehicle=vehicle, rear_design=rear_design,
+                                    say=say)
+
     # 7. commands
     q = f" --amplitudes {amplitudes}" if quick else ""
     blocks += [Block("h2", "Commands that give these numbers"), Block("code", "\n".join([
@@ -262,8 +285,87 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
           " --seed 1" for c in classes),
         f"fuzzyride robust --design {ref} --vary Mb={payloads[0]:g}:{payloads[-1]:g} "
         f"--grid {len(payloads)}{q} --out payload/",
-        f"fuzzyride report {ref}" + (" --quick" if quick else "") + f" --out {out.name}",
+        *car_commands,
+        f"fuzzyride report {ref}" + (" --quick" if quick else "")
+        + (" --vehicle full" if vehicle is not None else "") + f" --out {out.name}",
     ]))]
     atomic_write(out / "report.json", json.dumps(data, indent=1) + "\n")
     atomic_write(out / "report.html", render_html(blocks, f"Design report: {design.name}"))
     return atomic_write(out / "report.md", render_markdown(blocks))
+
+
+def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out: Path, *,
+                 fmus: FMUPaths, step, quick: bool, vehicle: VehicleParameters,
+                 rear_design, say) -> list[str]:
+    """The car's blocks (module docstring) appended to ``blocks``, its numbers to
+    ``data["car"]``; returns the commands that give them."""
+    rear = resolve_design(rear_design) if rear_design is not None else None
+    rear_name = rear.name if rear is not None else design.name
+    on = design.name + (f" front, {rear_name} rear" if rear_name != design.name else "")
+    amplitudes = CAR_AMPLITUDES_QUICK if quick else CAR_AMPLITUDES
+    grid = parse_amplitudes(amplitudes)
+    length = 40.0 if quick else 200.0
+    car: dict = {"vehicle": {**vehicle.as_dict(), "corner": vehicle.corner.as_dict()},
+                 "rear_design": rear_name, "speed": DEFAULT_SPEED, "amplitudes": amplitudes,
+                 "sweeps": {}}
+    data["car"] = car
+    blocks += [Block("h2", "The full car"),
+               Block("p", f"{on} on all four corners of the car (docs/vehicle.md: "
+                     f"{vehicle.mass:g} kg, a = {vehicle.a:g} m, b = {vehicle.b:g} m) at "
+                     f"{DEFAULT_SPEED:g} m/s. X of a corner is its peak body acceleration "
+                     "over the passive car's same corner on the same bump; a* is the "
+                     "largest bump no corner hits its stop on.")]
+
+    say("car bumps")
+    rows = [["bump", "X(0,5) worst", *(f"X(0,5) {k}" for k in CORNERS), "a* [cm]"]]
+    for pattern in CAR_PATTERNS:
+        s = car_sweep(design, grid, pattern, rear_design=rear, vehicle=vehicle,
+                      plant=vehicle.corner, fmus=fmus, step=step, speed=DEFAULT_SPEED)
+        car["sweeps"][pattern] = s.to_dict()
+        a_star = _fmt(100 * s.a_star) + ("" if s.a_star_found else " (lower bound)")
+        rows.append([pattern, _fmt(s.X_0_5()), *(_fmt(s.X_0_5(k)) for k in CORNERS), a_star])
+    blocks += [Block("p", f"Bumps over {amplitudes} m:"), Block("table", rows)]
+
+    say("car ride")
+    road = car_road_from_spec("iso8608:C", vehicle=vehicle, speed=DEFAULT_SPEED,
+                              length=length, seed=1, step=step)
+    rows = [["design", "a_w seat [m/s²]", "a_v total [m/s²]", "worst RMS tire load ratio",
+             "worst max travel [cm]", "stop contacts"]]
+    car["ride"] = []
+    for d in (None, design):
+        m = car_ride(d, road, rear_design=rear if d is not None else None, vehicle=vehicle,
+                     fmus=fmus, step=step)
+        car["ride"].append(m.as_dict())
+        tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
+        travel = max(CORNERS, key=lambda k: m.corners[k]["max_travel"])
+        rows.append([m.design if d is None else on, _fmt(m.aw_seat), _fmt(m.av_total),
+                     f"{_fmt(m.corners[tire]['rms_tire_load_ratio'])} ({tire})",
+                     f"{_fmt(100 * m.corners[travel]['max_travel'])} ({travel})",
+                     str(m.stop_contacts)])
+    blocks += [Block("p", f"ISO 8608 C on two tracks, {DEFAULT_SPEED:g} m/s, {length:g} m, "
+                     "seed 1, linear tire:"), Block("table", rows)]
+
+    say("car traces")
+    z1_max = vehicle.corner.z1_max
+    opts = dict(vehicle=vehicle, fmus=fmus, step=step, speed=DEFAULT_SPEED)
+    with CarRunner(design, rear_design=rear, **opts) as closed, \
+            CarRunner(None, **opts) as passive:
+        for pattern in ("axle", "diagonal"):
+            name = f"car_{pattern}_5cm.png"
+            plot_car(closed.trace(0.05, pattern), passive.trace(0.05, pattern), out / name,
+                     title=f"{on} on the car, {pattern} bump a = 5 cm at "
+                     f"{DEFAULT_SPEED:g} m/s", z1_max=z1_max)
+            blocks.append(Block("img", (name, f"the car, 5 cm {pattern} bump")))
+
+    r = f" --rear-design {rear_design}" if rear is not None else ""
+    v = " --vehicle full" + "".join(
+        f" --vehicle-param {k}={x:g}" for k, x in vehicle.as_dict().items()
+        if x != VehicleParameters().as_dict()[k])
+    return [
+        *(f"fuzzyride sweep{v} --design {ref}{r} --amplitudes {amplitudes} "
+          f"--bump-pattern {p} --json" for p in CAR_PATTERNS),
+        f"fuzzyride ride{v} --design {ref}{r} --road iso8608:C --speed {DEFAULT_SPEED:g} "
+        f"--length {length:g} --seed 1",
+        *(f"fuzzyride simulate{v} --design {ref}{r} --amplitude 0.05 --bump-pattern {p} "
+          f"--plot car_{p}_5cm.png" for p in ("axle", "diagonal")),
+    ]

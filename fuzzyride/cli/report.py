@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from .options import STEP_HELP, add_fmu_options, fmus_of, output_dir, step_setting
+from .options import (
+    STEP_HELP,
+    CLIError,
+    add_fmu_options,
+    add_vehicle_options,
+    fmus_of,
+    output_dir,
+    step_setting,
+    vehicle_of,
+)
 
 
 def cmd_report(args) -> int:
@@ -13,7 +22,18 @@ def cmd_report(args) -> int:
     from fuzzyride.synthesis.design import resolve_design
 
     resolve_design(args.design)  # a bad design is refused before any run
-    fmus = fmus_of(args)
+    vehicle = vehicle_of(args)
+    if args.rear_design:
+        resolve_design(args.rear_design)
+    if vehicle is not None and (args.plant_fmu or args.controller_fmu):
+        raise CLIError("--plant-fmu and --controller-fmu are for the quarter car's report: "
+                       "the car's section runs the built FMUs of --fmu-dir")
+    if vehicle is not None:
+        from fuzzyride.fmus.build import ensure_fmus
+
+        fmus = ensure_fmus(args.fmu_dir)  # the vehicle plant's too
+    else:
+        fmus = fmus_of(args)
 
     def say(part: str) -> None:
         if not args.quiet:
@@ -21,7 +41,8 @@ def cmd_report(args) -> int:
 
     with folder_lock(args.out):
         path = build_report(args.design, args.out, fmus=fmus, step=args.step,
-                            quick=args.quick, progress=say)
+                            quick=args.quick, progress=say, vehicle=vehicle,
+                            rear_design=args.rear_design)
     print(path)
     print(path.with_suffix(".html"))
     return 0
@@ -32,7 +53,8 @@ def add_commands(sub) -> None:
     from fuzzyride.cosim.master import DEFAULT_STEP
 
     p = sub.add_parser("report", help="one Markdown and HTML page of a design: rules, "
-                       "gains, bounds, memberships, X(a), traces, random roads, payload")
+                       "gains, bounds, memberships, X(a), traces, random roads, payload; "
+                       "with --vehicle full the car's bumps, ride and figures too")
     p.add_argument("design", help="a design file or the name of a shipped design")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
                    help="folder: report.md, report.html, report.json and the figures")
@@ -40,5 +62,6 @@ def add_commands(sub) -> None:
     p.add_argument("--quick", action="store_true",
                    help="coarse bump grid (2 cm), class C only over 40 m, Mb 250 and 350 kg")
     add_fmu_options(p)
+    add_vehicle_options(p, bumps=False)
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(execute=cmd_report)

@@ -3,8 +3,11 @@ several designs side by side, and the frequency view of their linear loops."""
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
+
+from fuzzyride.fmus.vehicle import BUMP_PATTERNS
 
 from .options import (
     CLIError,
@@ -12,6 +15,7 @@ from .options import (
     add_plant_option,
     add_run_options,
     add_vehicle_options,
+    amplitude,
     design_of,
     fmus_of,
     int_at_least,
@@ -121,8 +125,6 @@ def _car_ride(args, vehicle) -> int:
     from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.synthesis.design import resolve_design
 
-    if args.plot:
-        raise CLIError("--plot is for the quarter car's ride (not yet with --vehicle full)")
     road = car_road_from_spec(args.road, vehicle=vehicle, speed=args.speed,
                               length=args.length, step=args.step, seed=args.seed,
                               lead_in=args.lead_in)  # a bad road refused before any work
@@ -133,11 +135,25 @@ def _car_ride(args, vehicle) -> int:
     fmus = ensure_fmus(args.fmu_dir)
     plant = {"tire_lift_off": True} if args.lift_off else {}
     kwargs = dict(rear_design=rear, vehicle=vehicle, fmus=fmus, step=args.step, plant=plant)
+    record = None
     if args.csv:
         with atomic_open(args.csv) as f:
             result = car_ride(design, road, csv=f, csv_interval=args.csv_interval, **kwargs)
+    elif args.plot:  # the streamed record, one row a millisecond, for the figure
+        record = io.StringIO()
+        result = car_ride(design, road, csv=record, csv_interval=PLOT_INTERVAL, **kwargs)
     else:
         result = car_ride(design, road, **kwargs)
+    if args.plot:
+        from fuzzyride.plots import plot_car_ride
+
+        series = _read_series(record.getvalue() if record is not None
+                              else args.csv.read_text())
+        rear_name = f" / {result.rear_design}" if result.rear_design != result.design else ""
+        plot_car_ride(series, args.plot, measure_from=road.measure_from,
+                      z1_max=vehicle.corner.z1_max,
+                      title=f"{result.design}{rear_name} on the car, {road.spec}"
+                      + _speed(road))
     data = result.as_dict()
     if _printed_json(args, data):
         return 0
@@ -153,6 +169,20 @@ def _car_ride(args, vehicle) -> int:
         print(f"  {head:24s} {data[key]:.3f}")
     print(f"  {'cosim seconds':24s} {result.cosim_seconds:.2f}")
     return 0
+
+
+#: The interval of the record a car ride's figure is drawn from, without --csv [s].
+PLOT_INTERVAL = 1e-3
+
+
+def _read_series(text: str) -> dict:
+    """The columns of a ride CSV (``name [unit]`` header) by name."""
+    import numpy as np
+
+    head, _, body = text.partition("\n")
+    names = [h.split(" [")[0] for h in head.split(",")]
+    data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2)
+    return {name: data[:, i] for i, name in enumerate(names)}
 
 
 def _printed_json(args, data: dict) -> bool:
@@ -183,6 +213,12 @@ def cmd_compare(args) -> int:
         raise CLIError("compare needs at least one design or --passive")
     if not args.road and not args.bumps:
         raise CLIError("compare needs --road SPEC (repeatable) or --bumps")
+    vehicle = vehicle_of(args)
+    if vehicle is not None:
+        return _car_compare(args, vehicle)
+    if args.amplitude:
+        raise CLIError("--amplitude is for the car's bumps: add --vehicle full (the quarter "
+                       "car's --bumps is the sweep)")
     roads = [_road(args, spec) for spec in args.road]  # bad specs refused before any work
     designs = ([None] if args.passive else []) + [resolve_design(d) for d in args.designs]
     fmus = fmus_of(args)
@@ -236,6 +272,117 @@ def cmd_compare(args) -> int:
         print()
     if rides:
         print(out["markdown"])
+    return 0
+
+
+#: The car's bump table: key, header, scale, format (of compare --vehicle full's rows).
+CAR_BUMP_TABLE = (("peak_body_acc", "worst body acc. [m/s²]", 1.0, ".3f"),
+                  ("peak_travel", "worst travel [cm]", 100.0, ".2f"),
+                  ("peak_force", "worst force [N]", 1.0, ".0f"),
+                  ("peak_seat_acc", "seat acc. [m/s²]", 1.0, ".3f"),
+                  ("peak_pitch_acc", "pitch acc. [rad/s²]", 1.0, ".3f"),
+                  ("peak_roll_acc", "roll acc. [rad/s²]", 1.0, ".3f"))
+#: The car's ride table (the worst corner's tire load and travel).
+CAR_RIDE_TABLE = (("aw_seat", "a_w seat [m/s²]", 1.0, ".3f"),
+                  ("aw_pitch", "a_w pitch [rad/s²]", 1.0, ".3f"),
+                  ("aw_roll", "a_w roll [rad/s²]", 1.0, ".3f"),
+                  ("av_total", "a_v total [m/s²]", 1.0, ".3f"),
+                  ("rms_tire_load_ratio", "worst RMS tire load ratio", 1.0, ".3f"),
+                  ("max_travel", "worst max travel [cm]", 100.0, ".2f"),
+                  ("stop_contacts", "stop contacts", 1.0, "d"))
+
+
+def _car_name(row: dict) -> str:
+    rear = row["rear_design"]
+    return row["design"] + (f" / {rear}" if rear != row["design"] else "")
+
+
+def car_markdown_tables(bumps: list[dict], rides: list[dict]) -> str:
+    """The rows of ``compare --vehicle full`` as Markdown tables: the bumps', the rides'."""
+    from fuzzyride.fmus.vehicle import CORNERS
+
+    tables = []
+    if bumps:
+        head = ["design", "bump", *(h for _, h, _, _ in CAR_BUMP_TABLE),
+                *(f"X {k}" for k in CORNERS), "stop contacts"]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in bumps:
+            x = [format(r["X"][k], ".3f") if r["X"][k] is not None else "–" for k in CORNERS]
+            cells = [_car_name(r), f"{100 * r['amplitude']:g} cm {r['pattern']} @ "
+                     f"{r['speed']:g} m/s",
+                     *(_cell(r, k, s, f) + (f" ({r[k + '_corner']})" if k + "_corner" in r
+                                            else "") for k, _, s, f in CAR_BUMP_TABLE),
+                     *x, str(r["stop_contacts"])]
+            lines.append("| " + " | ".join(cells) + " |")
+        tables.append("\n".join(lines))
+    if rides:
+        head = ["design", "road", *(h for _, h, _, _ in CAR_RIDE_TABLE)]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in rides:
+            road = r["road"]["spec"] + (f" @ {v:g} m/s" if (v := r["road"]["speed"]) else "")
+            cells = [_car_name(r), road,
+                     *(_cell(r, k, s, f) + (f" ({r[k + '_corner']})" if k + "_corner" in r
+                                            else "") for k, _, s, f in CAR_RIDE_TABLE)]
+            lines.append("| " + " | ".join(cells) + " |")
+        tables.append("\n".join(lines))
+    return "\n\n".join(tables)
+
+
+def _car_compare(args, vehicle) -> int:
+    """``compare --vehicle full``: the designs on the car's bumps (the built-in bump at
+    each --amplitude, in --bump-pattern) and on two-track roads, against the passive
+    car (fuzzyride/cosim/car_compare.py)."""
+    from fuzzyride.cosim.car_compare import car_bump_rows, car_ride_row
+    from fuzzyride.cosim.ride import car_ride
+    from fuzzyride.cosim.tracks import car_road_from_spec
+    from fuzzyride.fmus.build import ensure_fmus
+    from fuzzyride.synthesis.design import resolve_design
+
+    if args.amplitude and not args.bumps:
+        raise CLIError("--amplitude is for the car's bumps: add --bumps")
+    roads = [car_road_from_spec(spec, vehicle=vehicle, speed=args.speed, length=args.length,
+                                step=args.step, seed=args.seed, lead_in=args.lead_in)
+             for spec in args.road]  # bad specs refused before any work
+    designs = ([None] if args.passive else []) + [resolve_design(d) for d in args.designs]
+    rear = resolve_design(args.rear_design) if args.rear_design else None
+    if rear is not None and not args.designs:
+        raise CLIError("--rear-design needs a design on the front axle, not --passive alone")
+    amplitudes = args.amplitude or [0.05]
+    fmus = ensure_fmus(args.fmu_dir)
+    total = (len(amplitudes) * (1 + len(args.designs)) if args.bumps else 0) \
+        + len(roads) * len(designs)
+    bar = progress_bar(total=total, unit="run", desc="compare", leave=False,
+                       disable=args.json and not args.progress)
+    out: dict = {"vehicle": "full", "designs": [d.name if d else "passive" for d in designs],
+                 "rear_design": rear.name if rear else None}
+    try:
+        if args.bumps:
+            out["bumps"] = car_bump_rows(
+                designs, amplitudes, args.bump_pattern or "axle", rear_design=rear,
+                vehicle=vehicle, fmus=fmus, step=args.step, speed=args.speed,
+                progress=lambda done, _total: bar.update(1))
+        plant = {"tire_lift_off": True} if args.lift_off else {}
+        rides = []
+        for road in roads:
+            for d in designs:
+                m = car_ride(d, road, rear_design=rear if d is not None else None,
+                             vehicle=vehicle, fmus=fmus, step=args.step, plant=plant)
+                rides.append(car_ride_row(m))
+                bar.update(1)
+    finally:
+        bar.close()
+    if rides:
+        out["rides"] = rides
+    out["markdown"] = car_markdown_tables(out.get("bumps", []), rides)
+    if args.plot:
+        from fuzzyride.plots import plot_car_compare
+
+        plot_car_compare(out.get("bumps", []), rides, args.plot,
+                         title="the car" + (f", rear axle {rear.name}" if rear else ""))
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(out["markdown"])
     return 0
 
 
@@ -318,7 +465,9 @@ def add_commands(sub) -> None:
     p.add_argument("--csv-interval", type=positive("csv interval"), default=None, metavar="S",
                    help="one CSV row every S seconds (default: every communication point)")
     p.add_argument("--plot", type=output_file, help="write the road, body acc., tire load "
-                   "and the body acc. PSD (with the passive car's) to this PNG")
+                   "and the body acc. PSD (with the passive car's) to this PNG; with "
+                   "--vehicle full the roads, seat, pitch and roll acc., travels and tire "
+                   "loads of the four corners")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_vehicle_options(p, bumps=False)
     p.set_defaults(execute=cmd_ride)
@@ -330,10 +479,21 @@ def add_commands(sub) -> None:
     p.add_argument("--road", action="append", default=[], metavar="SPEC",
                    help=f"a road ({specs}); repeat for several")
     p.add_argument("--bumps", action="store_true",
-                   help="the bump sweep too: X(0,5), a*, the largest X over 5-9 cm, X(a) plot")
+                   help="the bump sweep too: X(0,5), a*, the largest X over 5-9 cm, X(a) "
+                   "plot; with --vehicle full the car's bump at each --amplitude instead")
+    p.add_argument("--amplitude", type=amplitude, action="append", default=[], metavar="A",
+                   help="--vehicle full --bumps: the bump's height [m] (default 0.05); "
+                   "repeat for several")
+    p.add_argument("--bump-pattern", choices=tuple(BUMP_PATTERNS), default=None,
+                   help="--vehicle full --bumps: which wheels meet the bump (default axle; "
+                   "simulate --help)")
     _add_road_options(p)
+    add_vehicle_options(p, bumps=False)
+    p.set_defaults(car_flags=("--rear-design", "--vehicle-param", "--bump-pattern"))
     p.add_argument("--plot", type=output_file, help="PSDs and bars of a road to this PNG "
-                   "(FILE-N.png for several roads; X(a) to FILE-bumps.png, or FILE alone)")
+                   "(FILE-N.png for several roads; X(a) to FILE-bumps.png, or FILE alone); "
+                   "--vehicle full: bars of X per corner and of the rides' comfort and "
+                   "tire load, one PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--progress", action="store_true", help="progress bar even with --json")
     p.set_defaults(execute=cmd_compare)

@@ -1,0 +1,110 @@
+"""Several designs on the full car, side by side: one row of numbers per bump run or ride.
+
+A row is what ``compare --vehicle full`` prints, a flat dict (SI units: m, m/s^2,
+rad/s^2, N):
+
+* a bump (:func:`car_bump_rows`, the plant's built-in bump of
+  :class:`~fuzzyride.cosim.car.CarRunner`, the same run as ``simulate --vehicle full``):
+  ``peak_body_acc``, ``peak_travel``, ``peak_force`` of the worst corner (each the
+  largest over the four corners, with the corner it is at), ``peak_seat_acc``,
+  ``peak_pitch_acc``, ``peak_roll_acc``, X of each corner against the passive car's
+  same corner on the same bump (``X``, and ``X_worst`` the largest), stop contacts;
+* a ride (:func:`car_ride_row`, a :class:`~fuzzyride.cosim.ride.CarRideMetrics`):
+  ``aw_seat``, ``aw_pitch``, ``aw_roll``, ``av_total``, the worst corner's
+  ``rms_tire_load_ratio`` and ``max_travel`` (with the corners), stop contacts.
+"""
+
+from __future__ import annotations
+
+import math
+
+from fuzzyride.fmus.vehicle import CORNERS
+
+from .car import DEFAULT_SPEED, CarResult, CarRunner, car_metrics
+from .master import DEFAULT_STEP
+
+#: The worst-corner keys of a bump row: the row's key, the corner metric's.
+BUMP_WORST = (("peak_body_acc", "peak_body_acc"), ("peak_travel", "peak_travel"),
+              ("peak_force", "peak_force"))
+#: The worst-corner keys of a ride row (CarRideMetrics.corners' keys).
+RIDE_WORST = ("rms_tire_load_ratio", "max_travel")
+
+
+def _worst(values: dict[str, float]) -> tuple[str, float]:
+    """The corner with the largest value (the first in CORNERS order on a tie)."""
+    corner = max(CORNERS, key=lambda k: values[k])
+    return corner, values[corner]
+
+
+def car_bump_row(result: CarResult, passive: CarResult, design: str,
+                 rear_design: str) -> dict:
+    """The row of one car bump run (``result``) against the passive car's same bump."""
+    row: dict = {"design": design, "rear_design": rear_design,
+                 "amplitude": result.amplitude, "pattern": result.pattern,
+                 "speed": result.speed}
+    for key, metric in BUMP_WORST:
+        corner, value = _worst({k: getattr(r, metric) for k, r in result.corners.items()})
+        row[key], row[f"{key}_corner"] = value, corner
+    row.update(peak_seat_acc=result.peak_seat_acc, peak_heave_acc=result.peak_heave_acc,
+               peak_pitch_acc=result.peak_pitch_acc, peak_roll_acc=result.peak_roll_acc)
+    ratios = result.ratios(passive)
+    row["X"] = {k: (None if not math.isfinite(x) else x) for k, x in ratios.items()}
+    finite = [x for x in ratios.values() if math.isfinite(x)]
+    row["X_worst"] = max(finite) if finite else None
+    row.update(stop_contacts=result.stop_contacts, limit_hit=result.limit_hit)
+    return row
+
+
+def car_bump_rows(designs, amplitudes, pattern: str = "axle", *, rear_design=None,
+                  vehicle=None, fmus=None, step: float | str = DEFAULT_STEP,
+                  speed: float = DEFAULT_SPEED, progress=None) -> list[dict]:
+    """The bump rows of ``designs`` (Designs, None the passive car) at each of
+    ``amplitudes`` [m] in ``pattern``, ``rear_design`` on the rear axle of every design
+    (None: each design on all four corners). Each run is ``simulate --vehicle full``'s
+    (from t = 0, the default stop time); the passive car runs once per amplitude.
+    ``progress(done, total)`` after each run."""
+    opts = dict(vehicle=vehicle, fmus=fmus, step=step, speed=speed)
+    controlled = [d for d in designs if d is not None]
+    total = len(amplitudes) * (1 + len(controlled))
+    done = 0
+    rows = []
+    with CarRunner(None, **opts) as open_loop:
+        runners = {id(d): CarRunner(d, rear_design=rear_design, **opts) for d in controlled}
+        try:
+            for a in amplitudes:
+                passive = _run(open_loop, a, pattern)
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+                for d in designs:
+                    if d is None:
+                        rows.append(car_bump_row(passive, passive, "passive", "passive"))
+                        continue
+                    runner = runners[id(d)]
+                    rows.append(car_bump_row(_run(runner, a, pattern), passive, d.name,
+                                             runner.rear_design.name))
+                    done += 1
+                    if progress is not None:
+                        progress(done, total)
+        finally:
+            for runner in runners.values():
+                runner.close()
+    return rows
+
+
+def _run(runner: CarRunner, amplitude: float, pattern: str) -> CarResult:
+    trace = runner.trace(amplitude, pattern, record_controller=("F_cmd",))
+    return car_metrics(trace, amplitude, pattern, runner.speed, runner.plant.z1_max)
+
+
+def car_ride_row(metrics) -> dict:
+    """The row of one car ride (a CarRideMetrics)."""
+    row: dict = {"design": metrics.design, "rear_design": metrics.rear_design,
+                 "road": metrics.road}
+    for key in ("aw_seat", "aw_pitch", "aw_roll", "av_total", "vdv_seat"):
+        row[key] = getattr(metrics, key)
+    for key in RIDE_WORST:
+        corner, value = _worst({k: c[key] for k, c in metrics.corners.items()})
+        row[key], row[f"{key}_corner"] = value, corner
+    row["stop_contacts"] = metrics.stop_contacts
+    return row
