@@ -111,29 +111,19 @@ class SuspensionController(Fmi2Slave):
             "0: schedule on h = |z1|; > 0: on a peak-hold envelope of |z1| decaying with this "
             "time constant", "s",
         )
-        self.register_variable(
-            Integer(
-                "fcmd_derivative", causality=PAR, variability=Fmi2Variability.fixed,
-                description="How dF_cmd/dt is formed: 0 backward difference over the last "
-                "communication step, 1 taken as zero",
-            )
-        )
-        self.register_variable(
-            Integer(
-                "hold_compensation", causality=PAR, variability=Fmi2Variability.fixed,
-                description="How the held step is compensated: 0 the law at the sample, 1 "
-                "the valve's velocity term with z2 predicted at the step's midpoint, 2 also "
-                "the valve's pressure drop at the force predicted so",
-            )
-        )
-        self.register_variable(
-            Integer(
-                "held_inputs", causality=PAR, variability=Fmi2Variability.fixed,
-                description="Outputs asked for after a step, before new inputs are set: 0 "
-                "for z1..z4 extrapolated from their last two steps (F as held), 1 for the "
-                "inputs as held",
-            )
-        )
+        for name, description in (  # the controller's named options (docs/options.md)
+            ("fcmd_derivative", "How dF_cmd/dt is formed: 0 backward difference over the "
+             "last communication step, 1 taken as zero"),
+            ("hold_compensation", "How the held step is compensated: 0 the law at the "
+             "sample, 1 the valve's velocity term with z2 predicted at the step's midpoint, "
+             "2 also the valve's pressure drop at the force predicted so"),
+            ("held_inputs", "Outputs asked for after a step, before new inputs are set: 0 "
+             "for z1..z4 extrapolated from their last two steps (F as held), 1 for the "
+             "inputs as held"),
+        ):
+            self.register_variable(Integer(name, causality=PAR,
+                                           variability=Fmi2Variability.fixed,
+                                           description=description))
         for k, s in enumerate(_iface.CONTROLLER_INPUTS):
             self.real(
                 s.name, INP, s.description, s.unit,
