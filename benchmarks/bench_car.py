@@ -17,7 +17,9 @@ Prints a table and writes benchmarks/results/bench_car.json:
 4. FMI calls per communication step and the communication steps taken, and where the
    time goes: the fixed-step run's µs per step split into the plant's Python work (the
    pure step and the slave's outputs, timed directly) and the rest (controllers, FMI
-   calls, master).
+   calls, master); one controller instance's fmi2SetReal + fmi2GetReal + fmi2DoStep per
+   step, timed alone on the inputs of the quarter car's run, and what that makes the
+   least the car can cost: its step count times four such controllers, a plant free.
 
 A benchmark: figures are measured, never asserted.
 """
@@ -117,6 +119,35 @@ def closed_loop(design, step, repeat: int) -> dict:
             "fmi_calls_per_step_car": 3 + 3 * 4, "fmi_calls_per_step_quarter": 3 + 3}
 
 
+def controller_us(design, repeat: int) -> float:
+    """µs per communication step of one controller instance alone (set its five inputs,
+    get its outputs, doStep) replaying the quarter car's fixed-step inputs over the bump."""
+    from ctypes import c_double
+
+    from fuzzyride.cosim.fmu import FMUInstance
+    from fuzzyride.cosim.wiring import CONTROLLER_INPUTS
+    from fuzzyride.fmus.build import ensure_fmus
+
+    with BumpRunner(design, step=FIXED_STEP) as quarter:
+        tq = quarter.trace(AMPLITUDE, start_time=0.5)
+    rows = np.column_stack([tq[s] for s in CONTROLLER_INPUTS])
+    buffers = [(c_double * 5)(*map(float, r)) for r in rows]
+    outs = ["u", "F_cmd", "dF_cmd", "h", "zc", "step_limit"]
+    with FMUInstance(ensure_fmus(None).controller) as ctrl:
+        def run():
+            ctrl.initialize(design.controller_start_values(), 0.5, 1.5)
+            clock = c_double(0.5)
+            get, set_, step, _, _ = ctrl.fast_calls(outs, CONTROLLER_INPUTS, FIXED_STEP,
+                                                    clock)
+            for k, b in enumerate(buffers):
+                set_(b)
+                get()
+                clock.value = 0.5 + k * FIXED_STEP
+                step()
+            ctrl.reset()
+        return 1e6 * best(run, repeat) / len(buffers)
+
+
 def monolithic(design, repeat: int) -> float:
     bumps = vh.corner_bumps(AMPLITUDE, "axle", SPEED, vh.VehicleParameters())
     return best(lambda: simulate_vehicle_monolithic(design, bumps), repeat)
@@ -161,12 +192,24 @@ def main() -> None:
     print(f"monolithic full car (LSODA): {mono:.3f} s; car co-sim / monolithic "
           f"{car_default / mono:.2f}")
     out["where_time_goes"] = w = where_time_goes(p, out["closed_loop"][1])
+    w["controller_us"] = c = controller_us(design, args.repeat)
+    default = out["closed_loop"][0]
+    steps = default["car_steps"] / default["quarter_steps"]
+    # the least the car can cost at the default step: its steps, four controllers each,
+    # the plant and the master free, against the whole quarter car
+    w["floor_ratio_default_step"] = steps * 4 * c / default["quarter_us_per_step"]
+    w["floor_ratio_fixed_step"] = 4 * c / out["closed_loop"][1]["quarter_us_per_step"]
     print(f"where the time goes (fixed 5e-5 s step, us per communication step): car "
           f"{w['car_us_per_step']:.0f} = plant Python {w['car_plant_python_us']:.0f} "
           f"(step {p['vehicle_step_us']:.0f} + outputs {p['vehicle_outputs_us']:.0f}) + "
           f"4 controllers, 15 FMI calls and the master {w['car_rest_us']:.0f}; quarter "
           f"{w['quarter_us_per_step']:.0f} = plant step {w['quarter_plant_step_us']:.0f} + "
           f"rest {w['quarter_rest_us']:.0f}")
+    print(f"one controller instance alone (set + get + doStep): {c:.1f} us per step; "
+          f"the car at the default step takes {steps:.2f} x the quarter car's steps, so "
+          f"with a free plant and master it would still cost "
+          f"{w['floor_ratio_default_step']:.2f} x the quarter car (fixed step: "
+          f"{w['floor_ratio_fixed_step']:.2f} x)")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(out, indent=2) + "\n")
     print(f"-> {OUT}")
