@@ -277,7 +277,11 @@ class ClosedLoop:
             raise ValueError(
                 f"stop time {stop_time!r} s must be finite and after start time {start_time!r} s"
             )
-        w = self.wiring
+        controller_values = (self._controller_values(controller_values)
+                             if self.controller_fmu is not None else [])
+        # each controller's z3 wired as its start values say (interface.Z3_SOURCES)
+        w = self.wiring.reading([v.get("z3_source", 0) for v in controller_values]
+                                or [0] * self.wiring.controllers)
         c_names = _controller_columns(self.controller_fmu, eta_signals, record_controller)
         if control is not None and self.controller_fmu is not None:
             # the step hint and the watched controller outputs are read in any case
@@ -312,10 +316,10 @@ class ClosedLoop:
         try:
             plant, ctrls = self._instances()
             plant_values = dict(plant_values or {})
-            controller_values = self._controller_values(controller_values) if ctrls else []
             if control is not None:
                 return self._controlled(plant, ctrls, plant_values, controller_values,
-                                        control, start_time, stop_time, c_names, early_stop)
+                                        control, start_time, stop_time, c_names, early_stop,
+                                        w)
             road_in = None
             if road is not None:
                 plant_values.update(zip(w.road, _road_values(road, [start_time], w),
@@ -323,18 +327,17 @@ class ClosedLoop:
                 road_in = _road_values(road, start_time + step * (np.arange(n) + 0.5), w)
             return self._loop(plant, ctrls, plant_values, controller_values,
                               start_time, step, n, eta_signals, early_stop,
-                              record_controller, road_in, sink, chunk)
+                              record_controller, road_in, sink, chunk, w)
         except BaseException:
             self.close()  # an instance after an error is in an unknown state
             raise
 
     def _controlled(self, plant, ctrls, plant_values, controller_values, control, t0, t_end,
-                    c_names, early_stop) -> Trace:
-        """A run under step control (fuzzyride/cosim/stepping.py)."""
+                    c_names, early_stop, w: Wiring) -> Trace:
+        """A run under step control (fuzzyride/cosim/stepping.py), wired as ``w``."""
         plant.initialize(plant_values, t0, t_end)
         for ctrl, values in zip(ctrls, controller_values, strict=True):
             ctrl.initialize(values, t0, t_end)
-        w = self.wiring
         names = list(w.outputs)
         all_names = ["time", *names, *(w.controller_columns(c_names) if ctrls else ())]
         stop = _StopRule(early_stop, all_names[1:]) if early_stop else None
@@ -346,12 +349,11 @@ class ClosedLoop:
     # The explicit loop: everything the master does, in order.
     def _loop(self, plant, ctrls, plant_values, controller_values, t0, h, n, eta_signals,
               early_stop=None, record_controller=True, road_in=None, sink=None,
-              chunk=None):
+              chunk=None, w: Wiring = QUARTER_CAR):
         stop_time = t0 + n * h
         plant.initialize(plant_values, t0, stop_time)
         for ctrl, values in zip(ctrls, controller_values, strict=True):
             ctrl.initialize(values, t0, stop_time)
-        w = self.wiring
         names = list(w.outputs)
         c_names = _controller_columns(ctrls[0] if ctrls else None, eta_signals,
                                       record_controller)

@@ -4,8 +4,9 @@ that (both of the master's loops use them: master.py, stepping.py)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from ctypes import byref, c_double
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import NamedTuple
 
@@ -46,6 +47,25 @@ class Wiring:
     @property
     def controllers(self) -> int:
         return len(self.valve)
+
+    def reading(self, sources: Sequence[int]) -> Wiring:
+        """This wiring with controller i's input z3 on the plant output
+        ``interface.Z3_SOURCES[sources[i]]`` of its corner (0: the wheel's displacement
+        z3, as here; 1: the tire deflection z3 - r), each corner's state still leading the
+        recorded outputs. ValueError for a source that is not one."""
+        if len(sources) != self.controllers:
+            raise ValueError(f"{len(sources)} z3 sources for {self.controllers} controllers")
+        names = interface.Z3_SOURCES
+        if any(s not in range(len(names)) for s in sources):
+            raise ValueError(f"z3_source {list(sources)!r}: each must be one of "
+                             f"{list(range(len(names)))} ({', '.join(names)})")
+        if not any(sources):
+            return self
+        state = tuple((c[0], c[1], names[int(s)] + sfx, *c[3:])
+                      for c, s, sfx in zip(self.state, sources, self.suffix, strict=True))
+        flat = [name for corner in state for name in corner]
+        return replace(self, state=state,
+                       outputs=(*flat, *(n for n in self.outputs if n not in flat)))
 
     def controller_columns(self, names) -> list[str]:
         """The recorded names of the controllers' outputs ``names``, controller by

@@ -42,6 +42,9 @@ PLANT_OUTPUTS = (
            "static load"),
     Signal("tire_load", "N", "Total tire load on the ground: static (Mb + Mw) g plus "
            "tire_force (<= 0: the wheel would leave the ground, or has with tire_lift_off)"),
+    Signal("tire_deflection", "m", "Wheel height above the road z3 - r, from the static "
+           "deflection (the tire's extension; -tire_force / Kt while on the ground): the "
+           "third state of the road-velocity designs"),
     Signal("stop_step_limit", "s", "Half the time the travel needs at its present rate to "
            "reach the bump stop (or to leave it): a step hint so that a master with step "
            "control meets the contact at a communication point (1 s when not approaching)"),
@@ -51,6 +54,11 @@ PLANT_INPUTS = (
     Signal("u", "1", "Servo-valve input"),
     Signal("road_in", "m", "Road displacement added to the built-in bump"),
 )
+#: What the controller's input z3 is wired to, by its parameter ``z3_source``: 0 the
+#: wheel's displacement z3 = x_w (the paper's designs), 1 the tire deflection z3 - r (the
+#: road-velocity designs, SPEC §13). The controller's law is the same; the master, the
+#: exports and the SSP connect that plant output to its z3.
+Z3_SOURCES = ("z3", "tire_deflection")
 #: The measurements z = [z1 z2 z3 z4 F]: plant outputs and controller inputs, in this order.
 STATE_SIGNALS = tuple(s.name for s in PLANT_OUTPUTS[:5])
 #: The controller's Real inputs (the plant's measurements).
@@ -165,7 +173,7 @@ VEHICLE_INPUTS = (
 #: computes from its inputs at once (sampled law, no delay), except z_c, its state.
 OUTPUT_DEPENDENCIES = {
     PLANT_MODEL: {"road": ("road_in",), "tire_force": ("road_in",),
-                  "tire_load": ("road_in",)},
+                  "tire_load": ("road_in",), "tire_deflection": ("road_in",)},
     CONTROLLER_MODEL: {
         "u": STATE_SIGNALS,
         "F_cmd": STATE_SIGNALS[:4],
@@ -176,7 +184,8 @@ OUTPUT_DEPENDENCIES = {
     },
     # the vehicle plant as the quarter car, per corner
     VEHICLE_PLANT_MODEL: {corner_signal(out, k): (corner_signal("road_in", k),)
-                          for k in CORNERS for out in ("road", "tire_force", "tire_load")},
+                          for k in CORNERS
+                          for out in ("road", "tire_force", "tire_load", "tire_deflection")},
 }
 
 
@@ -217,6 +226,20 @@ def corner_connections(corner: str, plant: str = PLANT,
 
 #: The full car's: the vehicle plant and one controller per corner (controller_fl ...).
 VEHICLE_CONNECTIONS = tuple(c for k in CORNERS for c in corner_connections(k))
+
+
+def reading_z3(connections, sources: dict) -> tuple[tuple[str, str, str, str], ...]:
+    """``connections`` with the input z3 of each controller component named in
+    ``sources`` taken from the plant output ``Z3_SOURCES[sources[component]]`` of its
+    corner (1: ``tire_deflection`` / ``tire_deflection_fl``, ... for ``z3`` / ``z3_fl``);
+    ValueError for a source that is not one."""
+    for comp, s in sources.items():
+        if s not in range(len(Z3_SOURCES)):
+            raise ValueError(f"{comp}: z3_source = {s!r} must be one of "
+                             f"{list(range(len(Z3_SOURCES)))} ({', '.join(Z3_SOURCES)})")
+    return tuple((a, Z3_SOURCES[int(sources[b])] + va[len("z3"):]
+                  if vb == "z3" and sources.get(b, 0) else va, b, vb)
+                 for a, va, b, vb in connections)
 
 #: The default experiment of both FMUs [s]: the bump runs from 0.5 to 0.75 s and its
 #: peaks are over well before 1.5 s; the step: docs/cosim.md (measured error, and why

@@ -52,7 +52,7 @@ CORNER_OFFSET = (6, 9, 12, 15)
 _ZEROS = (0.0,) * len(STATE_NAMES)  # k of derivatives at x itself (_rates)
 #: Each corner's outputs of :func:`measure`, named with the corner's suffix (z1_fl ...).
 CORNER_OUTPUTS = ("z1", "z2", "z3", "z4", "F", "body_acc", "road", "stop_force",
-                  "tire_force", "tire_load")
+                  "tire_force", "tire_load", "tire_deflection")
 #: The body's outputs of :func:`measure`.
 BODY_OUTPUTS = ("heave", "pitch", "roll", "heave_acc", "pitch_acc", "roll_acc", "seat_acc")
 #: Every output of :func:`measure_vector`, in its order: corner by corner, then the body.
@@ -575,7 +575,7 @@ def measure_vector(x, road_now, vc: VehicleConstants) -> list[float]:
         ft = qc.tire_force(x[j], r, c)
         out += (tr[i][0], tr[i][1], x[j], x[j + 1], x[j + 2],
                 point_acceleration(acc, vc.x[i], vc.y[i]), r, forces[i][1], ft,
-                c.static_load + ft)
+                c.static_load + ft, x[j] - r)
     out += (x[0], x[2], x[4], acc[0], acc[1], acc[2],
             point_acceleration(acc, vc.seat_x, vc.seat_y))
     return out
@@ -584,9 +584,9 @@ def measure_vector(x, road_now, vc: VehicleConstants) -> list[float]:
 def measure(x, t: float, roads, bumps, vc: VehicleConstants) -> dict[str, float]:
     """Every output at time t [s], by name: per corner (suffix _fl ... _rr) z1, z2, z3,
     z4, F, body_acc (the body's vertical acceleration at the corner), road, stop_force,
-    tire_force (dynamic) and tire_load (total, >= 0 with lift-off); for the body heave,
-    pitch, roll (z [m], theta [rad] nose up, phi [rad] left up), heave_acc, pitch_acc,
-    roll_acc and seat_acc."""
+    tire_force (dynamic), tire_load (total, >= 0 with lift-off), tire_deflection (z3 - r);
+    for the body heave, pitch, roll (z [m], theta [rad] nose up, phi [rad] left up),
+    heave_acc, pitch_acc, roll_acc and seat_acc."""
     return dict(zip(OUTPUT_NAMES, measure_vector(x, corner_roads(t, roads, bumps), vc)))
 
 

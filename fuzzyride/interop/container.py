@@ -38,11 +38,13 @@ CONTROLLER_OUTPUTS = ("u", "F_cmd", "h")
 
 
 def container_description(plant: str, controller: str, step: float,
-                          bump_amplitude: float) -> dict:
-    """The container's description in fmu-manipulation-toolbox's JSON form."""
+                          bump_amplitude: float, z3_source: int = 0) -> dict:
+    """The container's description in fmu-manipulation-toolbox's JSON form; the
+    controller's z3 wired as ``z3_source`` says (interface.Z3_SOURCES)."""
     links = [[plant if a == interface.PLANT else controller, va,
               plant if b == interface.PLANT else controller, vb]
-             for a, va, b, vb in interface.CONNECTIONS]
+             for a, va, b, vb in interface.reading_z3(interface.CONNECTIONS,
+                                                      {interface.CONTROLLER: z3_source})]
     outputs = [[plant, s.name, s.name] for s in interface.PLANT_OUTPUTS]
     outputs += [[controller, name, name] for name in CONTROLLER_OUTPUTS]
     inputs = [[name, plant, name] for name in (*EXPOSED_PARAMETERS, "road_in")]
@@ -57,9 +59,10 @@ def container_description(plant: str, controller: str, step: float,
 
 def write_container(plant_fmu: str | Path, controller_fmu: str | Path, out: str | Path, *,
                     step: float = interface.DEFAULT_STEP, bump_amplitude: float = 0.05,
-                    ) -> Path:
+                    z3_source: int = 0) -> Path:
     """Build ``closed_loop.fmu`` from the two FMUs into the file ``out`` (module
-    docstring). FMUFileError (one line) if the toolbox refuses."""
+    docstring), the controller's z3 wired as ``z3_source`` says (the design's start
+    value). FMUFileError (one line) if the toolbox refuses."""
     try:
         from fmu_manipulation_toolbox.assembly import Assembly
     except ImportError:  # pragma: no cover - a dependency
@@ -74,7 +77,7 @@ def write_container(plant_fmu: str | Path, controller_fmu: str | Path, out: str 
             names.append(Path(src).name)
         description = folder / "closed_loop.json"
         description.write_text(json.dumps(container_description(*names, step,
-                                                                bump_amplitude)))
+                                                                bump_amplitude, z3_source)))
         # its warnings name every controller output left unconnected (the memberships,
         # by design) and the loop through the plant: expected here, so not shown
         log = logging.getLogger("fmu_manipulation_toolbox")

@@ -166,7 +166,8 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
         from fuzzyride.interop.container import write_container
 
         container = write_container(plant, controller, out / CONTAINER_FILE,
-                                    bump_amplitude=bump_amplitude)
+                                    bump_amplitude=bump_amplitude,
+                                    z3_source=values.get("z3_source", 0))
     files = [p.name for p in (controller, plant, design_file, rear_file, ssp_file, container)
              if p is not None]
     manifest = {"design": d.name, "files": files,

@@ -234,7 +234,7 @@ def system_structure(components: list[Component], variables: dict[str, dict],
             if s not in used[comp]:
                 used[comp].append(s)
     for c in components:
-        used[c.name] += list(c.observed)
+        used[c.name] += [s for s in c.observed if s not in used[c.name]]
         used[c.name] += [k for k in c.values if k not in used[c.name]]
         missing = [s for s in used[c.name] if s not in variables[c.name]]
         if missing:
@@ -306,7 +306,9 @@ def write_ssp(out: str | Path, controller_fmu: str | Path, plant_fmu: str | Path
         Component(CONTROLLER, Path(controller_fmu), interface.CONTROLLER_MODEL,
                   controller_values, design_name, OBSERVED[CONTROLLER]),
     ]
-    return write_system(out, components, CONNECTIONS, name="closed_loop",
+    connections = interface.reading_z3(  # z3 as the design reads it (interface.Z3_SOURCES)
+        CONNECTIONS, {CONTROLLER: controller_values.get("z3_source", 0)})
+    return write_system(out, components, connections, name="closed_loop",
                         description="Quarter car with hydraulic actuator under the fuzzy "
                         "suspension controller", start_time=start_time,
                         stop_time=stop_time, step=step)
@@ -337,7 +339,9 @@ def write_car_ssp(out: str | Path, controller_fmu: str | Path, vehicle_fmu: str 
             interface.CONTROLLER_MODEL, front_values if front else rear_values,
             CAR_PARAMETER_SET, description=f"{front_name} (front axle)" if front
             else f"{rear_name} (rear axle)"))
-    return write_system(out, corners, interface.VEHICLE_CONNECTIONS, name=CAR_SYSTEM,
+    connections = interface.reading_z3(interface.VEHICLE_CONNECTIONS, {
+        c.name: c.values.get("z3_source", 0) for c in corners[1:]})
+    return write_system(out, corners, connections, name=CAR_SYSTEM,
                         description="Full car (body in heave, pitch and roll on four "
                         "corners) under one fuzzy suspension controller per corner",
                         start_time=start_time, stop_time=stop_time, step=step)

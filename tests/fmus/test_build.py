@@ -25,7 +25,8 @@ def test_fmus_of_two_builds_in_one_process_keep_their_own_code(fmus, tmp_path, m
 
 
 def test_model_structure_declares_the_direct_feedthrough(fmus):
-    """The plant's outputs depend on no input but road and the tire loads on road_in (the
+    """The plant's outputs depend on no input but road, the tire loads and the tire
+    deflection on road_in (the
     controller's inputs, z1..z4 and F, on none); the controller's u on
     z1..z4 and F, F_cmd on z1..z4, h and the memberships on z1, z_c on none: a master sees
     no algebraic loop (plant -> controller -> plant goes through the plant's state)."""
@@ -37,7 +38,7 @@ def test_model_structure_declares_the_direct_feedthrough(fmus):
         return {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
 
     plant = deps(fmus.plant)
-    for name in ("road", "tire_force", "tire_load"):
+    for name in ("road", "tire_force", "tire_load", "tire_deflection"):
         assert plant.pop(name) == ["road_in"]
     assert all(v == [] for v in plant.values()) and len(plant) == 9  # + stop_step_limit
     ctrl = deps(fmus.controller)

@@ -77,7 +77,7 @@ def test_model_structure_declares_road_feedthrough_per_corner(fmus):
     md = read_model_description(str(fmus.vehicle))
     deps = {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
     for k in vh.CORNERS:
-        for name in ("road", "tire_force", "tire_load"):
+        for name in ("road", "tire_force", "tire_load", "tire_deflection"):
             assert deps.pop(f"{name}_{k}") == [f"road_in_{k}"]
     assert all(v == [] for v in deps.values())
     assert len(deps) == 48 - 12 + 5  # + stop_contacts and its four corners

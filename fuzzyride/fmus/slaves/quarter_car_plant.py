@@ -108,7 +108,7 @@ class QuarterCarPlant(Fmi2Slave):
         self._vector[:] = (
             z1, z2, z3, z4, F,
             _qc.body_acceleration(z1, z2, F, c, fs),
-            r, fs, ft, c.static_load + ft, _support.stop_step_hint(z1, z2, c.zmax),
+            r, fs, ft, c.static_load + ft, z3 - r, _support.stop_step_hint(z1, z2, c.zmax),
         )
         contact = abs(z1) >= c.zmax
         if contact and not self.in_contact:

@@ -61,6 +61,7 @@ class SuspensionController(Fmi2Slave):
         self.fcmd_derivative = _params.DEFAULT_FCMD_DERIVATIVE
         self.hold_compensation = _params.DEFAULT_HOLD_COMPENSATION
         self.held_inputs = _params.DEFAULT_HELD_INPUTS
+        self.z3_source = 0
         self.inputs = [0.0] * 5
         # which inputs the host has set since the last step; the inputs of the last two
         # steps and their lengths (the extrapolation of held inputs)
@@ -120,6 +121,9 @@ class SuspensionController(Fmi2Slave):
             ("held_inputs", "Outputs asked for after a step, before new inputs are set: 0 "
              "for z1..z4 extrapolated from their last two steps (F as held), 1 for the "
              "inputs as held"),
+            ("z3_source", "What the input z3 is connected to: 0 the wheel's displacement "
+             "(the plant's z3), 1 the tire deflection z3 - r (the plant's tire_deflection, "
+             "road-velocity designs); the law is the same, the master wires it"),
         ):
             self.register_variable(Integer(name, causality=PAR,
                                            variability=Fmi2Variability.fixed,
@@ -245,6 +249,9 @@ class SuspensionController(Fmi2Slave):
         if self.fcmd_derivative not in _params.FCMD_DERIVATIVE_OPTIONS:
             return (f"fcmd_derivative = {self.fcmd_derivative} must be one of "
                     f"{sorted(_params.FCMD_DERIVATIVE_OPTIONS)}")
+        if self.z3_source not in range(len(_iface.Z3_SOURCES)):
+            return (f"z3_source = {self.z3_source} must be one of "
+                    f"{list(range(len(_iface.Z3_SOURCES)))}")
         if self.held_inputs not in _params.HELD_INPUTS_OPTIONS:
             return (f"held_inputs = {self.held_inputs} must be one of "
                     f"{sorted(_params.HELD_INPUTS_OPTIONS)}")
