@@ -39,17 +39,12 @@ import numpy as np
 
 from fuzzyride.errors import RoadError
 from fuzzyride.fmus.interface import DEFAULT_STEP
-from fuzzyride.fmus.parameters import RoadBump
+from fuzzyride.fmus.parameters import BAND, ISO8608_CLASSES, N0, WAVINESS, RoadBump
 
 from .master import MAX_RECORD_BYTES
 from .scenarios import MAX_BUMP_AMPLITUDE, check_amplitude
 from .stepping import fixed_step
 
-N0 = 0.1  # cycles/m: reference spatial frequency
-WAVINESS = 2.0
-#: Geometric-mean Gd(n0) of the ISO 8608 classes [m^3] (bounds at half and double).
-ISO8608_CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
-BAND = (0.011, 2.83)  # cycles/m
 DEFAULT_HARMONICS = 2000
 #: Lead-in of a random road [s]: faded in over it, and not measured (module docstring).
 DEFAULT_LEAD_IN = 1.0

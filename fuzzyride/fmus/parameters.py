@@ -189,6 +189,15 @@ ACC_SCALE = 10.0  # m/s^2
 TRAVEL_SCALE = 0.08  # m
 FORCE_SCALE = 13000.0  # N
 
+#: ISO 8608:2016 road classes (SPEC §11): displacement PSD Gd(n) = Gd(n0) (n / n0)^-w.
+#: Used by the road profiles (cosim/roads.py) and by the road-velocity synthesis
+#: (synthesis/disturbance.py), which may not import cosim: the figures live here, once.
+N0 = 0.1  # cycles/m: reference spatial frequency
+WAVINESS = 2.0
+#: Geometric-mean Gd(n0) of the ISO 8608 classes [m^3] (bounds at half and double).
+ISO8608_CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
+BAND = (0.011, 2.83)  # cycles/m: the classification band
+
 
 def plant_field_names() -> tuple[str, ...]:
     return tuple(f.name for f in fields(PlantParameters))

@@ -12,6 +12,7 @@ import numpy as np
 
 from fuzzyride.errors import SynthesisError
 from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.synthesis.disturbance import Formulation, check_mus
 from fuzzyride.synthesis.frames import (
     DEFAULT_SCALING,
     DEFAULT_SOLVER_OPTIONS,
@@ -35,7 +36,6 @@ from fuzzyride.synthesis.gh2 import (
     make_result,
     verified_candidate,
 )
-from fuzzyride.synthesis.linear_model import linear_model
 from fuzzyride.synthesis.options import DEFAULT_RHO_BOUNDS, DEFAULT_ROAD_SCALE
 
 
@@ -46,8 +46,8 @@ class CommonGH2Result:
     Attributes:
         rules: per-rule results (delta_i bounds that rule's norms; h2_sq_* are recomputed)
         Q: the shared matrix in the original state coordinates; it bounds the controllability
-           Gramian (input B1 * road_scale) of every closed loop, and P = Q^-1 is a common
-           quadratic Lyapunov matrix of {A + B2 K_i}
+           Gramian (input B1 times road_scale, or sigma_w) of every closed loop, and
+           P = Q^-1 is a common quadratic Lyapunov matrix of {A + B2 K_i}
         objective: "sum" or "max" of the deltas that was minimised
         status: cvxpy status of the kept solve
         solve_seconds: wall time including problem construction [s]
@@ -80,6 +80,8 @@ def synthesize_common(
     margin: float = DEFAULT_MARGIN,
     rtol: float = DEFAULT_RTOL,
     solver_options: dict | None = None,
+    formulation: Formulation | None = None,
+    mus: Sequence[float] | None = None,
 ) -> CommonGH2Result:
     """GH2 gains of m rules with one shared Q (W_i, delta_i per rule), beyond the paper.
 
@@ -88,21 +90,27 @@ def synthesize_common(
     {A + B2 K_i}, so the blended PDC is quadratically stable for frozen memberships. Each
     delta_i is only an upper bound of that rule's norms (the shared Q is not each rule's
     Gramian), so the gains are more conservative than :func:`synthesize_rules`. The rescaled
-    passes use the principal axes of the previous shared Q.
+    passes use the principal axes of the previous shared Q. ``formulation`` and ``mus``: the
+    disturbance model and the rules' road-holding weights, as for :func:`synthesize_rules`.
     """
     lams, rhos = check_rules(lams, rhos)
+    formulation = formulation or Formulation()
+    mus = check_mus(mus, len(lams), formulation)
     road_scale = check_options(road_scale, rho_bounds, margin, rtol)
+    scale = formulation.disturbance_scale(road_scale)
     if objective not in ("sum", "max"):
         raise ValueError(f"objective must be 'sum' or 'max', got {objective!r}")
     if int(rescale_passes) != rescale_passes or rescale_passes < 0:
         raise ValueError(f"rescale_passes must be a non-negative integer, got {rescale_passes!r}")
     rho_effs = [effective_rho(r, rho_bounds) for r in rhos]
-    model = linear_model(plant or PlantParameters())
+    model = formulation.model(plant or PlantParameters())
     options = {**DEFAULT_SOLVER_OPTIONS, **(solver_options or {})}
     t0 = time.perf_counter()
-    frame = fixed_frame(model, road_scale, DEFAULT_SCALING)
+    frame = fixed_frame(model, scale, DEFAULT_SCALING)
     n, m = STATE_DIM, len(lams)
     base = f"common Q, lams={lams}, rhos={rhos} ({rho_bounds}), road_scale={road_scale:g} m"
+    if formulation.road_velocity:
+        base = f"{base}, mus={mus}, {formulation.describe()}"
     best: tuple[float, tuple[Candidate, ...], np.ndarray, str, int] | None = None
     errors: list[str] = []
     passes = 0
@@ -114,7 +122,7 @@ def synthesize_common(
         deltas = cp.Variable(m, name="delta")
         cons: list[cp.Constraint] = []
         for i in range(m):
-            data = frame.data(model, road_scale, lams[i])
+            data = frame.data(model, scale, lams[i], mus[i])
             cons += rule_constraints(data, Q, Ws[i], deltas[i], rho_effs[i] / frame.sigma, margin)
         goal = cp.sum(deltas) if objective == "sum" else cp.max(deltas)
         problem = cp.Problem(cp.Minimize(goal), cons)
@@ -131,10 +139,11 @@ def synthesize_common(
                     float(deltas.value[i]),
                     lams[i],
                     rho_effs[i],
-                    road_scale,
+                    scale,
                     rtol,
                     status,
                     f"{where}, rule {i + 1}",
+                    mus[i],
                 )
                 for i in range(m)
             )
@@ -155,7 +164,8 @@ def synthesize_common(
         raise SynthesisError("; ".join(errors))
     _, cands, Q_orig, status, kept = best
     rules = tuple(
-        make_result(c, lams[i], rhos[i], rho_effs[i], road_scale, rho_bounds, passes, kept, elapsed)
+        make_result(c, lams[i], rhos[i], rho_effs[i], road_scale, rho_bounds, passes, kept, elapsed,
+                    mus[i], formulation.disturbance)
         for i, c in enumerate(cands)
     )
     return CommonGH2Result(

@@ -25,6 +25,19 @@ A design file (all lengths in metres, gains in N/m and N s/m)::
     road_scale = 1.0          # m: length unit of r
     rho_bounds = "norm"       # rho bounds the norm, or "squared": its square
     common_q = false          # true: one shared Lyapunov matrix for all rules
+    disturbance = "road"      # the paper's; "road-velocity": SPEC §13 (below)
+
+A design of the road-velocity family (docs/road_velocity.md) adds to ``[synthesis]``::
+
+    disturbance = "road-velocity"
+    road_class = "C"          # ISO 8608 class A-H of the disturbance
+    speed = 20.0              # m/s
+    mu = [0.0, 0.0]           # road-holding weight of each rule (default zeros)
+
+and leaves road_scale at 1.0 (the named road sets the scale). Its gains feed back the
+tire deflection x_w - r as z3 (``Design.controller_z3``), so it must be wired to the
+plant's tire deflection, not x_w. A design of the paper family writes none of these keys
+(its files are written exactly as before the formulation existed).
 
 Shipped designs (``fuzzyride/designs/*.toml``) are usable by name wherever a design is
 asked for.
@@ -42,7 +55,7 @@ from typing import Any
 
 from fuzzyride.checks import check_int, is_number
 from fuzzyride.errors import DesignError
-from fuzzyride.fmus.interface import abscissa_name, gain_name
+from fuzzyride.fmus.interface import Z3_SOURCES, abscissa_name, gain_name
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import (
     DEFAULT_FCMD_DERIVATIVE,
@@ -50,6 +63,14 @@ from fuzzyride.fmus.parameters import (
     MAX_RULES,
     InnerLoopParameters,
     PlantParameters,
+)
+from fuzzyride.synthesis.disturbance import (
+    DEFAULT_DISTURBANCE,
+    DEFAULT_ROAD_CLASS,
+    DEFAULT_SPEED,
+    DISTURBANCES,
+    Formulation,
+    check_road,
 )
 from fuzzyride.synthesis.options import DEFAULT_RHO_BOUNDS, DEFAULT_ROAD_SCALE, RHO_BOUNDS
 
@@ -59,7 +80,10 @@ _TOP_KEYS = ("name", "rules", "c", "d", "lam", "rho", "gains", "inner_loop", "sc
              "synthesis", "description")
 _INNER_KEYS = ("lam_t", "lam_c", "k_c", "F1")
 _SCHED_KEYS = ("envelope_tau", "fcmd_derivative")
-_SYNTH_KEYS = ("road_scale", "rho_bounds", "common_q")
+_SYNTH_KEYS = ("road_scale", "rho_bounds", "common_q", "disturbance", "road_class", "speed",
+               "mu")
+#: The [synthesis] keys that only the road-velocity formulation has.
+_ROAD_VELOCITY_KEYS = ("road_class", "speed", "mu")
 #: Default scheduling variable: a peak-hold envelope of |z1| decaying with 0.2 s, the
 #: paper's "suspension travel amplitude" (docs/options.md, docs/readings.md).
 DEFAULT_ENVELOPE_TAU = 0.2
@@ -82,10 +106,31 @@ class Design:
     rho_bounds: str = DEFAULT_RHO_BOUNDS
     common_q: bool = False
     description: str = ""
+    disturbance: str = DEFAULT_DISTURBANCE
+    road_class: str = DEFAULT_ROAD_CLASS
+    speed: float = DEFAULT_SPEED
+    mu: tuple[float, ...] | None = None
 
     @property
     def rules(self) -> int:
         return len(self.c) + 1
+
+    @property
+    def formulation(self) -> Formulation:
+        """The disturbance model of the design's GH2 problems (synthesis/disturbance.py)."""
+        return Formulation(self.disturbance, self.road_class, self.speed)
+
+    @property
+    def mu_values(self) -> tuple[float, ...]:
+        """The rules' road-holding weights [1] (zeros when not given)."""
+        return self.mu if self.mu is not None else (0.0,) * self.rules
+
+    @property
+    def controller_z3(self) -> str:
+        """What the controller's z3 input must carry for these gains: "x_w" (the paper's
+        family) or "tire_deflection" (x_w - r, the road-velocity family). A wiring that
+        connects anything else must refuse the design."""
+        return self.formulation.controller_z3
 
     def with_gains(self, gains) -> Design:
         return replace(self, gains=tuple(tuple(float(k) for k in row) for row in gains))
@@ -106,6 +151,8 @@ class Design:
                       F1=self.inner.F1, envelope_tau=self.envelope_tau)
         codes = {v: k for k, v in FCMD_DERIVATIVE_OPTIONS.items()}
         values["fcmd_derivative"] = codes[self.fcmd_derivative]
+        if self.controller_z3 != "x_w":  # z3 wired to the tire deflection (a master reads it)
+            values["z3_source"] = Z3_SOURCES.index(self.controller_z3)
         return values
 
     def to_dict(self) -> dict[str, Any]:
@@ -125,6 +172,9 @@ class Design:
                              "fcmd_derivative": self.fcmd_derivative}
         out["synthesis"] = {"road_scale": self.road_scale, "rho_bounds": self.rho_bounds,
                             "common_q": self.common_q}
+        if self.disturbance != DEFAULT_DISTURBANCE:
+            out["synthesis"].update(disturbance=self.disturbance, road_class=self.road_class,
+                                    speed=self.speed, mu=list(self.mu_values))
         return out
 
     def save(self, path: str | Path) -> Path:
@@ -285,13 +335,48 @@ def design_from_dict(
     if not isinstance(common_q, bool):
         raise DesignError(f"{common_q!r} must be true or false", field="synthesis.common_q",
                           source=source)
+    formulation = _formulation(syn, m, road_scale, source)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise DesignError("must be a string", field="description", source=source)
     return Design(name=name, c=c, d=d, lam=lam, rho=rho, gains=gains,
                   inner=InnerLoopParameters(**inner_vals), envelope_tau=tau,
                   fcmd_derivative=deriv, road_scale=road_scale, rho_bounds=rho_bounds,
-                  common_q=common_q, description=description)
+                  common_q=common_q, description=description, **formulation)
+
+
+def _formulation(syn: dict[str, Any], m: int, road_scale: float, source: str) -> dict:
+    """The disturbance keys of a [synthesis] table, checked: {} for the paper's family (which
+    may not carry the road-velocity keys), else disturbance, road_class, speed and mu."""
+    disturbance = syn.get("disturbance", DEFAULT_DISTURBANCE)
+    if disturbance not in DISTURBANCES:
+        raise DesignError(f"{disturbance!r} must be one of {list(DISTURBANCES)}",
+                          field="synthesis.disturbance", source=source)
+    if disturbance == DEFAULT_DISTURBANCE:
+        for k in _ROAD_VELOCITY_KEYS:
+            if k in syn:
+                raise DesignError("only with disturbance = \"road-velocity\"",
+                                  field=f"synthesis.{k}", source=source)
+        return {}
+    if road_scale != DEFAULT_ROAD_SCALE:
+        raise DesignError(f"must be {DEFAULT_ROAD_SCALE} with disturbance = \"road-velocity\" "
+                          "(the named road sets the scale)", field="synthesis.road_scale",
+                          source=source)
+    road_class = syn.get("road_class", DEFAULT_ROAD_CLASS)
+    speed = _number(syn.get("speed", DEFAULT_SPEED), "synthesis.speed", source)
+    if not isinstance(road_class, str):
+        raise DesignError(f"{road_class!r} must be an ISO 8608 class A-H",
+                          field="synthesis.road_class", source=source)
+    try:
+        road_class, speed = check_road(road_class, speed)
+    except ValueError as exc:
+        fld = "synthesis.speed" if "speed" in str(exc) else "synthesis.road_class"
+        raise DesignError(str(exc), field=fld, source=source) from None
+    mu = _numbers(syn.get("mu", [0.0] * m), m, "synthesis.mu", source)
+    for i, x in enumerate(mu, start=1):
+        if not x >= 0.0:
+            raise DesignError(f"{x} must be >= 0", field=f"synthesis.mu[{i}]", source=source)
+    return {"disturbance": disturbance, "road_class": road_class, "speed": speed, "mu": mu}
 
 
 def shipped_designs() -> list[str]:
@@ -390,9 +475,12 @@ def synthesize_rule_gains(design: Design, plant: PlantParameters | None = None):
     if design.common_q:
         return list(synthesize_common(design.lam, design.rho, plant,
                                       road_scale=design.road_scale,
-                                      rho_bounds=design.rho_bounds).rules)
+                                      rho_bounds=design.rho_bounds,
+                                      formulation=design.formulation,
+                                      mus=design.mu_values).rules)
     return synthesize_rules(design.lam, design.rho, plant, road_scale=design.road_scale,
-                            rho_bounds=design.rho_bounds)
+                            rho_bounds=design.rho_bounds, formulation=design.formulation,
+                            mus=design.mu_values)
 
 
 def synthesize_design(design: Design, plant: PlantParameters | None = None) -> Design:

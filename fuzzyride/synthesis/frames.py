@@ -1,7 +1,14 @@
 """Shared pieces of the LMI problems: Gramians and H2 norms, the scaled coordinates the
-LMIs are posed in (fixed and principal-axis frames), the four LMIs of one rule, and the
-quiet Clarabel solve. Used by the per-rule GH2 synthesis (gh2), the common-Q synthesis
-(common) and the stability certificates (stability).
+LMIs are posed in (fixed and principal-axis frames), the four LMIs of one rule (five with
+the road-holding channel), and the quiet Clarabel solve. Used by the per-rule GH2 synthesis
+(gh2), the common-Q synthesis (common) and the stability certificates (stability).
+
+The frames work in either formulation's states (synthesis/disturbance.py): the fixed frame
+divides each state by its passive standard deviation under the formulation's disturbance
+(B1 times its scale), and the "absolute" scaling's displacements are the body's and the
+wheel's, measured from the ground in the paper's states and from the road under the
+wheel in the road-velocity states ([x_b - r, x_b', x_w - r, x_w'] maps to [z1, z2, x_w -
+r, z4] by the same ABSOLUTE_TO_Z).
 """
 
 from __future__ import annotations
@@ -71,9 +78,12 @@ class Frame:
     f: float
     sigma: float
 
-    def data(self, model: LinearModel, road_scale: float, lam: float) -> dict[str, np.ndarray]:
-        """The LMI data of rule ``lam`` in these coordinates."""
-        po = performance_outputs(lam, model)
+    def data(self, model: LinearModel, road_scale: float, lam: float,
+             mu: float = 0.0) -> dict[str, np.ndarray]:
+        """The LMI data of rule ``lam`` (and ``mu``) in these coordinates; ``road_scale`` is
+        the disturbance's scale (formulation.disturbance_scale). A model with the tire
+        channel adds its row "c3" (mu Kt (z3 - r) / static load) and "d3"."""
+        po = performance_outputs(lam, model, mu)
         b1 = self.Tinv @ model.B1 * (road_scale / math.sqrt(self.sigma))
         G = b1 @ b1.T
         return {
@@ -85,7 +95,7 @@ class Frame:
             "c2": po.C2 @ self.T,
             "d2": po.D2 * self.f,
             "dF": po.DF * self.f,
-        }
+        } | ({} if po.C3 is None else {"c3": po.C3 @ self.T, "d3": po.D3 * self.f})
 
     def gain(self, Ks: np.ndarray) -> np.ndarray:
         """Gain in original units [N/m, N s/m, N/m, N s/m] from the scaled gain."""
@@ -152,15 +162,19 @@ def rule_constraints(
 ) -> list[cp.Constraint]:
     """The four LMIs of one rule; ``d`` holds arrays or cp.Parameters of :meth:`Frame.data`.
 
-    rho_s is rho_eff / sigma; the effort block carries the margin in its corner.
+    rho_s is rho_eff / sigma; the effort block carries the margin in its corner. Data with
+    the road-holding row "c3" add its delta block after the travel's (five LMIs): e3 joins
+    the minimised max like e1 and e2.
     """
     n = STATE_DIM
     lyap = d["A"] @ Q + Q @ d["A"].T + d["B2"] @ W + W.T @ d["B2"].T + d["G"]
     cons = [sym(lyap) << -margin * np.eye(n)]
     zero_row = np.zeros((1, n))
+    channels = [(d["c1"], d["d1"], delta), (d["c2"], d["d2"], delta)]
+    if "c3" in d:
+        channels.append((d["c3"], d["d3"], delta))
     for c, dd, corner in (
-        (d["c1"], d["d1"], delta),
-        (d["c2"], d["d2"], delta),
+        *channels,
         (zero_row, d["dF"], rho_s - margin),
     ):
         row = c @ Q + dd @ W

@@ -10,6 +10,10 @@ Transfer functions from road displacement r [m] at s = j 2 pi f:
 
 At low frequency the body follows the road (|x_b''/r| -> (2 pi f)^2), the tire load
 vanishes; above wheel hop (~10 Hz) the tire load tends to Kt r.
+
+The gains of a road-velocity design (synthesis/disturbance.py) feed back the tire
+deflection x_w - r as z3: F = K z - K3 r in the paper's states, so B1 gains -B2 K3
+(``z3="tire_deflection"``; design_transmissibilities reads it from the design).
 """
 
 from __future__ import annotations
@@ -35,18 +39,21 @@ class Transmissibility:
 
 def transmissibility(gain=None, freq: np.ndarray | None = None,
                      plant: PlantParameters | None = None, label: str = "passive",
-                     ) -> Transmissibility:
+                     z3: str = "x_w") -> Transmissibility:
     """The magnitudes of the module docstring for the gain K = ``gain`` (4 values [N/m,
-    N s/m, N/m, N s/m]; None: the passive car) at ``freq`` [Hz] (default 0.1-100 Hz)."""
+    N s/m, N/m, N s/m]; None: the passive car) at ``freq`` [Hz] (default 0.1-100 Hz), its
+    z3 the wheel's displacement ("x_w") or the tire deflection ("tire_deflection")."""
     plant = plant or PlantParameters()
     m = linear_model(plant)
     freq = np.logspace(-1, 2, 600) if freq is None else np.asarray(freq, dtype=float)
     k = np.zeros((1, 4)) if gain is None else np.asarray(gain, dtype=float).reshape(1, 4)
     a = m.A + m.B2 @ k
     c_acc = m.C_acc + m.D_acc @ k
+    k_r = -k[0, 2] if z3 == "tire_deflection" else 0.0  # F = K z + k_r r
+    b = m.B1[:, 0] + m.B2[:, 0] * k_r
     eye = np.eye(4)
-    x = np.array([np.linalg.solve(2j * np.pi * f * eye - a, m.B1[:, 0]) for f in freq])
-    acc = x @ c_acc[0]
+    x = np.array([np.linalg.solve(2j * np.pi * f * eye - a, b) for f in freq])
+    acc = x @ c_acc[0] + m.D_acc[0, 0] * k_r
     tire = plant.Kt * (1.0 - x[:, 2])
     return Transmissibility(label, freq, np.abs(acc), np.abs(tire))
 
@@ -59,5 +66,6 @@ def design_transmissibilities(design, freq: np.ndarray | None = None,
     out = [transmissibility(None, freq, plant)]
     for i, row in enumerate(design.gains or (), start=1):
         lam = f", λ = {design.lam[i - 1]:g}" if design.lam else ""
-        out.append(transmissibility(row, freq, plant, label=f"rule {i}{lam}"))
+        out.append(transmissibility(row, freq, plant, label=f"rule {i}{lam}",
+                                    z3=design.controller_z3))
     return out

@@ -91,3 +91,49 @@ def test_the_ssp_connects_z3_as_the_design_reads_it(fmus, tmp_path):
     assert ("plant", "tire_deflection_fl", "controller_fl", "z3") in car
     assert ("plant", "z3_rl", "controller_rl", "z3") in car
     assert len(car) == 24
+
+
+ONE_RULE_RV = {"name": "rv1", "rules": 1, "c": [], "d": [], "lam": [1.0], "rho": [0.05],
+               "synthesis": {"disturbance": "road-velocity", "road_class": "C",
+                             "speed": 20.0, "mu": [0.0]}}
+
+
+def test_a_road_velocity_design_runs_with_its_z3_on_the_tire_deflection(fmus):
+    """Design -> start values (z3_source 1) -> our master's wiring: the one rule's F_cmd is
+    K (z1, z2, z3 - r, z4), the gains the synthesis made for the tire deflection."""
+    from fuzzyride.cosim.scenarios import BumpRunner
+    from fuzzyride.synthesis.design import design_from_dict, synthesize_design
+
+    design = synthesize_design(design_from_dict(ONE_RULE_RV))
+    assert design.controller_start_values()["z3_source"] == 1
+    assert "z3_source" not in synthesize_design(design_from_dict(
+        {k: v for k, v in ONE_RULE_RV.items() if k != "synthesis"})).controller_start_values()
+    k1, k2, k3, k4 = design.gains[0]
+    with BumpRunner(design, fmus=fmus, step=5e-5) as runner:
+        tr = runner.trace(0.05, start_time=0.45)
+    expected = k1 * tr["z1"] + k2 * tr["z2"] + k3 * tr["tire_deflection"] + k4 * tr["z4"]
+    np.testing.assert_allclose(tr["F_cmd"], expected, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_the_predicted_ride_of_one_rule_is_the_cosimulated_ride(fmus):
+    """SPEC §13's claim, co-simulated: a one-rule road-velocity design's linear RMS body
+    acceleration and tire load ratio from its Gramian (synthesis/predicted.py) against the
+    nonlinear loop (inner loop, valve, stop) on ISO 8608 class C at 20 m/s, the mean of
+    three 200 m roads (seeds 1-3; one road scatters by +-5 %). Measured: acceleration
+    -0.3 %, tire load -0.4 % (mu = 0); travel and force are not compared: the Gramian's
+    white road velocity reaches below the generated road's ISO band (0.011 cycles/m,
+    0.22 Hz here), where the travel has its slow part (measured -9 %)."""
+    from fuzzyride.cosim.ride import ride
+    from fuzzyride.cosim.roads import road_from_spec
+    from fuzzyride.synthesis.design import design_from_dict, synthesize_design
+    from fuzzyride.synthesis.predicted import predicted_ride
+
+    design = synthesize_design(design_from_dict(ONE_RULE_RV))
+    rule = predicted_ride(design).rules[0]
+    runs = [ride(design, road_from_spec("iso8608:C", speed=20.0, length=200.0, seed=s),
+                 fmus=fmus) for s in (1, 2, 3)]
+    acc = np.mean([m.rms_body_acc for m in runs])
+    tire = np.mean([m.rms_tire_load_ratio for m in runs])
+    assert acc == pytest.approx(rule.acc, rel=0.03)
+    assert tire == pytest.approx(rule.tire_load_ratio, rel=0.03)
