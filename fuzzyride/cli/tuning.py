@@ -2,6 +2,7 @@
 
     fuzzyride tune --rules M [--population N] [--generations G] [--seed S]
                    [--workers W | --scheduler ADDRESS] [--checkpoint F] [--resume] --out D
+                   [--vehicle full [--per-axle] [--speed V] [--vehicle-param NAME=VALUE]]
 
 Every flag is a keyword of :class:`fuzzyride.tuning.evaluation.TuningSettings` (what is
 tuned and on what) or of :func:`fuzzyride.tuning.driver.tune` (how the run goes).
@@ -10,6 +11,7 @@ tuned and on what) or of :func:`fuzzyride.tuning.driver.tune` (how the run goes)
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
 from fuzzyride.files import folder_lock
@@ -21,6 +23,7 @@ from .options import (
     add_early_stop,
     add_executor_options,
     add_run_options,
+    add_vehicle_options,
     fmus_of,
     int_at_least,
     output_dir,
@@ -28,13 +31,14 @@ from .options import (
     positive,
     progress_bar,
     small_bumps,
+    vehicle_of,
 )
 
 
-def fitness_of(args):
+def fitness_of(args, car: bool = False):
     """The fitness of the tune options: the paper's J (default), the robust worst case
-    (--objective robust) or NSGA-II objectives (--pareto); CLIError for options that do
-    not go together."""
+    (--objective robust) or NSGA-II objectives (--pareto); ``car``: of the full car (the
+    nominal car only); CLIError for options that do not go together."""
     from fuzzyride.tuning.fitness import (
         DEFAULT_RIDE,
         DEFAULT_VARIANTS,
@@ -54,7 +58,12 @@ def fitness_of(args):
     if args.small_bumps:
         raise CLIError("--small-bumps is the paper's J's; the robust objectives have their "
                        "own bump grid (docs/tuning.md)")
-    variants = ((), *args.variant) if args.variant else DEFAULT_VARIANTS
+    if car:
+        for flag, given in (("--variant", args.variant), ("--on-variants", args.on_variants)):
+            if given:
+                raise CLIError(f"{flag}: plant variants of the full car are not supported; "
+                               "its robust objectives take the nominal car")
+    variants = ((), *args.variant) if args.variant else ((),) if car else DEFAULT_VARIANTS
     names = tuple(args.pareto or ())
     limits = tuple((k, float(v)) for k, v in args.limit or ())
     ride = args.ride
@@ -62,28 +71,41 @@ def fitness_of(args):
         ride = DEFAULT_RIDE
     try:
         return RobustFitness(variants=variants, ride=ride, objectives=names, limits=limits,
-                             on_variants=args.on_variants or "large")
+                             on_variants=args.on_variants or "large",
+                             vehicle="full" if car else "quarter")
     except ValueError as exc:
         raise CLIError(str(exc)) from None
 
 
 def cmd_tune(args) -> int:
+    if args.rho_min >= args.rho_max:
+        raise CLIError(f"--rho-min {args.rho_min} must be below --rho-max {args.rho_max}")
+    # the fitness and the car's options first: bad ones are refused before the slow imports
+    fitness = fitness_of(args, car=args.vehicle == "full")
+    car = car_of(args)
+
     from fuzzyride.synthesis.design import load_design
     from fuzzyride.tuning.driver import tune
     from fuzzyride.tuning.evaluation import TuningSettings
     from fuzzyride.tuning.outputs import save_tuning
     from fuzzyride.tuning.space import SearchSpace
 
-    if args.rho_min >= args.rho_max:
-        raise CLIError(f"--rho-min {args.rho_min} must be below --rho-max {args.rho_max}")
     base = load_design(args.base) if args.base else None
     initial = [load_design(ref.strip()) for ref in args.initial.split(",")] if args.initial else []
     checkpoint = args.checkpoint or args.out / "checkpoint.pkl"
-    settings = TuningSettings(
-        space=SearchSpace(args.rules, rho_min=args.rho_min, rho_max=args.rho_max),
-        base=base, step=args.step, stop_time=args.stop_time, early_stop=args.early_stop,
-        fitness=fitness_of(args))
+    try:
+        settings = TuningSettings(
+            space=SearchSpace(args.rules, rho_min=args.rho_min, rho_max=args.rho_max),
+            base=base, step=args.step, stop_time=args.stop_time, early_stop=args.early_stop,
+            fitness=fitness, car=car,
+            **({"plant": car.vehicle.corner} if car is not None else {}))
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
     fmus = fmus_of(args)
+    if car is not None:
+        from fuzzyride.fmus.build import ensure_fmus
+
+        fmus = dataclasses.replace(fmus, vehicle=ensure_fmus(args.fmu_dir).vehicle)
     state = {"gen": 0, "best": None, "evals": 0, "bar": None}
 
     def on_start(history):  # a resumed run: the bar starts where the run stopped
@@ -141,28 +163,71 @@ def cmd_tune(args) -> int:
     def num(v, fmt):
         return "n/a" if v is None else format(v, fmt)
 
-    print(f"design        {result.design.name} ({result.design.rules} rules, seed "
+    axle = " (front axle)" if result.rear_design is not None else ""
+    print(f"design        {result.design.name}{axle} ({result.design.rules} rules, seed "
           f"{result.seed}, {result.evaluations} evaluations, {result.wall_seconds:.1f} s)")
     note = "" if b.ok else f", {b.status}: {b.message}"
     terms = " + ".join(f"J{i + 1}" for i in range(len(b.terms or (0, 0, 0))))
     print(f"J             {b.J:.6g}   ({terms} = {b.cost:.6g}){note}")
-    print(f"X(5 cm)       {num(metrics['X_5cm'], '.4f')}")
-    print(f"X(11 cm)      {num(metrics['X_11cm'], '.4f')}")
+    worst = metrics.get("worst_corner", {})
+
+    def corner(name):  # the car: whose X it is
+        scenario = result.settings.scenarios[0 if name == "X_5cm" else 1]
+        return f"  worst corner {worst[scenario]}" if scenario in worst else ""
+
+    print(f"X(5 cm)       {num(metrics['X_5cm'], '.4f')}{corner('X_5cm')}")
+    print(f"X(11 cm)      {num(metrics['X_11cm'], '.4f')}{corner('X_11cm')}")
     hit = "  limit hit" if metrics["limit_hit_11cm"] else ""
-    print(f"Z1 (11 cm)    {num(metrics['Z1_11cm'], '.5f')} m{hit}")
-    print(f"c [cm]        {', '.join(f'{100 * v:.4f}' for v in result.design.c)}")
-    print(f"d [cm]        {', '.join(f'{100 * v:.4f}' for v in result.design.d)}")
-    print(f"lam           {', '.join(f'{v:.4f}' for v in result.design.lam)}")
-    print(f"rho           {', '.join(f'{v:.4f}' for v in result.design.rho)}")
+    what = " (largest of the corners)" if worst else ""
+    print(f"Z1 (11 cm)    {num(metrics['Z1_11cm'], '.5f')} m{what}{hit}")
+    designs = [("", result.design)]
+    if result.rear_design is not None:
+        designs = [("front ", result.design), ("rear  ", result.rear_design)]
+        print(f"rear design   {result.rear_design.name} (rear axle, {files.rear_design.name})")
+    for axle, d in designs:
+        print(f"{axle}c [cm]  {'' if axle else '      '}"
+              f"{', '.join(f'{100 * v:.4f}' for v in d.c)}")
+        print(f"{axle}d [cm]  {'' if axle else '      '}"
+              f"{', '.join(f'{100 * v:.4f}' for v in d.d)}")
+        print(f"{axle}lam     {'' if axle else '      '}{', '.join(f'{v:.4f}' for v in d.lam)}")
+        print(f"{axle}rho     {'' if axle else '      '}{', '.join(f'{v:.4f}' for v in d.rho)}")
     if result.front:
         names = result.settings.fitness.objectives
         print(f"front         {len(result.front)} designs of {len(result.feasible)} feasible "
               f"({', '.join(names)}); best.toml is the member of lowest robust cost")
         for ref, row in (references or {}).items():
             print(f"{ref:<14}{', '.join(f'{n} {v:.4g}' for n, v in zip(names, row, strict=True))}")
-    print(f"wrote         {files.design}, {files.metrics.name}, {files.history.name}, "
+    rear = f", {files.rear_design.name}" if files.rear_design else ""
+    print(f"wrote         {files.design}{rear}, {files.metrics.name}, {files.history.name}, "
           f"{files.plot.name}" + (f", {files.front.name} (.csv, .png)" if files.front else ""))
     return 0
+
+
+def car_of(args):
+    """The CarTuning of ``--vehicle full`` (None for the quarter car); CLIError (one line)
+    for a car option without it or an option the car's tuning does not take."""
+    vehicle = vehicle_of(args)
+    if vehicle is None:
+        if args.per_axle:
+            raise CLIError("--per-axle is for the car: add --vehicle full")
+        return None
+    if args.early_stop:
+        raise CLIError("--early-stop is for the quarter car; the car's bump runs go to the "
+                       "horizon")
+    if args.plant_fmu is not None:
+        raise CLIError("--plant-fmu is the quarter car's plant; the car runs the "
+                       "VehiclePlant FMU of --fmu-dir")
+    from fuzzyride.cosim.car import DEFAULT_SPEED
+    from fuzzyride.tuning.car import PATTERN, CarTuning
+
+    if args.bump_pattern not in (None, PATTERN):
+        raise CLIError(f"--bump-pattern {args.bump_pattern}: the car's tuning runs the "
+                       f"{PATTERN} bump (issue 24)")
+    try:
+        return CarTuning(vehicle=vehicle, speed=args.speed or DEFAULT_SPEED,
+                         per_axle=args.per_axle)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
 
 
 #: Designs evaluated on a Pareto run's objectives for its plot and front.json.
@@ -178,7 +243,7 @@ def reference_points(result, fmus) -> dict[str, list[float]]:
     out = {}
     for name in REFERENCES:
         try:  # skipped where it does not fit the search space (more rules, rho range)
-            x = embed_design(load_design(name), result.settings.space)
+            x = embed_design(load_design(name), result.settings.genes)
         except ValueError:
             continue
         ev = evaluate_in_process(result.settings, fmus, x)
@@ -226,10 +291,13 @@ def add_commands(sub) -> None:
     o.add_argument("--objective", choices=("paper", "robust"), default="paper",
                    help="paper: the paper's J (default); robust: the worst case over plant "
                    "variants of J1 + J2 + J3 over a bump grid, + 100 max(0, X_max_mid - 1), "
-                   "+ 1000 a_w with --ride, + a large cost past each --limit")
+                   "+ 1000 a_w with --ride (--vehicle full: the seat's), + a large cost past each "
+                   "--limit")
     o.add_argument("--pareto", type=objective_names, default=None, metavar="OBJ,OBJ[,OBJ]",
                    help="NSGA-II over these objectives, each the worst over the variants: "
-                   "X_0_5, X_max_mid, X_11, aw, tire_load, lift_off; constraints: no stop "
+                   "X_0_5, X_max_mid, X_11, aw, tire_load, lift_off (--vehicle full: the "
+                   "worst corner's) and with --vehicle full aw_seat, av_total; constraints: "
+                   "no stop "
                    "contact at 11 cm on any variant and the --limit bounds. Writes "
                    "front.json/.csv/.png; a member loads as a design with front.json#INDEX")
     o.add_argument("--variant", type=variant_setting, action="append", default=None,
@@ -245,6 +313,12 @@ def add_commands(sub) -> None:
     o.add_argument("--limit", type=limit_setting, action="append", default=None,
                    metavar="NAME=VALUE", help="a bound on an objective's worst case, e.g. "
                    "tire_load=0.391 (repeatable)")
+    c = p.add_argument_group("the full car (docs/tuning.md, \"The full car\")")
+    add_vehicle_options(c, rear_design=False)
+    c.add_argument("--per-axle", action="store_true",
+                   help="--vehicle full: tune a front and a rear design (the genes twice; "
+                   "best.toml the front axle's, best-rear.toml the rear's) instead of one "
+                   "design on all four corners")
     add_run_options(p)
     add_early_stop(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")

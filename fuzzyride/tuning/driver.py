@@ -36,7 +36,7 @@ from .checkpoint import check_same_run, load_checkpoint, save_checkpoint
 from .evaluation import PENALTY_COST, EvaluateCandidate, Evaluation, TuningSettings
 from .executors import Executor, make_executor
 from .fitness import PaperFitness
-from .space import SearchSpace, embed_design
+from .space import AxleSpace, SearchSpace, embed_design
 
 
 # ------------------------------------------------------------------------- records
@@ -76,6 +76,8 @@ class TuningResult:
     front: tuple[Evaluation, ...] = ()
     #: every feasible evaluation of a multi-objective run (the front's among them)
     feasible: tuple[Evaluation, ...] = ()
+    #: the full car per axle: the rear axle's design (``design`` is the front axle's)
+    rear_design: Design | None = None
 
     def metrics(self) -> dict:
         """The best design's metrics and the run's settings (JSON-able). Besides the
@@ -109,9 +111,14 @@ class TuningResult:
                                        strict=True)),
                 "constraints": list(b.constraints), "front_size": len(self.front)}
                if b.objectives is not None else {}),
+            **({"worst_corner": {n: s.worst_corner for n, s in sc.items()
+                                 if hasattr(s, "worst_corner")}}
+               if self.settings.car is not None else {}),
+            **({"designs": {"front": self.design.name, "rear": self.rear_design.name}}
+               if self.rear_design is not None else {}),
             "status": b.status,
             "x": list(b.x),
-            "x_names": list(self.settings.space.names),
+            "x_names": list(self.settings.genes.names),
             "seed": self.seed,
             "population": self.population,
             "generations": self.generations,
@@ -140,7 +147,7 @@ class RunState:
 
 
 # ---------------------------------------------------------------------- the algorithm
-def make_problem(space: SearchSpace, n_obj: int = 1, n_constr: int = 0):
+def make_problem(space: SearchSpace | AxleSpace, n_obj: int = 1, n_constr: int = 0):
     """The pymoo problem of ``space``: bounds only. Evaluation happens in the driver, so
     the problem (and with it the pickled algorithm) holds no executor and no FMU."""
     from pymoo.core.problem import Problem
@@ -169,7 +176,7 @@ def tournament_compare(pop, P, random_state=None, **kwargs):
     return comp_by_cv_and_fitness(pop, P, random_state=random_state, **kwargs)
 
 
-def make_algorithm(space: SearchSpace, population: int, seed: int, initial=(),
+def make_algorithm(space: SearchSpace | AxleSpace, population: int, seed: int, initial=(),
                    shape: tuple[int, int] = (1, 0)):
     """pymoo GA (random sampling, binary tournament, SBX, polynomial mutation), set up on
     the problem of ``space`` with its own seeded Generator; termination is the driver's.
@@ -384,7 +391,7 @@ def tune(
     ckpt = Path(checkpoint) if checkpoint is not None else None
     fmus = fmus or ensure_fmus()
     settings, seed, saved = _start(settings, seed, ckpt, resume, fmus)
-    initial_x = [embed_design(d, settings.space) for d in initial]
+    initial_x = [embed_design(d, settings.genes) for d in initial]
     if len(initial_x) > population:
         raise TuningError(f"{len(initial_x)} initial designs for a population of {population}")
     config = _run_config(settings, population, seed, initial_x)
@@ -396,7 +403,7 @@ def tune(
             raise TuningError(f"{ckpt}: {len(run.history)} generations are done already, "
                               f"more than the {generations} asked for")
     else:
-        run = RunState(algorithm=make_algorithm(settings.space, population, seed, initial_x,
+        run = RunState(algorithm=make_algorithm(settings.genes, population, seed, initial_x,
                                                 shape=objective_shape(settings)))
     done, elapsed = len(run.history), run.wall_seconds
     if on_start is not None:
@@ -430,4 +437,5 @@ def tune(
                         population=population, generations=generations,
                         evaluations=run.evaluations,
                         wall_seconds=elapsed + time.perf_counter() - t_start,
-                        resumed_from=done, front=front, feasible=feasible)
+                        resumed_from=done, front=front, feasible=feasible,
+                        rear_design=settings.rear_design(best.x, gains=best.gains))

@@ -3,7 +3,8 @@
     x -> abscissas c, d, lam_2..lam_(m-1), rho_1..rho_m     (SearchSpace.decode)
       -> GH2 gains of the m rules                          (GH2Synthesizer, one per process)
       -> start values of the controller FMU                (Design.controller_start_values)
-      -> co-simulation of each scenario of the fitness     (BumpRunner, one per process)
+      -> co-simulation of each scenario of the fitness     (BumpRunner, one per process;
+                                                            the full car: car.CarRuns)
       -> metrics per scenario -> J                         (the settings' fitness)
 
 Candidates whose abscissas break the ordering, whose LMI is infeasible or whose
@@ -33,10 +34,11 @@ from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
 from fuzzyride.synthesis.design import Design
 
+from .car import CarBumpScore, CarRideScore, CarRuns, CarTuning, car_open_loop_peaks
 from .executors import ShipsFMUs
 from .fitness import Fitness, PaperFitness
 from .scenario_set import Scenario, parse_scenario
-from .space import SearchSpace
+from .space import AxleSpace, SearchSpace
 
 #: Cost (J1 + J2 + J3, minimised) of a candidate that could not be evaluated: above any
 #: evaluated design's (a design that hits the stop costs 1e6 plus J1 + J2).
@@ -61,7 +63,11 @@ class TuningSettings:
             its ``scenarios`` are what every candidate is simulated on
         early_stop: end each bump run once the response has died out (master.EarlyStop)
         open_loop: (scenario, passive peak |x_b''| [m/s^2]) for every scenario, same step
-            and horizon; () until :meth:`with_open_loop` has simulated them
+            and horizon (the full car: the four corners' peaks, CORNERS order); () until
+            :meth:`with_open_loop` has simulated them
+        car: None (default): the quarter car; a CarTuning: every bump scenario is the
+            full car's axle bump, judged on its worst corner (fuzzyride/tuning/car.py),
+            with one design or (``car.per_axle``) a front and a rear design
     """
 
     space: SearchSpace
@@ -72,7 +78,8 @@ class TuningSettings:
     plant: PlantParameters = field(default_factory=PlantParameters)
     fitness: Fitness = field(default_factory=PaperFitness)
     early_stop: bool = False
-    open_loop: tuple[tuple[str, float], ...] = ()
+    open_loop: tuple[tuple[str, float | tuple[float, ...]], ...] = ()
+    car: CarTuning | None = None
 
     def __post_init__(self):
         fixed = step_control(self.step) is None  # "auto": step control
@@ -82,12 +89,43 @@ class TuningSettings:
                              f"{self.stop_time!r} s must be after the end of the bump (0.75 s)")
         for name in self.scenarios:
             parse_scenario(name)  # ValueError for a name that is not a scenario
+        self._check_vehicle()
+        if self.base is not None and self.base.formulation.road_velocity:
+            raise ValueError(f"{self.base.name}: a road-velocity design (SPEC §13) cannot be "
+                             "tuned yet: the tuner synthesizes the paper's formulation")
         # refused or warned here, once; the workers' runners are quiet about it
         check_step(self.step, (self.base.inner if self.base else InnerLoopParameters()).lam_t)
         if self.open_loop and {n for n, _ in self.open_loop} != set(self.bump_scenarios):
             raise ValueError(f"open_loop needs one passive peak per bump scenario "
                              f"{list(self.bump_scenarios)}, has "
                              f"{[n for n, _ in self.open_loop]}")
+
+    def _check_vehicle(self) -> None:
+        """ValueError (one line) for a car run with what only the quarter car has."""
+        model = "full" if self.car is not None else "quarter"
+        judged = getattr(self.fitness, "vehicle", None)  # the paper's J judges either
+        if judged is not None and judged != model:
+            raise ValueError(f"the fitness judges the {judged} car, the settings run the "
+                             f"{model} car")
+        if self.car is None:
+            return
+        if self.early_stop:
+            raise ValueError("the early stop is the quarter car's: the car's bump runs go "
+                             "to the horizon")
+        if self.car.vehicle.corner != self.plant:
+            raise ValueError("the car's corner (car.vehicle.corner) must be the settings' "
+                             "plant")
+        on_variants = [n for n in self.scenarios if parse_scenario(n).variant]
+        if on_variants:
+            raise ValueError(f"plant variants of the full car are not supported "
+                             f"({on_variants[0]})")
+
+    @property
+    def genes(self) -> SearchSpace | AxleSpace:
+        """The GA's variables: the design's space, or (the car, per axle) the front
+        design's genes then the rear design's."""
+        per_axle = self.car is not None and self.car.per_axle
+        return AxleSpace(self.space) if per_axle else self.space
 
     @property
     def scenarios(self) -> tuple[str, ...]:
@@ -101,7 +139,14 @@ class TuningSettings:
 
     def with_open_loop(self, fmus: FMUPaths | None = None) -> TuningSettings:
         """These settings with the passive peak of every bump scenario, each on its own
-        plant variant's passive car (simulated once here)."""
+        plant variant's passive car (simulated once here); the full car: each corner's
+        peak on the passive car's axle bump."""
+        if self.car is not None:
+            peaks = car_open_loop_peaks(
+                self.car, self.plant, fmus, step=self.step, stop_time=self.stop_time,
+                amplitudes=[parse_scenario(n).amplitude for n in self.bump_scenarios])
+            return dataclasses.replace(self, open_loop=tuple(zip(self.bump_scenarios, peaks,
+                                                                 strict=True)))
         by_variant: dict = {}
         for n in self.bump_scenarios:
             sc = parse_scenario(n)
@@ -115,16 +160,45 @@ class TuningSettings:
         return dataclasses.replace(self, open_loop=tuple((n, peaks[n])
                                                          for n in self.bump_scenarios))
 
+    def designs(self, x: Sequence[float], gains=None) -> tuple[Design, ...]:
+        """The candidate designs of x (no gains unless given: the rules' gains, the front
+        design's then the rear's); abscissas not checked. One design, or (the car, per
+        axle) the front axle's and the rear axle's, named NAME-front and NAME-rear."""
+        genes = self.genes
+        if not isinstance(genes, AxleSpace):
+            return (self._design(x, gains, ""),)
+        m = self.space.rules
+        xs = genes.split(x)
+        gs = (None, None) if gains is None else (gains[:m], gains[m:])
+        return tuple(self._design(xi, gi, axle)
+                     for xi, gi, axle in zip(xs, gs, ("front", "rear"), strict=True))
+
     def design(self, x: Sequence[float], gains=None) -> Design:
-        """The candidate design of x (no gains unless given); abscissas not checked."""
+        """The candidate design of x (per axle: the front axle's); see :meth:`designs`."""
+        return self.designs(x, gains)[0]
+
+    def rear_design(self, x: Sequence[float], gains=None) -> Design | None:
+        """The rear axle's design of x (per axle), else None; see :meth:`designs`."""
+        designs = self.designs(x, gains)
+        return designs[1] if len(designs) > 1 else None
+
+    def _design(self, x: Sequence[float], gains, axle: str) -> Design:
         c, d, lam, rho = self.space.decode(x)
+        name = self.name or "ga"
         desc = "GA-tuned (fuzzyride tune)"
+        if self.car is not None:
+            desc = "GA-tuned on the full car's worst corner (fuzzyride tune --vehicle full)"
+        if axle:
+            other = "rear" if axle == "front" else "front"
+            desc = (f"GA-tuned on the full car's worst corner (fuzzyride tune --vehicle full "
+                    f"--per-axle): the {axle} axle's design; the {other} axle's is "
+                    f"{name}-{other}")
+            name = f"{name}-{axle}"
         if self.base is None:
-            design = Design(name=self.name or "ga", c=c, d=d, lam=lam, rho=rho,
-                            description=desc)
+            design = Design(name=name, c=c, d=d, lam=lam, rho=rho, description=desc)
         else:
-            design = dataclasses.replace(self.base, name=self.name or "ga", c=c, d=d,
-                                         lam=lam, rho=rho, gains=None, description=desc)
+            design = dataclasses.replace(self.base, name=name, c=c, d=d, lam=lam, rho=rho,
+                                         gains=None, description=desc)
         return design if gains is None else design.with_gains(gains)
 
     def describe(self) -> dict:
@@ -140,6 +214,7 @@ class TuningSettings:
             "open_loop_peak_body_acc": dict(self.open_loop),
             **self.fitness.describe(),
             **({"early_stop": True} if self.early_stop else {}),
+            **({"vehicle": self.car.describe()} if self.car is not None else {}),
         }
 
 
@@ -258,6 +333,7 @@ class CandidateEvaluator:
         self._runners: dict = {}  # plant variant -> BumpRunner
         self._ride_loops: dict = {}  # plant variant -> ClosedLoop of the rides
         self._roads: dict = {}
+        self._car: CarRuns | None = None  # the full car's runs
         self._gain_cache: dict[tuple[float, float], tuple[float, ...]] = {}
         self.lock = threading.Lock()
 
@@ -312,11 +388,30 @@ class CandidateEvaluator:
         return RideScore.of(ride(design, road, step=step, plant=changes, loop=loop,
                                  spectra=False))
 
-    def _simulate(self, design: Design, name: str) -> BumpResult | RideScore:
+    def _car_runs(self) -> CarRuns:
+        s = self.settings
+        if self._car is None:
+            self._car = CarRuns(s.car, s.plant, self.fmus, step=s.step,
+                                stop_time=s.stop_time)
+        return self._car
+
+    def _bump_score(self, designs: tuple[Design, ...], name: str
+                    ) -> BumpScore | CarBumpScore:
         sc = parse_scenario(name)
-        if sc.kind == "ride":
-            return self._ride(design, sc)
-        return self._bump_runner(design, sc).run(sc.amplitude)
+        peak = dict(self.settings.open_loop)[name]
+        if self.settings.car is not None:
+            rear = designs[1] if len(designs) > 1 else None
+            return CarBumpScore.of(self._car_runs().bump(designs[0], rear, sc.amplitude),
+                                   peak)
+        return BumpScore.of(self._bump_runner(designs[0], sc).run(sc.amplitude), peak)
+
+    def _ride_score(self, designs: tuple[Design, ...], name: str
+                    ) -> RideScore | CarRideScore:
+        sc = parse_scenario(name)
+        if self.settings.car is not None:
+            rear = designs[1] if len(designs) > 1 else None
+            return self._car_runs().ride(designs[0], rear, sc)
+        return self._ride(designs[0], sc)
 
     def evaluate(self, x: Sequence[float]) -> Evaluation:
         """Evaluate one candidate; never raises for a bad candidate (penalty instead)."""
@@ -324,24 +419,28 @@ class CandidateEvaluator:
         s = self.settings
         x = tuple(float(v) for v in x)
         try:
-            design = s.design(x)
+            designs = s.designs(x)
         except ValueError as exc:
             return penalty(x, "failed", f"cannot decode x: {exc}", time.perf_counter() - t0)
-        reason = check_abscissas(design.c, design.d, s.plant.z1_max)
-        if reason:
-            return penalty(x, "ordering", reason, time.perf_counter() - t0)
+        axles = ("",) if len(designs) == 1 else ("front: ", "rear: ")
+        for axle, design in zip(axles, designs, strict=True):
+            reason = check_abscissas(design.c, design.d, s.plant.z1_max)
+            if reason:
+                return penalty(x, "ordering", axle + reason, time.perf_counter() - t0)
+        gains, with_gains = [], []
+        for axle, design in zip(axles, designs, strict=True):
+            try:
+                rules = self._gains(design)
+            except (SynthesisError, ValueError, ArithmeticError) as exc:
+                return penalty(x, "infeasible", axle + str(exc), time.perf_counter() - t0)
+            gains += rules
+            with_gains.append(design.with_gains(rules))
+        designs = tuple(with_gains)
         try:
-            gains = self._gains(design)
-        except (SynthesisError, ValueError, ArithmeticError) as exc:
-            return penalty(x, "infeasible", str(exc), time.perf_counter() - t0)
-        design = design.with_gains(gains)
-        try:
-            open_loop = dict(s.open_loop)
             rides = tuple(getattr(s.fitness, "rides", ()))
-            scores = {n: BumpScore.of(self._simulate(design, n), open_loop[n])
-                      for n in s.scenarios if n not in rides}
+            scores = {n: self._bump_score(designs, n) for n in s.scenarios if n not in rides}
             if rides and s.fitness.bumps_feasible(scores, s.plant.z1_max):
-                scores.update((n, self._simulate(design, n)) for n in rides)
+                scores.update((n, self._ride_score(designs, n)) for n in rides)
         except (FMUError, FMUFileError) as exc:
             self.close()  # instances in an error state: fresh ones next time
             return penalty(x, "failed", str(exc), time.perf_counter() - t0)
@@ -366,6 +465,9 @@ class CandidateEvaluator:
         """Free the FMU instances (new ones are made on the next evaluation)."""
         loops = [*self._runners.values(), *self._ride_loops.values()]
         self._runners, self._ride_loops = {}, {}
+        if self._car is not None:
+            self._car.close()
+            self._car = None
         for loop in loops:
             try:
                 loop.close()
@@ -413,6 +515,14 @@ class EvaluateCandidate(ShipsFMUs):
 
     settings: TuningSettings
     fmus: FMUPaths
+
+    @property
+    def files(self) -> dict[str, str]:
+        """The FMU files the workers need (the car's run: the vehicle plant's too)."""
+        out = ShipsFMUs.files.fget(self)
+        if self.settings.car is not None:
+            out["vehicle"] = str(self.fmus.vehicle)
+        return out
 
     def __call__(self, x: Sequence[float]) -> Evaluation:
         return evaluate_in_process(self.settings, self.fmus, x)

@@ -71,7 +71,8 @@ class ShippedFiles(Protocol):
 
 class ShipsFMUs:
     """``files`` and ``with_files`` (:class:`ShippedFiles`) for a frozen dataclass task
-    whose ``fmus`` field holds the plant and controller FMU paths."""
+    whose ``fmus`` field holds the plant and controller FMU paths (and the vehicle plant's,
+    shipped when a task's ``files`` names it)."""
 
     @property
     def files(self) -> dict[str, str]:
@@ -82,7 +83,8 @@ class ShipsFMUs:
 
         from fuzzyride.fmus.build import FMUPaths
 
-        return replace(self, fmus=FMUPaths(plant=paths["plant"], controller=paths["controller"]))
+        return replace(self, fmus=FMUPaths(plant=paths["plant"], controller=paths["controller"],
+                                           vehicle=paths.get("vehicle")))
 
 
 class Executor(ABC):

@@ -146,8 +146,16 @@ OBJECTIVES = {
     "aw": "a_w on the ride [m/s^2]",
     "tire_load": "the RMS dynamic tire load ratio on the ride",
     "lift_off": "the lift-off fraction on the ride",
+    "aw_seat": "the car's a_w at the seat on the ride [m/s^2] (the full car only)",
+    "av_total": "the car's vibration total value at the seat on the ride [m/s^2] (the "
+                "full car only)",
 }
-RIDE_OBJECTIVES = ("aw", "tire_load", "lift_off")
+#: The car's comfort objectives (a robust fitness of ``vehicle`` "full"); on the car,
+#: aw, tire_load and lift_off are the worst corner's.
+CAR_OBJECTIVES = ("aw_seat", "av_total")
+RIDE_OBJECTIVES = ("aw", "tire_load", "lift_off", *CAR_OBJECTIVES)
+#: The vehicles a robust fitness judges: the quarter car, or the full car (nominal only).
+VEHICLES = ("quarter", "full")
 #: The robust fitness's default plant variants: the nominal car, 40 kg lighter and
 #: 60 kg heavier (SPEC §11's payload range 250-350 kg).
 DEFAULT_VARIANTS = ((), (("Mb", 250.0),), (("Mb", 350.0),))
@@ -180,6 +188,10 @@ class RobustFitness:
         J6 = 1e6 (1 + excess) for each ``limits`` entry (name, bound) exceeded
 
     and the cost is the worst cost(v) (J = 1 / cost, terms those of the worst variant).
+    ``vehicle`` "full" (``tune --vehicle full``): the metrics are the car's (X, Z1 of the
+    worst corner; aw, tire_load, lift_off the worst corner's on the ride), J5 charges the
+    seat's a_w (``aw_seat``), the objectives aw_seat and av_total join, and the only
+    variant is the nominal car.
     With ``objectives`` (names of :data:`OBJECTIVES`, each the worst over the variants)
     the fitness is also a multi-objective problem for NSGA-II (:meth:`objectives_of`):
     the constraints are no stop contact at ``large`` on any variant and the ``limits``.
@@ -193,8 +205,11 @@ class RobustFitness:
     objectives: tuple[str, ...] = ()
     limits: tuple[tuple[str, float], ...] = ()
     on_variants: str = "large"
+    vehicle: str = "quarter"
 
     def __post_init__(self):
+        if self.vehicle not in VEHICLES:
+            raise ValueError(f"vehicle {self.vehicle!r} is not one of {', '.join(VEHICLES)}")
         if self.on_variants not in VARIANT_SCOPES:
             raise ValueError(f"on_variants {self.on_variants!r} is not one of "
                              f"{', '.join(VARIANT_SCOPES)}")
@@ -212,6 +227,13 @@ class RobustFitness:
         for name in names:
             if name not in OBJECTIVES:
                 raise ValueError(f"objective {name!r} is not one of {', '.join(OBJECTIVES)}")
+        car_only = [n for n in names if n in CAR_OBJECTIVES]
+        if car_only and self.vehicle != "full":
+            raise ValueError(f"{', '.join(car_only)}: the car's seat comfort, only with the "
+                             "full car (--vehicle full)")
+        if self.vehicle == "full" and self.variants != ((),):
+            raise ValueError("plant variants of the full car are not supported: its robust "
+                             "objectives take the nominal car only")
         if len(set(self.objectives)) != len(self.objectives):
             raise ValueError(f"objectives {list(self.objectives)} name one twice")
         if any(n in RIDE_OBJECTIVES for n in names) and self.ride is None:
@@ -272,8 +294,12 @@ class RobustFitness:
                 r = metrics[ride]
                 row.update(aw=r.aw_body_acc, tire_load=r.rms_tire_load_ratio,
                            lift_off=r.lift_off_fraction)
+                if self.vehicle == "full":
+                    row.update(aw_seat=r.aw_seat, av_total=r.av_total)
             elif ride is not None:  # not driven (see bumps_feasible)
                 row.update(aw=NOT_DRIVEN, tire_load=NOT_DRIVEN, lift_off=NOT_DRIVEN)
+                if self.vehicle == "full":
+                    row.update(aw_seat=NOT_DRIVEN, av_total=NOT_DRIVEN)
             out.append(row)
         return out
 
@@ -281,7 +307,9 @@ class RobustFitness:
         z1 = row["Z1"] + row["stop_margin"]  # z1_max (1 - 1e-4)
         J1, J2, J3 = fitness_terms(row["X_0_5"], row["X_11"], row["Z1"], z1 / (1.0 - 1e-4))
         J4 = MID_WEIGHT * max(0.0, row["X_max_mid"] - 1.0)
-        J5 = RIDE_WEIGHT * row["aw"] if row.get("aw", NOT_DRIVEN) != NOT_DRIVEN else 0.0
+        comfort = "aw_seat" if self.vehicle == "full" else "aw"
+        J5 = (RIDE_WEIGHT * row[comfort] if row.get(comfort, NOT_DRIVEN) != NOT_DRIVEN
+              else 0.0)
         J6 = sum(1e6 * (1.0 + (row[k] - b) / max(abs(b), 1e-12))
                  for k, b in self.limits if row[k] > b and row[k] != NOT_DRIVEN)
         return J1, J2, J3, J4, J5, J6
@@ -327,4 +355,6 @@ class RobustFitness:
                 "large": self.large, "variants": [dict(v) for v in self.variants],
                 "ride": list(self.ride) if self.ride else None,
                 "objectives": list(self.objectives),
-                "limits": {k: b for k, b in self.limits}, "on_variants": self.on_variants}
+                "limits": {k: b for k, b in self.limits}, "on_variants": self.on_variants,
+                # the car (the settings' "vehicle" says which): J5 charges the seat's a_w
+                **({"comfort": "aw_seat"} if self.vehicle == "full" else {})}

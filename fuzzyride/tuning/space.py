@@ -114,11 +114,54 @@ class SearchSpace:
         return dataclasses.asdict(self)
 
 
-def embed_design(design: Design, space: SearchSpace) -> np.ndarray:
-    """x of ``design`` in the m-rule ``space`` (m >= the design's rules). A design with
-    fewer rules is embedded exactly: its last rule is repeated, and the transitions between
-    the copies (which blend identical gains, so change nothing) are spread evenly between
-    its last abscissa and z1_max."""
+@dataclass(frozen=True)
+class AxleSpace:
+    """The genes of two designs (``tune --vehicle full --per-axle``): the front axle's,
+    then the rear axle's, each a ``design`` space's vector (module docstring)."""
+
+    design: SearchSpace
+
+    @property
+    def rules(self) -> int:
+        return self.design.rules
+
+    @property
+    def n_var(self) -> int:
+        return 2 * self.design.n_var
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return (*(f"front.{n}" for n in self.design.names),
+                *(f"rear.{n}" for n in self.design.names))
+
+    @property
+    def xl(self) -> np.ndarray:
+        return np.concatenate([self.design.xl, self.design.xl])
+
+    @property
+    def xu(self) -> np.ndarray:
+        return np.concatenate([self.design.xu, self.design.xu])
+
+    def split(self, x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """(front genes, rear genes) of ``x``; ValueError for a vector of another size."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n_var,):
+            raise ValueError(f"x must be {self.n_var} numbers (front then rear), got {x!r}")
+        n = self.design.n_var
+        return x[:n], x[n:]
+
+    def to_dict(self) -> dict:
+        return {"per_axle": True, **self.design.to_dict()}
+
+
+def embed_design(design: Design, space: SearchSpace | AxleSpace) -> np.ndarray:
+    """x of ``design`` in the m-rule ``space`` (m >= the design's rules; an AxleSpace: the
+    design on both axles). A design with fewer rules is embedded exactly: its last rule is
+    repeated, and the transitions between the copies (which blend identical gains, so
+    change nothing) are spread evenly between its last abscissa and z1_max."""
+    if isinstance(space, AxleSpace):
+        x = embed_design(design, space.design)
+        return np.concatenate([x, x])
     m, k = space.rules, design.rules
     if design.lam is None or design.rho is None:
         raise ValueError(f"{design.name}: an initial design needs lam and rho")
