@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 
 def check_int(name: str, value, low: int | None = None, high: int | None = None) -> int:
     """``value`` if it is an integer (not a bool) in [low, high]; else ValueError naming
@@ -23,3 +25,16 @@ def check_int(name: str, value, low: int | None = None, high: int | None = None)
 def is_number(value) -> bool:
     """True for an int or a float, not a bool."""
     return not isinstance(value, bool) and isinstance(value, (int, float))
+
+
+def check_positive(name: str, value, unit: str = "") -> float:
+    """``value`` as a float if it is a finite number > 0; else ValueError naming ``name``
+    (and its ``unit``, e.g. "m/s")."""
+    what = f"{name} must be a positive finite number" + (f" in {unit}" if unit else "")
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what}, got {value!r}") from exc
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{what}, got {value!r}")
+    return v

@@ -28,6 +28,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from fuzzyride.checks import check_positive
 from fuzzyride.fmus.parameters import ISO8608_CLASSES, N0, WAVINESS, PlantParameters
 from fuzzyride.synthesis.linear_model import LinearModel, linear_model, road_velocity_model
 from fuzzyride.synthesis.options import DEFAULT_ROAD_SCALE
@@ -55,13 +56,7 @@ def check_road(road_class: str, speed: float) -> tuple[str, float]:
     key = str(road_class).upper()
     if key not in ISO8608_CLASSES:
         raise ValueError(f"road_class must be an ISO 8608 class A-H, got {road_class!r}")
-    try:
-        v = float(speed)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"speed must be a positive number in m/s, got {speed!r}") from exc
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"speed must be a positive finite number in m/s, got {speed!r}")
-    return key, v
+    return key, check_positive("speed", speed, "m/s")
 
 
 def road_velocity_psd(road_class: str, speed: float) -> float:

@@ -62,6 +62,7 @@ from functools import lru_cache
 import cvxpy as cp
 import numpy as np
 
+from fuzzyride.checks import check_positive
 from fuzzyride.errors import SynthesisError
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis.disturbance import Formulation, check_mu, check_mus
@@ -176,13 +177,7 @@ def _check_lam(lam: float) -> float:
 
 
 def _check_rho(rho: float) -> float:
-    try:
-        value = float(rho)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"rho must be a positive finite number, got {rho!r}") from exc
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"rho must be a positive finite number, got {rho!r}")
-    return value
+    return check_positive("rho", rho)
 
 
 def check_options(road_scale: float, rho_bounds: str, margin: float, rtol: float) -> float:
