@@ -181,12 +181,7 @@ def _check_rho(rho: float) -> float:
 
 
 def check_options(road_scale: float, rho_bounds: str, margin: float, rtol: float) -> float:
-    try:
-        scale = float(road_scale)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"road_scale must be a positive length in m, got {road_scale!r}") from exc
-    if not (math.isfinite(scale) and scale > 0.0):
-        raise ValueError(f"road_scale must be a positive finite length in m, got {road_scale!r}")
+    scale = check_positive("road_scale", road_scale, "m")
     if rho_bounds not in RHO_BOUNDS:
         raise ValueError(f"rho_bounds must be one of {RHO_BOUNDS}, got {rho_bounds!r}")
     if not (math.isfinite(margin) and margin > 0.0):
