@@ -3,6 +3,7 @@
     fuzzyride tune --rules M [--population N] [--generations G] [--seed S]
                    [--workers W | --scheduler ADDRESS] [--checkpoint F] [--resume] --out D
                    [--vehicle full [--per-axle] [--speed V] [--vehicle-param NAME=VALUE]]
+                   [--disturbance road-velocity [--road-class C] [--synthesis-speed V]]
 
 Every flag is a keyword of :class:`fuzzyride.tuning.evaluation.TuningSettings` (what is
 tuned and on what) or of :func:`fuzzyride.tuning.driver.tune` (how the run goes).
@@ -16,7 +17,7 @@ import json
 
 from fuzzyride.files import folder_lock
 from fuzzyride.fmus.parameters import MAX_RULES
-from fuzzyride.tuning.space import DEFAULT_RHO_RANGE
+from fuzzyride.tuning.space import DEFAULT_RHO_RANGE, MU_RANGE, ROAD_VELOCITY_RHO_RANGE
 
 from .options import (
     CLIError,
@@ -77,8 +78,32 @@ def fitness_of(args, car: bool = False):
         raise CLIError(str(exc)) from None
 
 
+def family_of(args):
+    """The base design of the run (None: the defaults, the paper's family) and its search
+    space: the family is --disturbance, else the --base design's; the road-velocity family
+    searches mu_i too, and its rho over ROAD_VELOCITY_RHO_RANGE unless given. CLIError (one
+    line) for options that do not go together."""
+    from fuzzyride.synthesis.design import load_design
+    from fuzzyride.tuning.family import family_base
+    from fuzzyride.tuning.space import SearchSpace
+
+    base = load_design(args.base) if args.base else None
+    try:
+        base = family_base(base, args.disturbance, args.road_class, args.synthesis_speed)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    road_velocity = base is not None and base.formulation.road_velocity
+    lo, hi = ROAD_VELOCITY_RHO_RANGE if road_velocity else DEFAULT_RHO_RANGE
+    rho_min = lo if args.rho_min is None else args.rho_min
+    rho_max = hi if args.rho_max is None else args.rho_max
+    if rho_min >= rho_max:
+        raise CLIError(f"--rho-min {rho_min} must be below --rho-max {rho_max}")
+    return base, SearchSpace(args.rules, rho_min=rho_min, rho_max=rho_max,
+                             mu_range=MU_RANGE if road_velocity else None)
+
+
 def cmd_tune(args) -> int:
-    if args.rho_min >= args.rho_max:
+    if args.rho_min is not None and args.rho_max is not None and args.rho_min >= args.rho_max:
         raise CLIError(f"--rho-min {args.rho_min} must be below --rho-max {args.rho_max}")
     # the fitness and the car's options first: bad ones are refused before the slow imports
     fitness = fitness_of(args, car=args.vehicle == "full")
@@ -88,14 +113,13 @@ def cmd_tune(args) -> int:
     from fuzzyride.tuning.driver import tune
     from fuzzyride.tuning.evaluation import TuningSettings
     from fuzzyride.tuning.outputs import save_tuning
-    from fuzzyride.tuning.space import SearchSpace
 
-    base = load_design(args.base) if args.base else None
+    base, space = family_of(args)
     initial = [load_design(ref.strip()) for ref in args.initial.split(",")] if args.initial else []
     checkpoint = args.checkpoint or args.out / "checkpoint.pkl"
     try:
         settings = TuningSettings(
-            space=SearchSpace(args.rules, rho_min=args.rho_min, rho_max=args.rho_max),
+            space=space,
             base=base, step=args.step, stop_time=args.stop_time, early_stop=args.early_stop,
             fitness=fitness, car=car,
             **({"plant": car.vehicle.corner} if car is not None else {}))
@@ -190,7 +214,13 @@ def cmd_tune(args) -> int:
         print(f"{axle}d [cm]  {'' if axle else '      '}"
               f"{', '.join(f'{100 * v:.4f}' for v in d.d)}")
         print(f"{axle}lam     {'' if axle else '      '}{', '.join(f'{v:.4f}' for v in d.lam)}")
-        print(f"{axle}rho     {'' if axle else '      '}{', '.join(f'{v:.4f}' for v in d.rho)}")
+        print(f"{axle}rho     {'' if axle else '      '}{', '.join(f'{v:.4g}' for v in d.rho)}"
+              if d.formulation.road_velocity else
+              f"{axle}rho     {'' if axle else '      '}{', '.join(f'{v:.4f}' for v in d.rho)}")
+        if d.formulation.road_velocity:
+            print(f"{axle}mu      {'' if axle else '      '}"
+                  f"{', '.join(f'{v:.4f}' for v in d.mu_values)}   "
+                  f"({d.formulation.describe()})")
     if result.front:
         names = result.settings.fitness.objectives
         print(f"front         {len(result.front)} designs of {len(result.feasible)} feasible "
@@ -242,11 +272,19 @@ def reference_points(result, fmus) -> dict[str, list[float]]:
 
     out = {}
     for name in REFERENCES:
+        settings, ref = result.settings, load_design(name)
+        if ref.disturbance != settings.formulation.disturbance:
+            # another family's reference (paper-C2fs in a road-velocity run): evaluated as
+            # itself, its own readings and formulation, on the run's scenarios
+            settings = dataclasses.replace(
+                settings, base=ref, space=dataclasses.replace(
+                    settings.space, rho_min=DEFAULT_RHO_RANGE[0],
+                    rho_max=DEFAULT_RHO_RANGE[1], mu_range=None))
         try:  # skipped where it does not fit the search space (more rules, rho range)
-            x = embed_design(load_design(name), result.settings.genes)
+            x = embed_design(ref, settings.genes)
         except ValueError:
             continue
-        ev = evaluate_in_process(result.settings, fmus, x)
+        ev = evaluate_in_process(settings, fmus, x)
         if ev.objectives is not None:
             out[name] = list(ev.objectives)
     return out
@@ -277,10 +315,12 @@ def add_commands(sub) -> None:
     p.add_argument("--base", metavar="DESIGN", default=None,
                    help="keep this design's readings (inner loop, scheduling, GH2 synthesis) "
                    "for every candidate (default: the defaults)")
-    p.add_argument("--rho-min", type=positive("rho"), default=DEFAULT_RHO_RANGE[0],
-                   help=f"lower end of the rho search range (default {DEFAULT_RHO_RANGE[0]})")
-    p.add_argument("--rho-max", type=positive("rho"), default=DEFAULT_RHO_RANGE[1],
-                   help=f"upper end of the rho search range (default {DEFAULT_RHO_RANGE[1]})")
+    p.add_argument("--rho-min", type=positive("rho"), default=None,
+                   help=f"lower end of the rho search range (default {DEFAULT_RHO_RANGE[0]}; "
+                   f"the road-velocity family: {ROAD_VELOCITY_RHO_RANGE[0]})")
+    p.add_argument("--rho-max", type=positive("rho"), default=None,
+                   help=f"upper end of the rho search range (default {DEFAULT_RHO_RANGE[1]}; "
+                   f"the road-velocity family: {ROAD_VELOCITY_RHO_RANGE[1]})")
     p.add_argument("--initial", metavar="D[,D...]", default=None,
                    help="designs (files or shipped names, with lam and rho; this many rules or "
                    "fewer, embedded exactly) put in the first generation: a warm start")
@@ -319,6 +359,17 @@ def add_commands(sub) -> None:
                    help="--vehicle full: tune a front and a rear design (the genes twice; "
                    "best.toml the front axle's, best-rear.toml the rear's) instead of one "
                    "design on all four corners")
+    f = p.add_argument_group("the design family (docs/road_velocity.md, \"Tuning the family\")")
+    f.add_argument("--disturbance", choices=("road", "road-velocity"), default=None,
+                   help="the family searched: road, the paper's (default, or the --base "
+                   "design's); road-velocity (SPEC §13): mu_i of every rule searched too, over "
+                   f"[{MU_RANGE[0]:g}, {MU_RANGE[1]:g}], the controller's z3 the tire deflection")
+    f.add_argument("--road-class", default=None, metavar="CLASS",
+                   help="road-velocity: the ISO 8608 class A-H of the synthesis's road "
+                   "(default: the --base design's, else C)")
+    f.add_argument("--synthesis-speed", type=positive("speed"), default=None, metavar="V",
+                   help="road-velocity: the speed [m/s] of the synthesis's road (default: "
+                   "the --base design's, else 20)")
     add_run_options(p)
     add_early_stop(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")

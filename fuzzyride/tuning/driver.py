@@ -237,6 +237,10 @@ def _start(settings: TuningSettings, seed: int | None, ckpt: Path | None, resume
             raise TuningError(f"{ckpt}: the checkpoint is of another run: seed is "
                               f"{saved['seed']} there, {seed} here")
         seed = saved["seed"]
+        was, now = saved["settings"].formulation.describe(), settings.formulation.describe()
+        if was != now:  # the family (SPEC §13) first: the config check would name a key
+            raise TuningError(f"{ckpt}: the checkpoint is of another design family: {was} "
+                              f"there, {now} here")
     elif seed is None:
         seed = new_seed()
     settings = settings if settings.name else dataclasses.replace(

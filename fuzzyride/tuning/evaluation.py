@@ -1,7 +1,9 @@
 """Evaluation of one candidate over named scenarios (the hot path of the GA).
 
     x -> abscissas c, d, lam_2..lam_(m-1), rho_1..rho_m     (SearchSpace.decode)
-      -> GH2 gains of the m rules                          (GH2Synthesizer, one per process)
+         [the road-velocity family: mu_1..mu_m]             (SearchSpace.decode_mu)
+      -> GH2 gains of the m rules                          (GH2Synthesizer, one per process,
+                                                            in the base design's formulation)
       -> start values of the controller FMU                (Design.controller_start_values)
       -> co-simulation of each scenario of the fitness     (BumpRunner, one per process;
                                                             the full car: car.CarRuns)
@@ -33,9 +35,11 @@ from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
 from fuzzyride.synthesis.design import Design
+from fuzzyride.synthesis.disturbance import Formulation
 
 from .car import CarBumpScore, CarRideScore, CarRuns, CarTuning, car_open_loop_peaks
 from .executors import ShipsFMUs
+from .family import base_formulation, check_family
 from .fitness import Fitness, PaperFitness
 from .scenario_set import Scenario, parse_scenario
 from .space import AxleSpace, SearchSpace
@@ -55,7 +59,9 @@ class TuningSettings:
     Attributes:
         space: the search space
         base: design whose readings (inner loop, scheduling, GH2 readings) every candidate
-            keeps; its rules, abscissas, lam, rho and gains are ignored. None: defaults
+            keeps; its rules, abscissas, lam, rho, mu and gains are ignored. None: defaults.
+            Its formulation is the family searched (fuzzyride/tuning/family.py): a
+            road-velocity base (its named road fixed) needs a space with mu genes
         name: name of the candidate designs ("": ``ga-m<rules>-seed<seed>`` in a run)
         step, stop_time: communication step and horizon of the scenario runs [s]
         plant: plant parameters
@@ -90,9 +96,7 @@ class TuningSettings:
         for name in self.scenarios:
             parse_scenario(name)  # ValueError for a name that is not a scenario
         self._check_vehicle()
-        if self.base is not None and self.base.formulation.road_velocity:
-            raise ValueError(f"{self.base.name}: a road-velocity design (SPEC §13) cannot be "
-                             "tuned yet: the tuner synthesizes the paper's formulation")
+        check_family(self.space, self.base, self.car is not None)
         # refused or warned here, once; the workers' runners are quiet about it
         check_step(self.step, (self.base.inner if self.base else InnerLoopParameters()).lam_t)
         if self.open_loop and {n for n, _ in self.open_loop} != set(self.bump_scenarios):
@@ -119,6 +123,11 @@ class TuningSettings:
         if on_variants:
             raise ValueError(f"plant variants of the full car are not supported "
                              f"({on_variants[0]})")
+
+    @property
+    def formulation(self) -> Formulation:
+        """The family searched: the base design's formulation (no base: the paper's)."""
+        return base_formulation(self.base)
 
     @property
     def genes(self) -> SearchSpace | AxleSpace:
@@ -184,6 +193,7 @@ class TuningSettings:
 
     def _design(self, x: Sequence[float], gains, axle: str) -> Design:
         c, d, lam, rho = self.space.decode(x)
+        mu = self.space.decode_mu(x)  # None: the paper's family
         name = self.name or "ga"
         desc = "GA-tuned (fuzzyride tune)"
         if self.car is not None:
@@ -198,7 +208,8 @@ class TuningSettings:
             design = Design(name=name, c=c, d=d, lam=lam, rho=rho, description=desc)
         else:
             design = dataclasses.replace(self.base, name=name, c=c, d=d, lam=lam, rho=rho,
-                                         gains=None, description=desc)
+                                         gains=None, description=desc,
+                                         **({"mu": mu} if mu is not None else {}))
         return design if gains is None else design.with_gains(gains)
 
     def describe(self) -> dict:
@@ -334,7 +345,7 @@ class CandidateEvaluator:
         self._ride_loops: dict = {}  # plant variant -> ClosedLoop of the rides
         self._roads: dict = {}
         self._car: CarRuns | None = None  # the full car's runs
-        self._gain_cache: dict[tuple[float, float], tuple[float, ...]] = {}
+        self._gain_cache: dict[tuple[float, float, float], tuple[float, ...]] = {}
         self.lock = threading.Lock()
 
     def _gains(self, design: Design) -> list[tuple[float, ...]]:
@@ -346,15 +357,16 @@ class CandidateEvaluator:
         if self._synth is None:
             from fuzzyride.synthesis.gh2 import GH2Synthesizer
 
+            # the family's formulation: every candidate of a run shares the base's
             self._synth = GH2Synthesizer(self.settings.plant, road_scale=design.road_scale,
-                                         rho_bounds=design.rho_bounds)
+                                         rho_bounds=design.rho_bounds,
+                                         formulation=design.formulation)
         out = []
-        for lam, rho in zip(design.lam, design.rho, strict=True):
-            key = (lam, rho)
+        for key in zip(design.lam, design.rho, design.mu_values, strict=True):
             if key not in self._gain_cache:
                 if len(self._gain_cache) > 4096:
                     self._gain_cache.clear()
-                self._gain_cache[key] = tuple(float(k) for k in self._synth.solve(lam, rho).K)
+                self._gain_cache[key] = tuple(float(k) for k in self._synth.solve(*key).K)
             out.append(self._gain_cache[key])
         return out
 
