@@ -270,3 +270,37 @@ def test_ctrl_c_during_tune_keeps_the_checkpoint_and_leaves_no_half_outputs(cli_
     assert proc.returncode == 130 and lines[-1] == "fuzzyride: interrupted", err
     assert all(line.startswith("fuzzyride: warning: step") for line in lines[:-1]), err
     assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pkl"]
+
+
+def test_a_second_ctrl_c_while_tune_stops_leaves_at_once(cli_env, tmp_path):
+    """Two SIGINTs to the process group 0.3 s apart (Ctrl-C pressed twice): the second
+    lands while the first unwinds the run (the process pool shutting down, the exit) and
+    is ignored: exit 130 with one line, the checkpoint kept. Raised there as a
+    KeyboardInterrupt it hung the exit inside concurrent.futures' shutdown (measured:
+    still running 40 s later)."""
+    import os
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fuzzyride.cli.main", "tune", "--rules", "2", "--population",
+         "6", "--generations", "200", "--seed", "1", "--workers", "1", "--stop-time", "1.0",
+         "--step", "2e-4", "--out", str(out), "--quiet"], env=cli_env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not (out / "checkpoint.pkl").exists():
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(0.3)
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise AssertionError("still running 60 s after the second Ctrl-C") from None
+    lines = err.strip().splitlines()
+    assert proc.returncode == 130 and lines[-1] == "fuzzyride: interrupted", err
+    assert "Traceback" not in err and lines.count("fuzzyride: interrupted") == 1, err
+    assert (out / "checkpoint.pkl").exists()

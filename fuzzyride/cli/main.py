@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         interrupts.check()  # a Ctrl-C during the last writes: still an interrupted run
         return code
     except KeyboardInterrupt:
+        interrupts.REQUEST.leaving = True  # a further Ctrl-C while exiting: ignored
         print("fuzzyride: interrupted", file=sys.stderr)
         return 130
     except (DesignError, CLIError, FMUFileError, ValueError) as exc:

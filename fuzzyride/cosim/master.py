@@ -36,7 +36,7 @@ from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.vehicle import CORNERS
 
 from .fmu import FMUInstance, load_fmu
-from .interrupts import POLL_EVERY, REQUEST
+from .interrupts import POLL_EVERY, REQUEST, leave
 from .stepping import AUTO, HINT, StepControl, adaptive_loop, fixed_step, step_control
 from .wiring import PLANT_SIGNALS, QUARTER_CAR, Wiring, controller_calls
 
@@ -402,7 +402,7 @@ class ClosedLoop:
                 if k == poll_at:
                     poll_at += POLL_EVERY
                     if REQUEST.requested:
-                        raise KeyboardInterrupt
+                        leave()
                 if k == check_at:
                     if stop_rule.settled(rec, k - base, k - base + 1 - stop_rule.every):
                         break

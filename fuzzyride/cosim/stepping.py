@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .interrupts import POLL_EVERY, REQUEST
+from .interrupts import POLL_EVERY, REQUEST, leave
 from .wiring import controller_calls
 
 #: The step setting that selects step control with the defaults of :class:`StepControl`.
@@ -203,7 +203,7 @@ def adaptive_loop(plant, ctrls, t0: float, t_end: float, control: StepControl,
         if k >= poll_at:
             poll_at += POLL_EVERY
             if REQUEST.requested:
-                raise KeyboardInterrupt
+                leave()
         if t >= check_at:
             window = stop.rule.window
             first = int(np.searchsorted(rec[: k + 1, 0], t - window, side="right"))
