@@ -268,6 +268,16 @@ def plot_front(names: Sequence[str], front, others=(), references=(), path: str 
     objective values, ``others`` the rest of the
     feasible evaluations (grey), ``references`` (label, row) pairs (stars). Members are
     labelled with their index when there are 30 or fewer."""
+    return plot_fronts(names, [("front", front)], others, references, path,
+                       title or f"Pareto front ({len(front)} designs)")
+
+
+def plot_fronts(names: Sequence[str], fronts, others=(), references=(),
+                path: str | Path = "", title: str = "") -> Path:
+    """Pareto fronts side by side: each pair of objectives (``names``) in a panel;
+    ``fronts`` (label, rows of objective values) pairs, one colour each; ``others`` the
+    rest of the feasible evaluations (grey), ``references`` (label, row) pairs (stars).
+    A lone front's members are labelled with their index when there are 30 or fewer."""
     import itertools
 
     pairs = list(itertools.combinations(range(len(names)), 2))
@@ -279,20 +289,22 @@ def plot_front(names: Sequence[str], front, others=(), references=(), path: str 
         if len(others):
             ax.plot([r[i] for r in others], [r[j] for r in others], ".", color="0.75",
                     ms=3, label="feasible, dominated")
-        ax.plot([r[i] for r in front], [r[j] for r in front], "o", color="C0", ms=5,
-                label="front")
-        for k, r in enumerate(front if len(front) <= 30 else ()):  # more: unreadable
-            ax.annotate(str(k), (r[i], r[j]), fontsize=6, xytext=(2, 2),
-                        textcoords="offset points")
+        for n, (label, front) in enumerate(fronts):
+            ax.plot([r[i] for r in front], [r[j] for r in front], "o", color=f"C{n}",
+                    ms=5 if len(fronts) == 1 else 4, label=label,
+                    alpha=1.0 if len(fronts) == 1 else 0.7)
+            for k, r in enumerate(front if len(fronts) == 1 and len(front) <= 30 else ()):
+                ax.annotate(str(k), (r[i], r[j]), fontsize=6, xytext=(2, 2),
+                            textcoords="offset points")
         for n, (label, r) in enumerate(references):
-            ax.plot([r[i]], [r[j]], "*", ms=12, color=f"C{n + 1}", label=label)
+            ax.plot([r[i]], [r[j]], "*", ms=12, color=f"C{n + len(fronts)}", label=label)
         ax.set_xlabel(names[i])
         ax.set_ylabel(names[j])
         ax.grid(True, alpha=0.3)
     for ax in axes[len(pairs):]:
         ax.set_visible(False)
     axes[0].legend(fontsize=7)
-    fig.suptitle(title or f"Pareto front ({len(front)} designs)")
+    fig.suptitle(title or "Pareto fronts")
     return _save(fig, path)
 
 
