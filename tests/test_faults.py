@@ -247,6 +247,21 @@ def test_ctrl_c_ends_a_command_with_exit_130_and_one_line(cli_env):
         assert json.loads(out)["interrupted"] is True
 
 
+def _tune_until_checkpoint(cli_env, out, workers: int) -> subprocess.Popen:
+    """A long ``tune`` in a process group of its own (a terminal's), once its first
+    checkpoint exists."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fuzzyride.cli.main", "tune", "--rules", "2", "--population",
+         "6", "--generations", "200", "--seed", "1", "--workers", str(workers),
+         "--stop-time", "1.0", "--step", "2e-4", "--out", str(out), "--quiet"], env=cli_env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not (out / "checkpoint.pkl").exists():
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    return proc
+
+
 def test_ctrl_c_during_tune_keeps_the_checkpoint_and_leaves_no_half_outputs(cli_env,
                                                                             tmp_path):
     """SIGINT to the process group (as a terminal sends it) of ``tune --workers 2`` once a
@@ -255,15 +270,7 @@ def test_ctrl_c_during_tune_keeps_the_checkpoint_and_leaves_no_half_outputs(cli_
     import os
 
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fuzzyride.cli.main", "tune", "--rules", "2", "--population",
-         "6", "--generations", "200", "--seed", "1", "--workers", "2", "--stop-time", "1.0",
-         "--step", "2e-4", "--out", str(out), "--quiet"], env=cli_env,
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while not (out / "checkpoint.pkl").exists():
-        assert proc.poll() is None and time.monotonic() < deadline
-        time.sleep(0.05)
+    proc = _tune_until_checkpoint(cli_env, out, workers=2)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     lines = err.strip().splitlines()  # the step warning of these short runs, then the stop
@@ -281,15 +288,7 @@ def test_a_second_ctrl_c_while_tune_stops_leaves_at_once(cli_env, tmp_path):
     import os
 
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fuzzyride.cli.main", "tune", "--rules", "2", "--population",
-         "6", "--generations", "200", "--seed", "1", "--workers", "1", "--stop-time", "1.0",
-         "--step", "2e-4", "--out", str(out), "--quiet"], env=cli_env,
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while not (out / "checkpoint.pkl").exists():
-        assert proc.poll() is None and time.monotonic() < deadline
-        time.sleep(0.05)
+    proc = _tune_until_checkpoint(cli_env, out, workers=1)
     os.killpg(proc.pid, signal.SIGINT)
     time.sleep(0.3)
     if proc.poll() is None:
