@@ -56,9 +56,8 @@ class Wiring:
         if len(sources) != self.controllers:
             raise ValueError(f"{len(sources)} z3 sources for {self.controllers} controllers")
         names = interface.Z3_SOURCES
-        if any(s not in range(len(names)) for s in sources):
-            raise ValueError(f"z3_source {list(sources)!r}: each must be one of "
-                             f"{list(range(len(names)))} ({', '.join(names)})")
+        for reason in filter(None, map(interface.z3_source_refusal, sources)):
+            raise ValueError(reason)
         if not any(sources):
             return self
         state = tuple((c[0], c[1], names[int(s)] + sfx, *c[3:])

@@ -59,6 +59,14 @@ PLANT_INPUTS = (
 #: road-velocity designs, SPEC §13). The controller's law is the same; the master, the
 #: exports and the SSP connect that plant output to its z3.
 Z3_SOURCES = ("z3", "tire_deflection")
+
+
+def z3_source_refusal(source) -> str | None:
+    """Why ``source`` is not a z3_source (an index of Z3_SOURCES), or None."""
+    if source in range(len(Z3_SOURCES)):
+        return None
+    return (f"z3_source = {source!r} must be one of {list(range(len(Z3_SOURCES)))} "
+            f"({', '.join(Z3_SOURCES)})")
 #: The measurements z = [z1 z2 z3 z4 F]: plant outputs and controller inputs, in this order.
 STATE_SIGNALS = tuple(s.name for s in PLANT_OUTPUTS[:5])
 #: The controller's Real inputs (the plant's measurements).
@@ -234,9 +242,9 @@ def reading_z3(connections, sources: dict) -> tuple[tuple[str, str, str, str], .
     corner (1: ``tire_deflection`` / ``tire_deflection_fl``, ... for ``z3`` / ``z3_fl``);
     ValueError for a source that is not one."""
     for comp, s in sources.items():
-        if s not in range(len(Z3_SOURCES)):
-            raise ValueError(f"{comp}: z3_source = {s!r} must be one of "
-                             f"{list(range(len(Z3_SOURCES)))} ({', '.join(Z3_SOURCES)})")
+        reason = z3_source_refusal(s)
+        if reason:
+            raise ValueError(f"{comp}: {reason}")
     return tuple((a, Z3_SOURCES[int(sources[b])] + va[len("z3"):]
                   if vb == "z3" and sources.get(b, 0) else va, b, vb)
                  for a, va, b, vb in connections)

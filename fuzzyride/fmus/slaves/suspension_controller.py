@@ -249,9 +249,9 @@ class SuspensionController(Fmi2Slave):
         if self.fcmd_derivative not in _params.FCMD_DERIVATIVE_OPTIONS:
             return (f"fcmd_derivative = {self.fcmd_derivative} must be one of "
                     f"{sorted(_params.FCMD_DERIVATIVE_OPTIONS)}")
-        if self.z3_source not in range(len(_iface.Z3_SOURCES)):
-            return (f"z3_source = {self.z3_source} must be one of "
-                    f"{list(range(len(_iface.Z3_SOURCES)))}")
+        reason = _iface.z3_source_refusal(self.z3_source)
+        if reason:
+            return reason
         if self.held_inputs not in _params.HELD_INPUTS_OPTIONS:
             return (f"held_inputs = {self.held_inputs} must be one of "
                     f"{sorted(_params.HELD_INPUTS_OPTIONS)}")
