@@ -62,6 +62,14 @@ def check_vehicle(vehicle: VehicleParameters) -> VehicleParameters:
     return vehicle
 
 
+def check_speed(speed) -> float:
+    """The car's speed [m/s] as a float if it is a finite number > 0, else ValueError."""
+    if not (isinstance(speed, (int, float)) and not isinstance(speed, bool)
+            and math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed {speed!r} m/s must be a finite number > 0")
+    return float(speed)
+
+
 def check_pattern(pattern: str) -> str:
     if pattern not in BUMP_PATTERNS:
         raise ValueError(f"bump pattern {pattern!r} must be one of {', '.join(BUMP_PATTERNS)}")
@@ -146,13 +154,12 @@ class CarRunner:
         check_bump_horizon(stop_time)
         for d in {id(design): design, id(rear): rear}.values():
             check_step(step, d.inner.lam_t if d is not None else None)
-        if not (math.isfinite(speed) and speed > 0):
-            raise ValueError(f"speed {speed!r} m/s must be a finite number > 0")
+        speed = check_speed(speed)
         self.design, self.rear_design = design, rear
         vehicle = vehicle or VehicleParameters()
         self.plant = plant or vehicle.corner  # the corner of all four wheels
         self.vehicle = check_vehicle(vehicle.replace(corner=self.plant))
-        self.speed = float(speed)
+        self.speed = speed
         self.step = step
         self.stop_time = stop_time
         self.fmus = fmus or ensure_fmus()

@@ -24,7 +24,13 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from fuzzyride.cosim.car import DEFAULT_SPEED, CarResult, CarRunner, check_vehicle
+from fuzzyride.cosim.car import (
+    DEFAULT_SPEED,
+    CarResult,
+    CarRunner,
+    check_speed,
+    check_vehicle,
+)
 from fuzzyride.cosim.master import FIXED_STEP
 from fuzzyride.cosim.ride import CarRideMeter
 from fuzzyride.cosim.stepping import fixed_step
@@ -60,10 +66,7 @@ class CarTuning:
 
     def __post_init__(self):
         check_vehicle(self.vehicle)  # ValueError (one line)
-        if not (isinstance(self.speed, (int, float)) and math.isfinite(self.speed)
-                and self.speed > 0):
-            raise ValueError(f"speed {self.speed!r} m/s must be a finite number > 0")
-        object.__setattr__(self, "speed", float(self.speed))
+        object.__setattr__(self, "speed", check_speed(self.speed))
 
     def describe(self) -> dict:
         """JSON-able (the run's settings, the checkpoint's check)."""
