@@ -114,14 +114,17 @@ def predicted_ride(design: Design | str, plant: PlantParameters | None = None) -
 
 def band_rms(gain=None, z3: str = "x_w", road_class: str = "C", speed: float = 20.0,
              band: tuple[float, float] = BAND, plant: PlantParameters | None = None,
-             points: int = 4000) -> dict[str, float]:
+             points: int = 4000, acc_weight=None) -> dict[str, float]:
     """RMS responses over the spatial ``band`` [cycles/m] of an ISO 8608 road at ``speed``
     [m/s], by quadrature (trapezoid in log f, ``points`` frequencies) of |H(f)|^2 Gd(f/V)/V.
 
     ``gain`` (None: passive) feeds back z3 = ``z3``: "x_w" (the paper's family) or
     "tire_deflection" (the road-velocity family). Returns the RMS of "x_w" [m],
     "tire_deflection" [m], "travel" [m], "acc" [m/s^2], "tire_load_ratio" [1], "force" [N]
-    and "road" [m] (the last against the closed form Gd(n0) n0^2 (1/n_lo - 1/n_hi))."""
+    and "road" [m] (the last against the closed form Gd(n0) n0^2 (1/n_lo - 1/n_hi)).
+    ``acc_weight``: a gain |W(j 2 pi f)| of frequency f [Hz] (an array), for example
+    cosim.comfort.wk_gain; with it, "aw" [m/s^2] is the RMS of the weighted acceleration
+    (ISO 2631's a_w with Wk)."""
     if z3 not in CONTROLLER_Z3.values():
         raise ValueError(f"z3 must be one of {sorted(CONTROLLER_Z3.values())}, got {z3!r}")
     key, v = check_road(road_class, speed)
@@ -139,6 +142,8 @@ def band_rms(gain=None, z3: str = "x_w", road_class: str = "C", speed: float = 2
            "acc": x @ m.C_acc[0] + m.D_acc[0, 0] * force,
            "tire_load_ratio": plant.Kt * (1.0 - x[:, 2]) / plant.static_tire_load,
            "force": force, "road": np.ones_like(f)}
+    if acc_weight is not None:
+        out["aw"] = out["acc"] * np.asarray(acc_weight(f), dtype=float)
     G = ISO8608_CLASSES[key] * (f / (N0 * v)) ** -2.0 / v  # Gd(f / V) / V [m^2/Hz]
     logf = np.log(f)
     return {name: math.sqrt(float(np.trapezoid(np.abs(h) ** 2 * G * f, logf)))

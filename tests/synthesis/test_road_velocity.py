@@ -500,3 +500,51 @@ def test_the_frames_take_the_new_states(scaling, synth):
     other = GH2Synthesizer(formulation=ROAD_C, scaling=scaling).solve(LAM, RHO, 0.15)
     ref = synth.solve(LAM, RHO, 0.15)
     np.testing.assert_allclose(other.K, ref.K, rtol=0, atol=1e-4 * np.max(np.abs(ref.K)))
+
+
+def _linear_loop_on_an_iso_road(gain, z3: str, seed: int, length: float = 2000.0,
+                                speed: float = 20.0, dt: float = 1e-3, skip: float = 10.0):
+    """The mean squares of a_w (cosim.comfort's digital Wk), of the acceleration and of
+    the tire load ratio of one rule's linear loop driven by a generated class C road (the
+    co-simulation's road: random phases of the PSD's harmonics), in the paper's states;
+    the first ``skip`` seconds are the start transient."""
+    from fuzzyride.cosim.comfort import weighted
+    from fuzzyride.cosim.roads import iso8608_profile
+    t = np.arange(0.0, length / speed, dt)
+    r = iso8608_profile("C", speed * t, seed=seed)
+    K = np.zeros(4) if gain is None else np.asarray(gain, dtype=float)
+    k_r = -K[2] if z3 == "tire_deflection" else 0.0  # F = K z - K3 r
+    m = linear_model(PLANT)
+    A = m.A + m.B2 @ K.reshape(1, 4)
+    B = (m.B1[:, 0] + m.B2[:, 0] * k_r).reshape(4, 1)
+    loop = sig.cont2discrete((A, B, np.eye(4), np.zeros((4, 1))), dt, method="foh")
+    _, x, _ = sig.dlsim(loop, r)
+    force = x @ K + k_r * r
+    acc = x @ m.C_acc[0] + m.D_acc[0, 0] * force
+    tire = PLANT.Kt * (r - x[:, 2]) / STATIC
+    keep = t >= skip
+    return np.array([np.mean(weighted(acc, 1.0 / dt)[keep] ** 2), np.mean(acc[keep] ** 2),
+                     np.mean(tire[keep] ** 2)])
+
+
+@pytest.mark.parametrize("loop", ["passive", "paper-C2fs rule 1", "road-velocity rule"])
+def test_band_rms_a_w_is_the_weighted_rms_of_a_simulated_iso_road(loop, synth):
+    """band_rms(acc_weight=wk_gain)'s a_w, acceleration and tire load against the same
+    linear loop simulated on three generated 2000 m class C roads at 20 m/s and weighted
+    by the time-domain Wk filter the rides use: within 3 % (mean squares of the three
+    roads; one road scatters by up to 3 %, the three together by about 1.5 %). Wk's
+    weight is not small here: a_w is 15 % below the unweighted RMS for the passive car."""
+    from fuzzyride.cosim.comfort import wk_gain
+    gain, z3 = {
+        "passive": (None, "x_w"),
+        "paper-C2fs rule 1": (synthesize_design(load_design("paper-C2fs")).gains[0], "x_w"),
+        "road-velocity rule": (synth.solve(0.8, 0.025, 0.15).K, "tire_deflection"),
+    }[loop]
+    b = band_rms(gain, z3=z3, acc_weight=wk_gain)
+    sim = np.sqrt(np.mean([_linear_loop_on_an_iso_road(gain, z3, seed) for seed in (1, 2, 3)],
+                          axis=0))
+    for value, key in zip(sim, ("aw", "acc", "tire_load_ratio"), strict=True):
+        assert value == pytest.approx(b[key], rel=0.03), key
+    assert "aw" not in band_rms(gain, z3=z3)
+    if gain is None:
+        assert b["aw"] < 0.9 * b["acc"]
