@@ -75,9 +75,10 @@ def measure_car(name: str, fmus) -> dict:
         a = sw.amplitudes
         mid = [x for k in CORNERS for x in sw.X[k][(a > lo + 1e-12) & (a <= hi + 1e-12)]
                if np.isfinite(x)]
-        row[f"Mb={mb:g}"] = {"X_0_5": sw.X_0_5(), "X_max_mid": max(mid, default=np.nan),
-                             "a_star": sw.a_star,
-                             "X_0_5_corner": {k: sw.X_0_5(k) for k in CORNERS}}
+        row[f"Mb={mb:g}"] = {"X_0_5": float(sw.X_0_5()),
+                             "X_max_mid": float(max(mid, default=np.nan)),
+                             "a_star": float(sw.a_star),
+                             "X_0_5_corner": {k: float(sw.X_0_5(k)) for k in CORNERS}}
     road = car_road_from_spec("iso8608:C", speed=20.0, length=200.0, step=FIXED_STEP, seed=1)
     m = car_ride(design, road, fmus=fmus)
     tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
@@ -91,14 +92,14 @@ def measure_car(name: str, fmus) -> dict:
 
 def verdict(row: dict, ref: dict) -> dict:
     nominal, ref_nominal = row["Mb=290"], ref["Mb=290"]
-    return {
+    return {k: bool(v) for k, v in {
         "X_0_5<=0.426": nominal["X_0_5"] <= PAPER_X05,
         "X_max_mid<paper-C2fs": nominal["X_max_mid"] < ref_nominal["X_max_mid"],
         "a*>=11cm@250,290,350": all(row[f"Mb={mb:g}"]["a_star"] >= 0.11 for mb in MASSES),
         "aw<paper-C2fs": row["ride"]["aw"] < ref["ride"]["aw"],
         "tire_load<=paper-C2fs": row["ride"]["tire_load"] <= ref["ride"]["tire_load"],
         "lift_off<=paper-C2fs": row["ride"]["lift_off"] <= ref["ride"]["lift_off"],
-    }
+    }.items()}
 
 
 def main(argv=None) -> int:
