@@ -96,7 +96,7 @@ class TuningSettings:
         for name in self.scenarios:
             parse_scenario(name)  # ValueError for a name that is not a scenario
         self._check_vehicle()
-        check_family(self.space, self.base, self.car is not None)
+        check_family(self.space, self.base)
         # refused or warned here, once; the workers' runners are quiet about it
         check_step(self.step, (self.base.inner if self.base else InnerLoopParameters()).lam_t)
         if self.open_loop and {n for n, _ in self.open_loop} != set(self.bump_scenarios):

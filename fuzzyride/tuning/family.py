@@ -26,9 +26,8 @@ def base_formulation(base: Design | None) -> Formulation:
     return base.formulation if base is not None else Formulation()
 
 
-def check_family(space: SearchSpace, base: Design | None, full_car: bool) -> None:
-    """ValueError (one line) when the space's genes and the base design's family differ,
-    or for a road-velocity run on the full car (the quarter car only, issue 26)."""
+def check_family(space: SearchSpace, base: Design | None) -> None:
+    """ValueError (one line) when the space's genes and the base design's family differ."""
     f = base_formulation(base)
     if f.road_velocity and not space.n_mu:
         raise ValueError(f"{base.name}: a road-velocity base design needs a space with mu "
@@ -36,9 +35,6 @@ def check_family(space: SearchSpace, base: Design | None, full_car: bool) -> Non
     if space.n_mu and not f.road_velocity:
         raise ValueError("a space with mu genes searches the road-velocity family: give a "
                          "base design with disturbance = 'road-velocity'")
-    if f.road_velocity and full_car:
-        raise ValueError("the road-velocity family is tuned on the quarter car only so far "
-                         "(issue 26)")
 
 
 def family_base(base: Design | None, disturbance: str | None, road_class: str | None = None,

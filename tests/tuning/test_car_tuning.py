@@ -27,13 +27,20 @@ from fuzzyride.cosim.scenarios import bump_scenario
 from fuzzyride.cosim.tracks import car_road_from_spec
 from fuzzyride.errors import TuningError
 from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
-from fuzzyride.synthesis.design import load_design, resolve_design
+from fuzzyride.synthesis.design import Design, load_design, resolve_design
 from fuzzyride.tuning.car import CarTuning
 from fuzzyride.tuning.driver import tune
 from fuzzyride.tuning.evaluation import CandidateEvaluator, EvaluateCandidate, TuningSettings
 from fuzzyride.tuning.executors import DaskExecutor, InlineExecutor, ProcessExecutor
+from fuzzyride.tuning.family import family_base
 from fuzzyride.tuning.fitness import DEFAULT_VARIANTS, RobustFitness, fitness_terms
-from fuzzyride.tuning.space import AxleSpace, SearchSpace, embed_design
+from fuzzyride.tuning.space import (
+    MU_RANGE,
+    ROAD_VELOCITY_RHO_RANGE,
+    AxleSpace,
+    SearchSpace,
+    embed_design,
+)
 
 SHORT = {"stop_time": 1.0, "step": 2e-4}
 ORACLE = {"stop_time": 1.2, "step": 2e-4}
@@ -146,6 +153,36 @@ def test_per_axle_runs_the_front_design_in_front_and_the_rear_design_behind(
             got = ev.scenarios[n].X_corners
             for k in CORNERS:
                 assert got[k] == want[k], (n, k)
+
+
+def test_a_road_velocity_candidate_on_the_car_reads_each_corners_tire_deflection(fmus):
+    """The road-velocity family tuned on the car (SPEC §13, issue 26): a candidate's
+    corners' X are those of a CarRunner with the candidate's design, whose controllers
+    read their corner's tire deflection, bit for bit; the same gains reading x_w give
+    another X (the wiring is the candidate's, not the paper's)."""
+    space = SearchSpace(2, rho_min=ROAD_VELOCITY_RHO_RANGE[0],
+                        rho_max=ROAD_VELOCITY_RHO_RANGE[1], mu_range=MU_RANGE)
+    s = TuningSettings(space=space, base=family_base(None, "road-velocity"),
+                       car=CarTuning(vehicle=VehicleParameters()), **SHORT
+                       ).with_open_loop(fmus)
+    start = Design(name="rv", c=(0.0156,), d=(0.0702,), lam=(1.0, 0.0), rho=(0.0136, 0.0226),
+                   mu=(0.15, 0.40), disturbance="road-velocity")
+    ev = CandidateEvaluator(s, fmus).evaluate(embed_design(start, space))
+    assert ev.ok, ev.message
+    design = s.design(ev.x, gains=ev.gains)
+    assert design.controller_z3 == "tire_deflection" and design.mu == pytest.approx(start.mu)
+    on_x_w = dataclasses.replace(design, disturbance="road", mu=None)
+    assert on_x_w.controller_z3 == "x_w"
+    opts = dict(fmus=fmus, **SHORT)
+    with CarRunner(design, **opts) as car, CarRunner(on_x_w, **opts) as paper, \
+            CarRunner(None, **opts) as passive:
+        for n, a in ((B5, 0.05), (B11, 0.11)):
+            open_loop = passive.run(a)
+            want = car.run(a).ratios(open_loop)
+            other = paper.run(a).ratios(open_loop)
+            for k in CORNERS:
+                assert ev.scenarios[n].X_corners[k] == want[k], (n, k)
+                assert abs(other[k] / want[k] - 1.0) > 1e-3, (n, k)
 
 
 def test_a_rear_design_out_of_order_is_a_penalty_naming_the_rear(fmus, default_car):
