@@ -2,8 +2,14 @@
 the small bumps, against the paper family's, and what the travel rule's force budget and
 road-holding weight, and where it comes in, do to X(0,5), X_max_mid and a*.
 
-    python benchmarks/road_velocity_scan.py [--part comfort|travel|travel-soft|third-rule|all]
+    python benchmarks/road_velocity_scan.py [--part comfort|travel|travel-soft|third-rule|all|none]
                                             [--out benchmarks/results/road_velocity/scan.json]
+                                            [--plot docs/road_velocity_scan.png]
+
+``--plot``: X(0,5) against a* of every design in the JSON's travel parts, with the
+issue's target corner (X(0,5) <= 0.426, a* >= 11 cm) and the designs measured by
+benchmarks/robust_targets.py in benchmarks/results/road_velocity/*-targets.json (the
+quarter car, nominal); ``--part none --plot F`` draws it from the JSON without running anything.
 
 Part "comfort": what a comfort rule alone does on the small bumps, in each family: X at
 1, 3 and 5 cm (the largest of the three) of a design whose two rules are the same rule
@@ -117,13 +123,19 @@ def comfort_part(fmus, passive: PassiveResults) -> list[dict]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--part", choices=("comfort", *TRAVEL_PARTS, "all"), default="all")
+    ap.add_argument("--part", choices=("comfort", *TRAVEL_PARTS, "all", "none"),
+                    default="all")
+    ap.add_argument("--plot", type=Path, default=None, help="a PNG of X(0,5) against a*")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results"
                     / "road_velocity" / "scan.json")
     args = ap.parse_args(argv)
+    data = json.loads(args.out.read_text()) if args.out.exists() else {}
+    if args.part == "none":
+        if args.plot:
+            plot(data, args.out.parent, args.plot)
+        return 0
     fmus = ensure_fmus()
     passive = PassiveResults(fmus=fmus, early_stop=True)
-    data = json.loads(args.out.read_text()) if args.out.exists() else {}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if args.part in ("comfort", "all"):
         data["comfort"] = comfort_part(fmus, passive)
@@ -131,7 +143,46 @@ def main(argv=None) -> int:
     for name in TRAVEL_PARTS:
         if args.part in (name, "all"):
             travel_part(name, fmus, passive, data, args.out)
+    if args.plot:
+        plot(data, args.out.parent, args.plot)
     return 0
+
+
+def plot(data: dict, results: Path, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.6, 4.6))
+    ax.fill_between([11.0, 13.0], 0.0, 0.426, color="C2", alpha=0.15,
+                    label="the target: X(0,5) <= 0.426, a* >= 11 cm")
+    for (name, part), marker in zip(((n, data[n]) for n in TRAVEL_PARTS if n in data),
+                                    "o^s", strict=False):
+        rows = part["rows"]
+        ax.scatter([100 * r["a_star"] for r in rows], [r["X_0_5"] for r in rows], s=18,
+                   marker=marker, alpha=0.7, label=f"scan: {name} ({len(rows)} designs)")
+    for f in sorted(results.glob("*-targets.json")):
+        rows = json.loads(f.read_text())
+        if f.name.startswith("car-"):
+            continue  # the full car's
+        for row in rows if isinstance(rows, list) else [rows]:
+            label = Path(row["design"]).stem
+            if label == "paper-C2fs" and f.name != "soft-m2-targets.json":
+                continue  # once
+            n = row["Mb=290"]
+            ax.plot(100 * n["a_star"], n["X_0_5"], "k*" if label == "paper-C2fs" else "rD",
+                    ms=9 if label == "paper-C2fs" else 6)
+            ax.annotate(label, (100 * n["a_star"], n["X_0_5"]), fontsize=7,
+                        xytext=(4, 3), textcoords="offset points")
+    ax.set_xlim(8.5, 12.5)
+    ax.set_ylim(0.0, 2.0)
+    ax.set_xlabel("a* [cm] (nominal car)")
+    ax.set_ylabel("X(0,5)")
+    ax.set_title("Road-velocity designs on the bump counts (class C, 20 m/s named road)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
