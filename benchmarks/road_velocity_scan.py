@@ -165,7 +165,9 @@ def plot(data: dict, results: Path, path: Path) -> None:
         if f.name.startswith("car-"):
             continue  # the full car's
         for row in rows if isinstance(rows, list) else [rows]:
-            label = Path(row["design"]).stem
+            name = Path(row["design"]).name
+            label = (f"pareto #{name.split('#')[1]}" if "#" in name
+                     else name.removesuffix(".toml"))
             if label == "paper-C2fs" and f.name != "soft-m2-targets.json":
                 continue  # once
             n = row["Mb=290"]
