@@ -21,8 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.errors import FMUError, Interrupted, StepAccuracyWarning
+from fuzzyride.errors import DesignError, FMUError, Interrupted, StepAccuracyWarning
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
+from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
 from fuzzyride.synthesis.design import Design, resolve_design
 
@@ -467,15 +468,16 @@ def sweep(
 ) -> SweepResult:
     """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m].
 
-    ``open_loop`` may hold passive results of earlier runs with the same plant, step,
-    horizon and early stop (a ValueError otherwise); they are reused instead of simulated
-    again, and the ones simulated here are added to it. ``early_stop`` ends each run once
-    the response has died out (master.EarlyStop; off by default). ``runs(design,
-    amplitudes, tick)`` runs the grid's bumps elsewhere (the tuning executors:
-    fuzzyride.tuning.parallel) and returns their results in order, calling ``tick`` after
-    each; the a* bisection after the grid runs here. Every run starts from reset FMU
-    instances, so the results are those of the serial sweep, bit for bit (wall times
-    aside)."""
+    DesignError before any run for abscissas the plant's controller would refuse
+    (beyond z1_max, out of order). ``open_loop`` may hold passive results of earlier runs
+    with the same plant, step, horizon and early stop (a ValueError otherwise); they are
+    reused instead of simulated again, and the ones simulated here are added to it.
+    ``early_stop`` ends each run once the response has died out (master.EarlyStop; off by
+    default). ``runs(design, amplitudes, tick)`` runs the grid's bumps elsewhere (the
+    tuning executors: fuzzyride.tuning.parallel) and returns their results in order,
+    calling ``tick`` after each; the a* bisection after the grid runs here. Every run
+    starts from reset FMU instances, so the results are those of the serial sweep, bit
+    for bit (wall times aside)."""
     design = as_design(design)
     check_bump_horizon(stop_time)
     grid = np.asarray(
@@ -487,8 +489,13 @@ def sweep(
     for a in grid:
         check_amplitude(a)
     grid = np.sort(grid)
-    fmus = fmus or ensure_fmus()
     plant = plant or PlantParameters()
+    # the controller would refuse such a design at every run, which the sweep records as
+    # failed runs (NaN X, a* 0): say why once instead
+    reason = design and check_abscissas(design.c, design.d, plant.z1_max)
+    if reason:
+        raise DesignError(reason, field="c/d", source=design.name)
+    fmus = fmus or ensure_fmus()
     cache = open_loop or PassiveResults(fmus=fmus, plant=plant, step=step,
                                         stop_time=stop_time, early_stop=early_stop)
     if cache.key != (plant.as_dict(), step, stop_time, early_stop):

@@ -188,3 +188,20 @@ def test_a_design_with_gains_that_lam_and_rho_do_not_give_is_refused(tmp_path):
     # within the solver's reproducibility across machines (1e-3 of the largest gain)
     edited.write_text(text.replace(repr(k), repr(k * (1 + 5e-4)), 1))
     assert load_design(edited).gains[0][0] == pytest.approx(k * (1 + 5e-4), rel=1e-15)
+
+
+def test_sweep_refuses_abscissas_the_controller_would_refuse_before_any_run():
+    """A Design built in Python is not checked against the plant's z1_max until the
+    controller FMU refuses it at every run; sweep says so once, before building or running
+    anything (it used to record each run as failed: NaN X, a* 0)."""
+    from fuzzyride.cosim.scenarios import sweep
+    from fuzzyride.fmus.parameters import PlantParameters
+    from fuzzyride.synthesis.design import Design
+    beyond = Design(name="beyond", c=(0.045, 0.08), d=(0.075, 0.095), lam=(1.0, 0.0, 0.0),
+                    rho=(34.0, 37.0, 40.0))
+    with pytest.raises(DesignError, match=r"beyond: c/d: d2 = 0\.095 m must be <= z1_max"):
+        sweep(beyond, [0.03], fmus=None)
+    shorter = PlantParameters(z1_max=0.07)
+    inside = Design(name="inside", c=(0.045,), d=(0.075,), lam=(1.0, 0.0), rho=(34.0, 37.0))
+    with pytest.raises(DesignError, match="d1 = 0.075 m must be <= z1_max = 0.07 m"):
+        sweep(inside, [0.03], plant=shorter)
