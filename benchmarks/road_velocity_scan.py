@@ -160,6 +160,7 @@ def plot(data: dict, results: Path, path: Path) -> None:
         rows = part["rows"]
         ax.scatter([100 * r["a_star"] for r in rows], [r["X_0_5"] for r in rows], s=18,
                    marker=marker, alpha=0.7, label=f"scan: {name} ({len(rows)} designs)")
+    seen = set()  # paper-C2fs is in every file: drawn once
     for f in sorted(results.glob("*-targets.json")):
         rows = json.loads(f.read_text())
         if f.name.startswith("car-"):
@@ -168,8 +169,9 @@ def plot(data: dict, results: Path, path: Path) -> None:
             name = Path(row["design"]).name
             label = (f"pareto #{name.split('#')[1]}" if "#" in name
                      else name.removesuffix(".toml"))
-            if label == "paper-C2fs" and f.name != "soft-m2-targets.json":
-                continue  # once
+            if label in seen:
+                continue
+            seen.add(label)
             n = row["Mb=290"]
             ax.plot(100 * n["a_star"], n["X_0_5"], "k*" if label == "paper-C2fs" else "rD",
                     ms=9 if label == "paper-C2fs" else 6)
