@@ -37,6 +37,35 @@ class Transmissibility:
     tire_load: np.ndarray
 
 
+@dataclass(frozen=True)
+class RoadResponse:
+    """The complex responses of one loop to the road displacement r at ``freq`` [Hz], per
+    metre of r: the states ``x`` (shape (n, 4): z1, z2, x_w, x_w'), the force ``force``
+    [N/m] and the body acceleration ``acc`` [(m/s^2)/m]."""
+
+    freq: np.ndarray
+    x: np.ndarray
+    force: np.ndarray
+    acc: np.ndarray
+
+
+def road_response(gain=None, freq: np.ndarray | None = None,
+                  plant: PlantParameters | None = None, z3: str = "x_w") -> RoadResponse:
+    """The loop F = K z of ``gain`` (4 values [N/m, N s/m, N/m, N s/m]; None: the passive
+    car) at ``freq`` [Hz] (default 0.1-100 Hz), its z3 the wheel's displacement ("x_w") or
+    the tire deflection ("tire_deflection": F = K z - K3 r in the paper's states)."""
+    m = linear_model(plant or PlantParameters())
+    freq = np.logspace(-1, 2, 600) if freq is None else np.asarray(freq, dtype=float)
+    k = np.zeros((1, 4)) if gain is None else np.asarray(gain, dtype=float).reshape(1, 4)
+    k_r = -k[0, 2] if z3 == "tire_deflection" else 0.0  # F = K z + k_r r
+    a = m.A + m.B2 @ k
+    b = m.B1[:, 0] + m.B2[:, 0] * k_r
+    eye = np.eye(4)
+    x = np.array([np.linalg.solve(2j * np.pi * f * eye - a, b) for f in freq])
+    force = x @ k[0] + k_r
+    return RoadResponse(freq, x, force, x @ m.C_acc[0] + m.D_acc[0, 0] * force)
+
+
 def transmissibility(gain=None, freq: np.ndarray | None = None,
                      plant: PlantParameters | None = None, label: str = "passive",
                      z3: str = "x_w") -> Transmissibility:
@@ -44,18 +73,9 @@ def transmissibility(gain=None, freq: np.ndarray | None = None,
     N s/m, N/m, N s/m]; None: the passive car) at ``freq`` [Hz] (default 0.1-100 Hz), its
     z3 the wheel's displacement ("x_w") or the tire deflection ("tire_deflection")."""
     plant = plant or PlantParameters()
-    m = linear_model(plant)
-    freq = np.logspace(-1, 2, 600) if freq is None else np.asarray(freq, dtype=float)
-    k = np.zeros((1, 4)) if gain is None else np.asarray(gain, dtype=float).reshape(1, 4)
-    a = m.A + m.B2 @ k
-    c_acc = m.C_acc + m.D_acc @ k
-    k_r = -k[0, 2] if z3 == "tire_deflection" else 0.0  # F = K z + k_r r
-    b = m.B1[:, 0] + m.B2[:, 0] * k_r
-    eye = np.eye(4)
-    x = np.array([np.linalg.solve(2j * np.pi * f * eye - a, b) for f in freq])
-    acc = x @ c_acc[0] + m.D_acc[0, 0] * k_r
-    tire = plant.Kt * (1.0 - x[:, 2])
-    return Transmissibility(label, freq, np.abs(acc), np.abs(tire))
+    r = road_response(gain, freq, plant, z3)
+    tire = plant.Kt * (1.0 - r.x[:, 2])
+    return Transmissibility(label, r.freq, np.abs(r.acc), np.abs(tire))
 
 
 def design_transmissibilities(design, freq: np.ndarray | None = None,

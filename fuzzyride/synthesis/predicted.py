@@ -32,7 +32,7 @@ from fuzzyride.fmus.parameters import BAND, ISO8608_CLASSES, N0, PlantParameters
 from fuzzyride.synthesis.design import Design, resolve_design
 from fuzzyride.synthesis.disturbance import CONTROLLER_Z3, Formulation, check_road
 from fuzzyride.synthesis.frames import gramian
-from fuzzyride.synthesis.linear_model import linear_model
+from fuzzyride.synthesis.frequency import road_response
 
 
 @dataclass(frozen=True)
@@ -129,19 +129,13 @@ def band_rms(gain=None, z3: str = "x_w", road_class: str = "C", speed: float = 2
         raise ValueError(f"z3 must be one of {sorted(CONTROLLER_Z3.values())}, got {z3!r}")
     key, v = check_road(road_class, speed)
     plant = plant or PlantParameters()
-    m = linear_model(plant)
-    K = np.zeros((1, 4)) if gain is None else np.asarray(gain, dtype=float).reshape(1, 4)
-    # F = K z - K3 r when z3 is the tire deflection (x_w - r); the paper's states z here
-    k_r = -K[0, 2] if z3 == "tire_deflection" else 0.0
-    Acl = m.A + m.B2 @ K
-    b = m.B1[:, 0] + m.B2[:, 0] * k_r
     f = np.geomspace(band[0] * v, band[1] * v, int(points))
-    x = np.array([np.linalg.solve(2j * math.pi * fi * np.eye(4) - Acl, b) for fi in f])
-    force = x @ K[0] + k_r
+    res = road_response(gain, f, plant, z3)
+    x = res.x
     out = {"x_w": x[:, 2], "tire_deflection": x[:, 2] - 1.0, "travel": x[:, 0],
-           "acc": x @ m.C_acc[0] + m.D_acc[0, 0] * force,
+           "acc": res.acc,
            "tire_load_ratio": plant.Kt * (1.0 - x[:, 2]) / plant.static_tire_load,
-           "force": force, "road": np.ones_like(f)}
+           "force": res.force, "road": np.ones_like(f)}
     if acc_weight is not None:
         out["aw"] = out["acc"] * np.asarray(acc_weight(f), dtype=float)
     G = ISO8608_CLASSES[key] * (f / (N0 * v)) ** -2.0 / v  # Gd(f / V) / V [m^2/Hz]
