@@ -28,13 +28,10 @@ def is_number(value) -> bool:
 
 
 def check_positive(name: str, value, unit: str = "") -> float:
-    """``value`` as a float if it is a finite number > 0; else ValueError naming ``name``
-    (and its ``unit``, e.g. "m/s")."""
-    what = f"{name} must be a positive finite number" + (f" in {unit}" if unit else "")
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{what}, got {value!r}") from exc
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{what}, got {value!r}")
-    return v
+    """``value`` as a float if it is a finite number > 0 (an int or a float, not a bool);
+    else ValueError "NAME = VALUE UNIT must be a finite number > 0", the form the FMUs'
+    checks use (fmus/fmi_support.check_positive)."""
+    if not (is_number(value) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} = {value!r}{' ' + unit if unit else ''} must be a finite "
+                         "number > 0")
+    return float(value)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fuzzyride.checks import check_positive
 from fuzzyride.fmus import interface
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters
@@ -60,14 +61,6 @@ def check_vehicle(vehicle: VehicleParameters) -> VehicleParameters:
     if reason:
         raise ValueError(f"vehicle: {reason}")
     return vehicle
-
-
-def check_speed(speed) -> float:
-    """The car's speed [m/s] as a float if it is a finite number > 0, else ValueError."""
-    if not (isinstance(speed, (int, float)) and not isinstance(speed, bool)
-            and math.isfinite(speed) and speed > 0):
-        raise ValueError(f"speed {speed!r} m/s must be a finite number > 0")
-    return float(speed)
 
 
 def check_pattern(pattern: str) -> str:
@@ -154,7 +147,7 @@ class CarRunner:
         check_bump_horizon(stop_time)
         for d in {id(design): design, id(rear): rear}.values():
             check_step(step, d.inner.lam_t if d is not None else None)
-        speed = check_speed(speed)
+        speed = check_positive("speed", speed, "m/s")
         self.design, self.rear_design = design, rear
         vehicle = vehicle or VehicleParameters()
         self.plant = plant or vehicle.corner  # the corner of all four wheels

@@ -24,11 +24,11 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from fuzzyride.checks import check_positive
 from fuzzyride.cosim.car import (
     DEFAULT_SPEED,
     CarResult,
     CarRunner,
-    check_speed,
     check_vehicle,
 )
 from fuzzyride.cosim.master import FIXED_STEP
@@ -66,7 +66,7 @@ class CarTuning:
 
     def __post_init__(self):
         check_vehicle(self.vehicle)  # ValueError (one line)
-        object.__setattr__(self, "speed", check_speed(self.speed))
+        object.__setattr__(self, "speed", check_positive("speed", self.speed, "m/s"))
 
     def describe(self) -> dict:
         """JSON-able (the run's settings, the checkpoint's check)."""
