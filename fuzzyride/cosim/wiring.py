@@ -55,13 +55,10 @@ class Wiring:
         recorded outputs. ValueError for a source that is not one."""
         if len(sources) != self.controllers:
             raise ValueError(f"{len(sources)} z3 sources for {self.controllers} controllers")
-        names = interface.Z3_SOURCES
-        for reason in filter(None, map(interface.z3_source_refusal, sources)):
-            raise ValueError(reason)
-        if not any(sources):
-            return self
-        state = tuple((c[0], c[1], names[int(s)] + sfx, *c[3:])
+        state = tuple((c[0], c[1], interface.z3_signal(s, sfx), *c[3:])
                       for c, s, sfx in zip(self.state, sources, self.suffix, strict=True))
+        if state == self.state:
+            return self
         flat = [name for corner in state for name in corner]
         return replace(self, state=state,
                        outputs=(*flat, *(n for n in self.outputs if n not in flat)))

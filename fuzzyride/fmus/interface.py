@@ -67,6 +67,16 @@ def z3_source_refusal(source) -> str | None:
         return None
     return (f"z3_source = {source!r} must be one of {list(range(len(Z3_SOURCES)))} "
             f"({', '.join(Z3_SOURCES)})")
+
+
+def z3_signal(source, suffix: str = "") -> str:
+    """The plant output a controller of ``z3_source`` = ``source`` reads as its z3, with
+    its corner's ``suffix`` ("_fl" ...; "" on the quarter car); ValueError for a source
+    that is not one."""
+    reason = z3_source_refusal(source)
+    if reason:
+        raise ValueError(reason)
+    return Z3_SOURCES[int(source)] + suffix
 #: The measurements z = [z1 z2 z3 z4 F]: plant outputs and controller inputs, in this order.
 STATE_SIGNALS = tuple(s.name for s in PLANT_OUTPUTS[:5])
 #: The controller's Real inputs (the plant's measurements).
@@ -241,12 +251,15 @@ def reading_z3(connections, sources: dict) -> tuple[tuple[str, str, str, str], .
     ``sources`` taken from the plant output ``Z3_SOURCES[sources[component]]`` of its
     corner (1: ``tire_deflection`` / ``tire_deflection_fl``, ... for ``z3`` / ``z3_fl``);
     ValueError for a source that is not one."""
-    for comp, s in sources.items():
-        reason = z3_source_refusal(s)
-        if reason:
-            raise ValueError(f"{comp}: {reason}")
-    return tuple((a, Z3_SOURCES[int(sources[b])] + va[len("z3"):]
-                  if vb == "z3" and sources.get(b, 0) else va, b, vb)
+    def source(comp: str, var: str) -> str:
+        try:
+            return z3_signal(sources[comp], var[len("z3"):])
+        except ValueError as exc:
+            raise ValueError(f"{comp}: {exc}") from None
+
+    for comp in sources:  # every source checked, connected or not
+        source(comp, "z3")
+    return tuple((a, source(b, va) if vb == "z3" and b in sources else va, b, vb)
                  for a, va, b, vb in connections)
 
 #: The default experiment of both FMUs [s]: the bump runs from 0.5 to 0.75 s and its
