@@ -160,10 +160,18 @@ class CarRunner:
         self.plant_values.update(passive=design is None, speed=self.speed)
         self.controller_values = None
         if design is not None:
-            front, back = design.controller_start_values(), rear.controller_start_values()
-            self.controller_values = [front if k.startswith("f") else back for k in CORNERS]
+            self.use(design, rear)
         self.loop = ClosedLoop(self.fmus.vehicle, self.fmus.controller if design else None,
                                wiring=VEHICLE)
+
+    def use(self, design: Design, rear_design: Design | None = None) -> None:
+        """Run ``design`` on the front axle and ``rear_design`` (None: ``design``) on the
+        rear from the next run on, on the same FMU instances (a runner made with a
+        design: a passive runner has no controllers)."""
+        self.design, self.rear_design = design, rear_design or design
+        front = design.controller_start_values()
+        back = self.rear_design.controller_start_values()
+        self.controller_values = [front if k.startswith("f") else back for k in CORNERS]
 
     def trace(self, amplitude: float, pattern: str = "axle", start_time: float = 0.0,
               record_controller: bool | tuple[str, ...] = True) -> Trace:

@@ -189,11 +189,7 @@ class CarRuns:
                                  plant=self.plant, fmus=self.fmus, step=step,
                                  stop_time=self.stop_time, speed=speed)
         if runner.design is not front or runner.rear_design is not rear:
-            # the same instances, the candidate's start values (as CarRunner lays them out)
-            values = front.controller_start_values(), rear.controller_start_values()
-            runner.design, runner.rear_design = front, rear
-            runner.controller_values = [values[0] if k.startswith("f") else values[1]
-                                        for k in CORNERS]
+            runner.use(front, rear)  # the same instances, the candidate's start values
         return runner
 
     def bump(self, front: Design, rear: Design | None, amplitude: float) -> CarResult:
