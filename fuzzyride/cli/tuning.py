@@ -209,18 +209,15 @@ def cmd_tune(args) -> int:
         designs = [("front ", result.design), ("rear  ", result.rear_design)]
         print(f"rear design   {result.rear_design.name} (rear axle, {files.rear_design.name})")
     for axle, d in designs:
-        print(f"{axle}c [cm]  {'' if axle else '      '}"
-              f"{', '.join(f'{100 * v:.4f}' for v in d.c)}")
-        print(f"{axle}d [cm]  {'' if axle else '      '}"
-              f"{', '.join(f'{100 * v:.4f}' for v in d.d)}")
-        print(f"{axle}lam     {'' if axle else '      '}{', '.join(f'{v:.4f}' for v in d.lam)}")
-        print(f"{axle}rho     {'' if axle else '      '}{', '.join(f'{v:.4g}' for v in d.rho)}"
-              if d.formulation.road_velocity else
-              f"{axle}rho     {'' if axle else '      '}{', '.join(f'{v:.4f}' for v in d.rho)}")
-        if d.formulation.road_velocity:
-            print(f"{axle}mu      {'' if axle else '      '}"
-                  f"{', '.join(f'{v:.4f}' for v in d.mu_values)}   "
-                  f"({d.formulation.describe()})")
+        rv = d.formulation.road_velocity  # its rho spans 1e-3 ... 1: 4 significant digits
+        rows = [("c [cm]", [100 * v for v in d.c], ".4f", ""),
+                ("d [cm]", [100 * v for v in d.d], ".4f", ""),
+                ("lam", d.lam, ".4f", ""), ("rho", d.rho, ".4g" if rv else ".4f", "")]
+        if rv:
+            rows.append(("mu", d.mu_values, ".4f", f"   ({d.formulation.describe()})"))
+        for label, values, fmt, note in rows:
+            print(f"{axle}{label}".ljust(14) + ", ".join(format(v, fmt) for v in values)
+                  + note)
     if result.front:
         names = result.settings.fitness.objectives
         print(f"front         {len(result.front)} designs of {len(result.feasible)} feasible "
