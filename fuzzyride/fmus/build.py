@@ -16,44 +16,34 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import sys
 import tempfile
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
-from . import binaries
+from . import binaries, native_build
 from .fmi_support import SOURCE_PACKAGE
 from .interface import CONTROLLER_MODEL, PLANT_MODEL, VEHICLE_PLANT_MODEL
+from .layout import (  # noqa: F401 - FMUPaths and default_fmu_dir: the callers' names
+    CORE_MODULES,
+    DEFAULT_FMU_KIND,
+    HERE,
+    SLAVES,
+    FMUPaths,
+    default_fmu_dir,
+    fmu_kind_refusal,
+    fmu_paths,
+)
 
-HERE = Path(__file__).parent
-CORE_MODULES = ("parameters.py", "quarter_car.py", "vehicle.py", "membership.py",
-                "control_law.py", "fmi_support.py", "interface.py")
-SLAVES = {
-    PLANT_MODEL: HERE / "slaves" / "quarter_car_plant.py",
-    CONTROLLER_MODEL: HERE / "slaves" / "suspension_controller.py",
-    VEHICLE_PLANT_MODEL: HERE / "slaves" / "vehicle_plant.py",
-}
 #: The FMU's resource naming its copy of the shared modules (its content hash: ensure_fmus).
 CORE_FILE = "fuzzyride_core.txt"
 #: Optional resource of a controller FMU: start values (by variable name) that replace the
 #: slave's defaults, written by :func:`build_controller_fmu` (``fuzzyride export``).
 DEFAULTS_FILE = "controller_defaults.json"
-
-
-@dataclass(frozen=True)
-class FMUPaths:
-    """Paths of the FMUs: the quarter-car plant, the controller and the vehicle plant
-    (None where a caller names only the first two, e.g. exported quarter-car FMUs)."""
-
-    plant: Path
-    controller: Path
-    vehicle: Path | None = None
 
 
 def source_hash() -> str:
@@ -74,15 +64,6 @@ def source_hash() -> str:
 
 def core_package_name() -> str:
     return f"fuzzyride_fmus_{source_hash()}"
-
-
-def default_fmu_dir() -> Path:
-    """Where the library keeps its FMUs: $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus."""
-    env = os.environ.get("FUZZYRIDE_FMU_DIR")
-    if env:
-        return Path(env)
-    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return cache / "fuzzyride" / "fmus"
 
 
 def _script_for(script: Path, core: str) -> str:
@@ -132,15 +113,20 @@ def _build_one(model: str, out_dir: Path, core: str, defaults: dict | None = Non
         return dest
 
 
-def _paths(out: Path) -> FMUPaths:
-    return FMUPaths(plant=out / f"{PLANT_MODEL}.fmu",
-                    controller=out / f"{CONTROLLER_MODEL}.fmu",
-                    vehicle=out / f"{VEHICLE_PLANT_MODEL}.fmu")
+def _check_kind(kind: str) -> None:
+    reason = fmu_kind_refusal(kind)
+    if reason:
+        raise ValueError(reason)
 
 
-def build_fmus(out_dir: str | Path | None = None) -> FMUPaths:
+def build_fmus(out_dir: str | Path | None = None, kind: str = DEFAULT_FMU_KIND) -> FMUPaths:
     """Build QuarterCarPlant.fmu, SuspensionController.fmu and VehiclePlant.fmu into
-    ``out_dir``."""
+    ``out_dir``: pythonfmu's (``kind`` "python") or the native C ones ("native", into
+    ``out_dir`` itself; ensure_fmus keeps them in its ``native/``)."""
+    _check_kind(kind)
+    if kind == "native":
+        out = Path(out_dir) if out_dir is not None else default_fmu_dir() / "native"
+        return FMUPaths(*(native_build.build_native_fmu(m, out) for m in native_build.MODELS))
     out = Path(out_dir) if out_dir is not None else default_fmu_dir()
     out.mkdir(parents=True, exist_ok=True)
     core = core_package_name()
@@ -149,11 +135,16 @@ def build_fmus(out_dir: str | Path | None = None) -> FMUPaths:
                     vehicle=_build_one(VEHICLE_PLANT_MODEL, out, core))
 
 
-def build_controller_fmu(out_dir: str | Path, defaults: dict[str, float | int]) -> Path:
+def build_controller_fmu(out_dir: str | Path, defaults: dict[str, float | int],
+                         kind: str = DEFAULT_FMU_KIND) -> Path:
     """Build SuspensionController.fmu into ``out_dir`` with ``defaults`` (start values by
     variable name, e.g. ``Design.controller_start_values()``) as its parameters' defaults:
     they become the start values in modelDescription.xml and the values the slave starts
-    from (also after fmi2Reset). The file is carried in the FMU's resources."""
+    from (also after fmi2Reset). The pythonfmu FMU carries them in its resources, the
+    native one (``kind`` "native") in its generated config.h."""
+    _check_kind(kind)
+    if kind == "native":
+        return native_build.build_native_fmu(CONTROLLER_MODEL, out_dir, dict(defaults))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return _build_one(CONTROLLER_MODEL, out, core_package_name(), defaults=dict(defaults))
@@ -168,10 +159,15 @@ def fmu_core_name(path: Path) -> str | None:
         return None
 
 
-def ensure_fmus(out_dir: str | Path | None = None) -> FMUPaths:
-    """Return the FMUs in ``out_dir``, (re)building them when missing or stale."""
+def ensure_fmus(out_dir: str | Path | None = None, kind: str = DEFAULT_FMU_KIND) -> FMUPaths:
+    """Return the FMUs of ``kind`` (layout.FMU_KINDS: "python" the pythonfmu FMUs in
+    ``out_dir``, "native" the C ones in its ``native/``), (re)building them when missing
+    or stale."""
+    _check_kind(kind)
+    if kind == "native":
+        return native_build.ensure_native_fmus(out_dir)
     out = Path(out_dir) if out_dir is not None else default_fmu_dir()
-    paths = _paths(out)
+    paths = fmu_paths(out)
     core = core_package_name()
     if all(fmu_core_name(p) == core for p in (paths.plant, paths.controller, paths.vehicle)):
         return paths

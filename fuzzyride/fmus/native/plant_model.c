@@ -1,0 +1,131 @@
+/* QuarterCarPlant: the variables of fuzzyride/fmus/slaves/quarter_car_plant.py mapped to
+ * the corner's physics (corner.c); no physics and no FMI here (fmi2_cs.h). */
+#include <math.h>
+#include <stdio.h>
+
+#include "fmi2_cs.h"
+
+/* plant parameters in PlantParameters' order, and which must be > 0 (else >= 0) */
+static const unsigned int PARAMS[13] = {VR_Mb, VR_Mw, VR_Ka, VR_Ca, VR_Kt, VR_z1_max,
+                                        VR_alpha, VR_beta, VR_gamma, VR_Ps, VR_A_p,
+                                        VR_stop_stiffness, VR_stop_damping};
+static const bool POSITIVE[13] = {1, 1, 1, 0, 1, 1, 1, 0, 1, 1, 1, 0, 0};
+
+void fr_model_reset(fr_data *d)
+{
+    (void)d; /* every state 0: the static equilibrium (fr_data is zeroed) */
+}
+
+void fr_model_real_set(fr_data *d, unsigned int vr)
+{
+    (void)d;
+    (void)vr;
+}
+
+void fr_model_outputs(fr_data *d)
+{
+    (void)d; /* refreshed at every step */
+}
+
+static int check(const fr_data *d, char *msg, unsigned int vr, int positive)
+{
+    double v = d->r[vr];
+    if (positive > 0 && !(isfinite(v) && v > 0.0))
+        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number > 0",
+                        fr_variables[vr].name, v, fr_variables[vr].unit), 1;
+    if (positive == 0 && !(isfinite(v) && v >= 0.0))
+        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number >= 0",
+                        fr_variables[vr].name, v, fr_variables[vr].unit), 1;
+    if (!isfinite(v))
+        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s is not finite",
+                        fr_variables[vr].name, v, fr_variables[vr].unit), 1;
+    return 0;
+}
+
+static void update_outputs(fr_data *d, double t)
+{
+    const fr_plant_constants *c = &d->s.c;
+    const double *x = d->s.x.v;
+    double z1 = x[0], z2 = x[1], z3 = x[2], F = x[4];
+    double fs = fr_stop_force(z1, z2, c->zmax, c->ks, c->cs);
+    double r = d->r[VR_road_in] + fr_bump_road(t, d->s.bump.a, d->s.bump.t0, d->s.bump.T);
+    double ft = fr_tire_force(z3, r, c);
+    bool contact;
+    d->r[VR_z1] = z1;
+    d->r[VR_z2] = z2;
+    d->r[VR_z3] = z3;
+    d->r[VR_z4] = x[3];
+    d->r[VR_F] = F;
+    d->r[VR_body_acc] = fr_body_acceleration(z1, z2, F, c, fs);
+    d->r[VR_road] = r;
+    d->r[VR_stop_force] = fs;
+    d->r[VR_tire_force] = ft;
+    d->r[VR_tire_load] = c->static_load + ft;
+    d->r[VR_tire_deflection] = z3 - r;
+    d->r[VR_stop_step_limit] = fr_stop_step_hint(z1, z2, c->zmax);
+    contact = fabs(z1) >= c->zmax;
+    if (contact && !d->s.in_contact)
+        d->i[VR_stop_contacts] += 1;
+    d->s.in_contact = contact;
+}
+
+int fr_model_exit_init(fr_data *d, char *msg)
+{
+    fr_plant_params p;
+    int k;
+    for (k = 0; k < 13; k++)
+        if (check(d, msg, PARAMS[k], POSITIVE[k]))
+            return 1;
+    if (check(d, msg, VR_bump_amplitude, -1) || check(d, msg, VR_bump_start, -1)
+        || check(d, msg, VR_bump_duration, 1) || check(d, msg, VR_max_substep, 1)
+        || check(d, msg, VR_u, -1) || check(d, msg, VR_road_in, -1))
+        return 1;
+    p.Mb = d->r[VR_Mb];
+    p.Mw = d->r[VR_Mw];
+    p.Ka = d->r[VR_Ka];
+    p.Ca = d->r[VR_Ca];
+    p.Kt = d->r[VR_Kt];
+    p.z1_max = d->r[VR_z1_max];
+    p.alpha = d->r[VR_alpha];
+    p.beta = d->r[VR_beta];
+    p.gamma = d->r[VR_gamma];
+    p.Ps = d->r[VR_Ps];
+    p.A_p = d->r[VR_A_p];
+    p.stop_stiffness = d->r[VR_stop_stiffness];
+    p.stop_damping = d->r[VR_stop_damping];
+    fr_plant_constants_init(&d->s.c, &p, d->i[VR_passive] != 0, d->i[VR_tire_lift_off] != 0);
+    d->s.bump.a = d->r[VR_bump_amplitude];
+    d->s.bump.t0 = d->r[VR_bump_start];
+    d->s.bump.T = d->r[VR_bump_duration];
+    d->s.sub_h = 0.0;
+    d->s.sub_n = 1;
+    update_outputs(d, d->start_time);
+    return 0;
+}
+
+int fr_model_do_step(fr_data *d, double t, double h, char *msg)
+{
+    const fr_plant_constants *c = &d->s.c;
+    double u = d->r[VR_u], road = d->r[VR_road_in], zmax = c->zmax;
+    fr_corner_state x;
+    if (h != d->s.sub_h) {
+        d->s.sub_h = h;
+        d->s.sub_n = fr_substeps(h, d->r[VR_max_substep]);
+    }
+    if (d->s.sub_n == 1)
+        x = fr_step(&d->s.x, t, h, u, road, &d->s.bump, c);
+    else
+        x = fr_integrate(&d->s.x, t, h, u, road, &d->s.bump, c, d->r[VR_max_substep]);
+    if ((fabs(x.v[0]) > zmax) != (fabs(d->s.x.v[0]) > zmax))
+        /* the bump stop engages or releases within the step (quarter_car_plant.py) */
+        x = fr_integrate(&d->s.x, t, h, u, road, &d->s.bump, c, h / FR_CONTACT_SUBSTEPS);
+    if (!(isfinite(x.v[0]) && isfinite(x.v[1]) && isfinite(x.v[2]) && isfinite(x.v[3])
+          && isfinite(x.v[4]))) {
+        snprintf(msg, FR_MESSAGE, "state diverged to (%g, %g, %g, %g, %g) at t=%.17g s "
+                 "(u = %.17g)", x.v[0], x.v[1], x.v[2], x.v[3], x.v[4], t + h, u);
+        return 1;
+    }
+    d->s.x = x;
+    update_outputs(d, t + h);
+    return 0;
+}

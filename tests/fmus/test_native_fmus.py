@@ -1,0 +1,187 @@
+"""The native FMUs against the pythonfmu ones: the same variables, every output at every
+communication point bit for bit over the bumps and a ride (under step control and at the
+fixed step), and FMI done where pythonfmu does not: the state machine, reset, several
+instances, FMU state get/set and serialisation, bad values refused naming the variable."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+
+from fuzzyride.cosim.fmu import FMUInstance
+from fuzzyride.cosim.master import ClosedLoop
+from fuzzyride.cosim.roads import road_from_spec
+from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.errors import FMUError
+from fuzzyride.fmus.binaries import c_compiler
+from fuzzyride.fmus.build import ensure_fmus
+from fuzzyride.synthesis.design import resolve_design
+
+pytestmark = pytest.mark.skipif(c_compiler() is None, reason="needs a C compiler (cc)")
+
+
+@pytest.fixture(scope="module")
+def native(fmu_dir):
+    return ensure_fmus(fmu_dir, kind="native")
+
+
+def _variables(path):
+    md = read_model_description(path)
+    return [(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial,
+             v.start, v.unit) for v in md.modelVariables], [
+        (u.variable.name, tuple(d.name for d in u.dependencies or ()))
+        for u in md.outputs]
+
+
+@pytest.mark.parametrize("role", ["plant", "controller", "vehicle"])
+def test_same_variables_and_model_structure(fmus, native, role):
+    assert _variables(getattr(native, role)) == _variables(getattr(fmus, role))
+    md = read_model_description(getattr(native, role))
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    assert not md.coSimulation.needsExecutionTool
+
+
+def _same(a, b) -> tuple[int, int, float]:
+    """(signals bit for bit, signals, largest difference) of two traces."""
+    assert a.names == b.names and len(a.data) == len(b.data)
+    same, worst = 0, 0.0
+    for name in a.names:
+        x, y = a[name], b[name]
+        if np.array_equal(x, y):
+            same += 1
+        else:
+            worst = max(worst, float(np.max(np.abs(x - y))))
+    return same, len(a.names), worst
+
+
+CASES = [(None, 0.05, "auto"), ("paper-C2fs", 0.05, "auto"), ("paper-C2fs", 0.11, "auto"),
+         ("tuned-m2", 0.11, "auto"), ("paper-C2fs", 0.05, 5e-5), ("paper-C2fs", 0.11, 5e-5),
+         ("tuned-m2", 0.11, 5e-5)]
+
+
+@pytest.mark.parametrize("design,amplitude,step", CASES)
+def test_bump_traces_bit_for_bit(fmus, native, design, amplitude, step):
+    d = resolve_design(design) if design else None
+    traces = []
+    for f in (fmus, native):
+        with BumpRunner(d, fmus=f, step=step) as runner:
+            traces.append(runner.trace(amplitude, eta_signals=2 if d else 0))
+    same, n, worst = _same(*traces)
+    assert (same, worst) == (n, 0.0)
+    assert traces[0].stop_contacts == traces[1].stop_contacts
+    assert n >= 13 and len(traces[0].data) > 1000
+
+
+def test_ride_with_lift_off_bit_for_bit(fmus, native):
+    """paper-C2fs on 40 m of class E with the lift-off tire (the wheel leaves the ground)."""
+    design = resolve_design("paper-C2fs")
+    road = road_from_spec("iso8608:E", speed=20.0, length=40.0, seed=3)
+    traces = []
+    for f in (fmus, native):
+        with ClosedLoop(f.plant, f.controller) as loop:
+            traces.append(loop.run({"tire_lift_off": True}, design.controller_start_values(),
+                                   stop_time=road.duration, road=road))
+    assert np.min(traces[0]["tire_load"]) == 0.0  # lift-off reached
+    same, n, worst = _same(*traces)
+    assert (same, worst) == (n, 0.0)
+
+
+# -- FMI done properly ---------------------------------------------------------------------
+def _instance(path):
+    return FMUInstance(path, role="native")
+
+
+def test_state_machine_refuses_calls_in_the_wrong_state(native):
+    with _instance(native.plant) as inst:
+        fmu = inst.fmu
+        with pytest.raises(FMICallException):
+            fmu.doStep(0.0, 1e-4)  # before exitInitializationMode
+        assert any("fmi2DoStep: not allowed in state instantiated" in m for m in inst.log)
+        fmu.reset()
+        inst.initialize({"bump_amplitude": 0.05})
+        fmu.doStep(0.0, 1e-4)
+        fmu.terminate()
+        with pytest.raises(FMICallException):
+            fmu.doStep(1e-4, 1e-4)  # after terminate
+        assert any("not allowed in state terminated" in m for m in inst.log)
+        with pytest.raises(FMICallException):
+            fmu.setReal([inst.vr("z1")], [0.0])  # an output
+
+
+@pytest.mark.parametrize("name,value,message", [
+    ("Mb", float("nan"), "parameter Mb = nan kg"),
+    ("u", float("inf"), "input u = inf"),
+])
+def test_values_that_are_not_finite_are_errors_naming_the_variable(native, name, value,
+                                                                   message):
+    with _instance(native.plant) as inst:
+        inst.call("setupExperiment", None, 0.0, None)
+        inst.call("enterInitializationMode")
+        with pytest.raises(FMUError):
+            inst.set_values({name: value})
+        assert any(message in m and m.startswith("[error]") for m in inst.log), inst.log
+
+
+@pytest.mark.parametrize("path,values,message", [
+    ("plant", {"Mb": -1.0}, "Mb = -1 kg must be a finite number > 0"),
+    ("plant", {"bump_duration": 0.0}, "bump_duration = 0 s must be a finite number > 0"),
+    ("controller", {"n_rules": 9}, "n_rules = 9 must be between 1 and 8"),
+    ("controller", {"n_rules": 2, "c[1]": 0.05, "d[1]": 0.04}, "c1 = 0.05 m must be < d1"),
+    ("controller", {"F1": 4000.0}, "F1 = 4000 N must be < Ps*A_p"),
+])
+def test_non_physical_parameters_are_refused_naming_them(native, path, values, message):
+    with _instance(getattr(native, path)) as inst, pytest.raises(FMUError) as err:
+        inst.initialize(values)
+    assert "fmi2ExitInitializationMode returned error" in str(err.value)
+    assert any(message in m for m in inst.log), inst.log
+
+
+def _run(fmu, vrs, steps, h=5e-5):
+    out = []
+    for k in steps:
+        fmu.doStep(k * h, h)
+        out.append(fmu.getReal(vrs))
+    return np.array(out)
+
+
+def test_reset_several_instances_and_state_rollback_give_the_same_trace(native):
+    a, b = _instance(native.plant), _instance(native.plant)
+    with a, b:
+        vrs = [a.vr(n) for n in ("z1", "body_acc", "F")]
+        for inst in (a, b):
+            inst.initialize({"bump_amplitude": 0.05})
+            inst.fmu.setReal([inst.vr("u")], [0.01])
+        whole = _run(a.fmu, vrs, range(12000))
+        first = _run(b.fmu, vrs, range(10000))
+        state = b.fmu.getFMUstate()
+        blob = b.fmu.serializeFMUstate(state)
+        b.fmu.freeFMUstate(state)
+        rest = _run(b.fmu, vrs, range(10000, 12000))
+        assert np.array_equal(np.vstack([first, rest]), whole)
+        b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))  # roll back 2000 steps
+        assert np.array_equal(_run(b.fmu, vrs, range(10000, 12000)), rest)
+        a.fmu.reset()
+        a.initialize({"bump_amplitude": 0.05})
+        a.fmu.setReal([a.vr("u")], [0.01])
+        assert np.array_equal(_run(a.fmu, vrs, range(12000)), whole)
+
+
+@pytest.mark.parametrize("design,pattern,step,bars", [
+    ("paper-C2fs", "diagonal", "auto", True), ("paper-C2fs", "diagonal", 5e-5, True),
+    ("tuned-m2", "axle", "auto", False), (None, "left", 5e-5, True)])
+def test_car_bump_traces_bit_for_bit(fmus, native, design, pattern, step, bars):
+    """The car's 11 cm bump (stop contact, saturated valves), with anti-roll bars."""
+    from fuzzyride.cosim.car import CarRunner
+    from fuzzyride.fmus.vehicle import VehicleParameters
+
+    vehicle = VehicleParameters(anti_roll_front=2e4, anti_roll_rear=1e4) if bars else None
+    traces = []
+    for f in (fmus, native):
+        with CarRunner(design, fmus=f, step=step, vehicle=vehicle) as runner:
+            traces.append(runner.trace(0.11, pattern))
+    same, n, worst = _same(*traces)
+    assert (same, worst) == (n, 0.0)
+    assert n >= 52 and traces[0].stop_contacts > 0
+    assert traces[0].corner_contacts == traces[1].corner_contacts
