@@ -6,16 +6,17 @@ import json
 
 from .options import (
     CLIError,
+    add_fmu_kind,
     add_link_python,
     add_vehicle_options,
     amplitude,
+    built_fmus,
     output_dir,
     vehicle_of,
 )
 
 
 def cmd_export(args) -> int:
-    from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.interop.export import export_design
 
     vehicle = vehicle_of(args)  # CLIError for a car option without --vehicle full
@@ -27,13 +28,17 @@ def cmd_export(args) -> int:
     if vehicle is not None and not args.ssp and (args.bump_pattern or args.speed):
         raise CLIError("--bump-pattern and --speed set the bump of closed_loop_car.ssp: "
                        "they need --ssp")
+    if args.link_python and args.fmus == "native":
+        raise CLIError("--link-python is for the python FMUs: the native ones embed no "
+                       "Python")
     amplitude = 0.05 if args.bump_amplitude is None else args.bump_amplitude
     car = {} if vehicle is None else {
         "vehicle": vehicle, "rear_design": args.rear_design,
         "bump_pattern": args.bump_pattern or "axle", "speed": args.speed}
-    result = export_design(args.design, args.out, fmus=ensure_fmus(args.fmu_dir),
+    result = export_design(args.design, args.out, fmus=built_fmus(args),
                            ssp=args.ssp, bump_amplitude=amplitude,
-                           link_python=args.link_python, single_fmu=args.single_fmu, **car)
+                           link_python=args.link_python, single_fmu=args.single_fmu,
+                           kind=args.fmus, **car)
     if args.json:
         print(json.dumps({"controller": str(result.controller), "plant": str(result.plant),
                           "design": str(result.design_file),
@@ -53,10 +58,9 @@ def cmd_export(args) -> int:
 
 
 def cmd_refs(args) -> int:
-    from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.interop.refs import generate_refs
 
-    for path in generate_refs(args.out, fmus=ensure_fmus(args.fmu_dir)):
+    for path in generate_refs(args.out, fmus=built_fmus(args)):
         print(path)
     return 0
 
@@ -69,6 +73,7 @@ def add_commands(sub) -> None:
                    help="output folder, one subfolder per FMU (default ./refs)")
     p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the library's FMUs, built there when missing or stale")
+    add_fmu_kind(p)
     p.set_defaults(execute=cmd_refs)
 
     p = sub.add_parser("export", help="controller FMU with a design's start values, plus the "
@@ -78,6 +83,7 @@ def add_commands(sub) -> None:
                    help="output folder")
     p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the library's FMUs (the plant is copied from there)")
+    add_fmu_kind(p)
     p.add_argument("--ssp", action="store_true",
                    help="also write closed_loop.ssp (SSP 1.0: both FMUs, connections, "
                    "parameter sets, default experiment); with --vehicle full "

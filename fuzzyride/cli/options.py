@@ -59,15 +59,23 @@ def output_dir(text: str) -> Path:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def built_fmus(args):
+    """The library's FMUs of ``--fmus`` (python or native) in ``--fmu-dir``, (re)built
+    when missing or stale."""
+    from fuzzyride.fmus.build import ensure_fmus
+
+    return ensure_fmus(args.fmu_dir, kind=args.fmus)
+
+
 def fmus_of(args):
-    """The FMUs of the run options: the built ones unless a file is given; each file
-    checked before any work (FMUFileError, one line)."""
+    """The FMUs of the run options: the built ones (of ``--fmus``) unless a file is
+    given; each file checked before any work (FMUFileError, one line)."""
     from fuzzyride.cosim.fmu import load_fmu
-    from fuzzyride.fmus.build import FMUPaths, ensure_fmus
+    from fuzzyride.fmus.build import FMUPaths
 
     plant, ctrl = args.plant_fmu, args.controller_fmu
     if plant is None or ctrl is None:
-        built = ensure_fmus(args.fmu_dir)
+        built = built_fmus(args)
         plant, ctrl = plant or built.plant, ctrl or built.controller
     for path in (plant, ctrl):
         load_fmu(path)  # FMUFileError (one line) for a missing or corrupt file
@@ -121,11 +129,23 @@ def add_controller_choice(p: argparse.ArgumentParser) -> None:
                    help="a design file (TOML/JSON) or the name of a shipped design")
 
 
+def add_fmu_kind(p: argparse.ArgumentParser) -> None:
+    """--fmus python|native (read by :func:`built_fmus`)."""
+    from fuzzyride.fmus.layout import DEFAULT_FMU_KIND, FMU_KINDS
+
+    p.add_argument("--fmus", choices=FMU_KINDS, default=DEFAULT_FMU_KIND,
+                   help="which FMUs run: 'python' (default: pythonfmu's, the Python model "
+                   "inside) or 'native' (the same models compiled from C: no Python in "
+                   "the host, several times faster; docs/native.md)")
+
+
 def add_fmu_options(p: argparse.ArgumentParser) -> None:
-    """--fmu-dir, --plant-fmu and --controller-fmu (read by :func:`fmus_of`)."""
+    """--fmu-dir, --fmus, --plant-fmu and --controller-fmu (read by :func:`fmus_of`)."""
     p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the FMUs, built there when missing or stale "
-                   "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus)")
+                   "(default $FUZZYRIDE_FMU_DIR or ~/.cache/fuzzyride/fmus; the native "
+                   "ones in its native/)")
+    add_fmu_kind(p)
     p.add_argument("--plant-fmu", type=Path, default=None,
                    help="use this plant FMU file instead of the built one")
     p.add_argument("--controller-fmu", type=Path, default=None,

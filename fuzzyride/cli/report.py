@@ -7,6 +7,7 @@ from .options import (
     CLIError,
     add_fmu_options,
     add_vehicle_options,
+    built_fmus,
     fmus_of,
     output_dir,
     step_setting,
@@ -29,9 +30,8 @@ def cmd_report(args) -> int:
         raise CLIError("--plant-fmu and --controller-fmu are for the quarter car's report: "
                        "the car's section runs the built FMUs of --fmu-dir")
     if vehicle is not None:
-        from fuzzyride.fmus.build import ensure_fmus
 
-        fmus = ensure_fmus(args.fmu_dir)  # the vehicle plant's too
+        fmus = built_fmus(args)  # the vehicle plant's too
     else:
         fmus = fmus_of(args)
 

@@ -16,6 +16,7 @@ from .options import (
     add_run_options,
     add_vehicle_options,
     amplitude,
+    built_fmus,
     design_of,
     fmus_of,
     int_at_least,
@@ -122,7 +123,6 @@ def _car_ride(args, vehicle) -> int:
     from fuzzyride.cosim.ride import car_ride
     from fuzzyride.cosim.tracks import car_road_from_spec
     from fuzzyride.files import atomic_open
-    from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.synthesis.design import resolve_design
 
     road = car_road_from_spec(args.road, vehicle=vehicle, speed=args.speed,
@@ -132,7 +132,7 @@ def _car_ride(args, vehicle) -> int:
     rear = resolve_design(args.rear_design) if args.rear_design else None
     if rear is not None and design is None:
         raise CLIError("--rear-design needs --design on the front axle")
-    fmus = ensure_fmus(args.fmu_dir)
+    fmus = built_fmus(args)
     plant = {"tire_lift_off": True} if args.lift_off else {}
     kwargs = dict(rear_design=rear, vehicle=vehicle, fmus=fmus, step=args.step, plant=plant)
     record = None
@@ -335,7 +335,6 @@ def _car_compare(args, vehicle) -> int:
     from fuzzyride.cosim.car_compare import car_bump_rows, car_ride_row
     from fuzzyride.cosim.ride import car_ride
     from fuzzyride.cosim.tracks import car_road_from_spec
-    from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.synthesis.design import resolve_design
 
     if args.amplitude and not args.bumps:
@@ -348,7 +347,7 @@ def _car_compare(args, vehicle) -> int:
     if rear is not None and not args.designs:
         raise CLIError("--rear-design needs a design on the front axle, not --passive alone")
     amplitudes = args.amplitude or [0.05]
-    fmus = ensure_fmus(args.fmu_dir)
+    fmus = built_fmus(args)
     total = (len(amplitudes) * (1 + len(args.designs)) if args.bumps else 0) \
         + len(roads) * len(designs)
     bar = progress_bar(total=total, unit="run", desc="compare", leave=False,

@@ -12,11 +12,13 @@ from .options import (
     add_controller_choice,
     add_early_stop,
     add_executor_options,
+    add_fmu_kind,
     add_link_python,
     add_plant_option,
     add_run_options,
     add_vehicle_options,
     amplitude,
+    built_fmus,
     design_of,
     fmus_of,
     output_dir,
@@ -32,7 +34,10 @@ from .options import (
 def cmd_build(args) -> int:
     from fuzzyride.fmus.build import build_fmus
 
-    paths = build_fmus(args.out)
+    if args.link_python and args.fmus == "native":
+        raise CLIError("--link-python is for the python FMUs: the native ones embed no "
+                       "Python")
+    paths = build_fmus(args.out, kind=args.fmus)
     if args.link_python:
         from fuzzyride.fmus.linking import link_fmus
 
@@ -97,7 +102,6 @@ def cmd_simulate(args) -> int:
 def simulate_car(args, vehicle) -> int:
     """``simulate --vehicle full``: the car over one bump, per corner and for the body."""
     from fuzzyride.cosim.car import DEFAULT_SPEED, CarRunner, car_metrics, vehicle_values
-    from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.synthesis.design import resolve_design
 
     design = design_of(args)
@@ -106,7 +110,7 @@ def simulate_car(args, vehicle) -> int:
         raise CLIError("--rear-design needs --design on the front axle, not --passive")
     pattern = args.bump_pattern or "axle"
     speed = args.speed or DEFAULT_SPEED
-    fmus = ensure_fmus(args.fmu_dir)
+    fmus = built_fmus(args)
     with CarRunner(design, rear_design=rear, vehicle=vehicle, fmus=fmus, step=args.step,
                    stop_time=args.stop_time, speed=speed) as car:
         trace = car.trace(args.amplitude, pattern)
@@ -226,7 +230,6 @@ def sweep_car(args, grid, vehicle) -> int:
     """``sweep --vehicle full``: X(a) of every corner and the car's a* for one bump
     pattern, in this process."""
     from fuzzyride.cosim.car import DEFAULT_SPEED, car_sweep
-    from fuzzyride.fmus.build import ensure_fmus
     from fuzzyride.synthesis.design import resolve_design
 
     for flag, used in (("--workers", args.workers > 1), ("--scheduler", args.scheduler),
@@ -241,7 +244,7 @@ def sweep_car(args, grid, vehicle) -> int:
     try:
         result = car_sweep(design, grid, args.bump_pattern or "axle", rear_design=rear,
                            vehicle=vehicle, plant=vehicle.corner,
-                           fmus=ensure_fmus(args.fmu_dir), step=args.step,
+                           fmus=built_fmus(args), step=args.step,
                            speed=args.speed or DEFAULT_SPEED, progress=progress)
     finally:
         if bar is not None:
@@ -265,8 +268,10 @@ def add_commands(sub) -> None:
     """Register ``build``, ``simulate`` and ``sweep``."""
     p = sub.add_parser("build", help="build the plant and controller FMUs")
     p.add_argument("--out", type=output_dir, default=None,
-                   help="destination folder (default the library's FMU folder)")
+                   help="destination folder (default the library's FMU folder; the native "
+                   "FMUs its native/)")
     add_link_python(p)
+    add_fmu_kind(p)
     p.set_defaults(execute=cmd_build)
 
     p = sub.add_parser("simulate", help="co-simulate one bump")

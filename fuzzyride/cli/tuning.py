@@ -25,6 +25,7 @@ from .options import (
     add_executor_options,
     add_run_options,
     add_vehicle_options,
+    built_fmus,
     fmus_of,
     int_at_least,
     output_dir,
@@ -127,9 +128,8 @@ def cmd_tune(args) -> int:
         raise CLIError(str(exc)) from None
     fmus = fmus_of(args)
     if car is not None:
-        from fuzzyride.fmus.build import ensure_fmus
 
-        fmus = dataclasses.replace(fmus, vehicle=ensure_fmus(args.fmu_dir).vehicle)
+        fmus = dataclasses.replace(fmus, vehicle=built_fmus(args).vehicle)
     state = {"gen": 0, "best": None, "evals": 0, "bar": None}
 
     def on_start(history):  # a resumed run: the bar starts where the run stopped

@@ -44,6 +44,7 @@ from fuzzyride.errors import FMUFileError
 from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import DEFAULTS_FILE, FMUPaths, build_controller_fmu, ensure_fmus
 from fuzzyride.fmus.interface import PLANT_MODEL, VEHICLE_PLANT_MODEL
+from fuzzyride.fmus.layout import DEFAULT_FMU_KIND, fmu_kind_refusal
 from fuzzyride.fmus.vehicle import VehicleParameters
 from fuzzyride.synthesis.design import Design, resolve_design
 
@@ -82,7 +83,8 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
                   bump_amplitude: float = 0.05, link_python: bool = False,
                   single_fmu: bool = False, vehicle: VehicleParameters | None = None,
                   rear_design: str | Path | Design | None = None,
-                  bump_pattern: str = "axle", speed: float | None = None) -> ExportResult:
+                  bump_pattern: str = "axle", speed: float | None = None,
+                  kind: str = DEFAULT_FMU_KIND) -> ExportResult:
     """Write the controller FMU of ``design``, the plant FMU and the design file into
     ``out_dir`` (see the module docstring); checks the exported start values. With
     ``ssp``, also closed_loop.ssp whose plant parameter set has a bump of
@@ -98,7 +100,18 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
     controller instances, each bound to its axle's design; the plant's set has the bump
     of ``bump_amplitude`` [m] in ``bump_pattern`` at ``speed`` [m/s], default 20).
     ``rear_design``, ``bump_pattern`` and ``speed`` are for the car only, and the car has
-    no ``single_fmu``: ValueError."""
+    no ``single_fmu``: ValueError.
+
+    ``kind``: the FMUs exported, "python" (pythonfmu's) or "native" (the C ones: sources
+    and a binary, the design's start values in the controller's modelDescription and its
+    generated config.h; no ``link_python``, ValueError). ``fmus``, when given, must be of
+    that kind."""
+    reason = fmu_kind_refusal(kind)
+    if reason:
+        raise ValueError(reason)
+    if kind == "native" and link_python:
+        raise ValueError("link_python is for the python FMUs: the native ones embed no "
+                         "Python")
     if not (math.isfinite(bump_amplitude) and bump_amplitude >= 0.0):
         raise ValueError(f"bump amplitude {bump_amplitude!r} m must be a finite number >= 0")
     car = vehicle is not None
@@ -127,8 +140,8 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
             # stay: the folder may be the library's FMU folder itself)
             (out / name).unlink(missing_ok=True)
     values = d.controller_start_values()
-    controller = build_controller_fmu(out, values)
-    paths = fmus or ensure_fmus()
+    controller = build_controller_fmu(out, values, kind=kind)
+    paths = fmus or ensure_fmus(kind=kind)
     src = paths.vehicle if car else paths.plant
     if src is None:
         raise FMUFileError("no vehicle plant FMU among the FMUs given (FMUPaths.vehicle)")

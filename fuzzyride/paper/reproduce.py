@@ -29,7 +29,7 @@ from fuzzyride.cosim.scenarios import (
     sweep,
 )
 from fuzzyride.files import atomic_write
-from fuzzyride.fmus.build import ensure_fmus
+from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis.design import (
     Design,
@@ -124,19 +124,21 @@ def reproduce(
     readings: bool = True,
     tuned: tuple[str, ...] | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    fmus: FMUPaths | None = None,
 ) -> dict:
     """Run the reproduction into ``out_dir``; return the results (``designs`` by name,
     ``open_loop``, settings), written as results.json and run.json (see :func:`_save`).
 
     ``tuned`` names GA-tuned designs to sweep beside the paper's (default: the shipped
     ``tuned-*`` designs). ``progress(label, done, total)`` is called after every
-    co-simulation of a sweep.
+    co-simulation of a sweep. ``fmus``: the FMUs to run (default the built pythonfmu
+    ones; ``ensure_fmus(kind="native")`` for the C ones).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     grid = default_grid() if amplitudes is None else np.asarray(amplitudes, dtype=float)
     plant = PlantParameters()
-    fmus = ensure_fmus()
+    fmus = fmus or ensure_fmus()
     base = [load_design(name) for name in designs]
     jobs: list[tuple[str, Design]] = [("paper", d) for d in base]
     if linear and base:
