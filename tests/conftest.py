@@ -26,6 +26,18 @@ def fmus(fmu_dir):
     return ensure_fmus(fmu_dir)
 
 
+@pytest.fixture(scope="session")
+def native_fmus(fmu_dir):
+    """The native (C) FMUs, built into the session's FMU folder (its native/); skipped
+    without a C compiler."""
+    from fuzzyride.fmus.binaries import c_compiler
+    from fuzzyride.fmus.build import ensure_fmus
+
+    if c_compiler() is None:
+        pytest.skip("the native FMUs need a C compiler (cc)")
+    return ensure_fmus(fmu_dir, kind="native")
+
+
 @pytest.fixture()
 def cli_env(fmu_dir):
     env = dict(os.environ)

@@ -16,15 +16,14 @@ from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import BumpRunner
 from fuzzyride.errors import FMUError
 from fuzzyride.fmus.binaries import c_compiler
-from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.synthesis.design import resolve_design
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="needs a C compiler (cc)")
 
 
 @pytest.fixture(scope="module")
-def native(fmu_dir):
-    return ensure_fmus(fmu_dir, kind="native")
+def native(native_fmus):
+    return native_fmus
 
 
 def _variables(path):
@@ -185,3 +184,39 @@ def test_car_bump_traces_bit_for_bit(fmus, native, design, pattern, step, bars):
     assert (same, worst) == (n, 0.0)
     assert n >= 52 and traces[0].stop_contacts > 0
     assert traces[0].corner_contacts == traces[1].corner_contacts
+
+
+@pytest.mark.parametrize("held_inputs", [0, 1])
+def test_controller_driven_jacobi_style_bit_for_bit(fmus, native, held_inputs):
+    """Both controllers driven alike with random inputs, a Jacobi master's way on some
+    steps (outputs read before the new inputs are set: the held inputs extrapolated, or
+    held), with every option of the law varied."""
+    rng = np.random.default_rng(held_inputs)
+    design = resolve_design("paper-C3fs")
+    values = dict(design.controller_start_values(), held_inputs=held_inputs,
+                  envelope_tau=0.02, hold_compensation=1, fcmd_derivative=0)
+    inputs = ["z1", "z2", "z3", "z4", "F"]
+    outputs = ["u", "F_cmd", "dF_cmd", "h", "zc", "step_limit", "eta[1]", "eta[2]", "eta[3]"]
+    got = []
+    for path in (fmus.controller, native.controller):
+        rng = np.random.default_rng(held_inputs)
+        with FMUInstance(path, role="controller") as inst:
+            inst.initialize(values)
+            fmu, vin, vout = inst.fmu, [inst.vr(n) for n in inputs], [inst.vr(n)
+                                                                      for n in outputs]
+            rows = []
+            t = 0.0
+            for _ in range(3000):
+                h = float(rng.choice([5e-5, 1e-4]))
+                x = [rng.normal(scale=0.03), rng.normal(scale=0.5), rng.normal(scale=0.02),
+                     rng.normal(scale=0.5), rng.uniform(-3600, 3600)]
+                if rng.random() < 0.5:  # Jacobi: read first, then set
+                    rows.append(fmu.getReal(vout))
+                    fmu.setReal(vin, x)
+                else:
+                    fmu.setReal(vin, x)
+                    rows.append(fmu.getReal(vout))
+                fmu.doStep(t, h)
+                t += h
+            got.append(np.array(rows))
+    assert np.array_equal(got[0], got[1])

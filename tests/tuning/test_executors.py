@@ -108,6 +108,13 @@ def test_dask_cluster_run_equals_the_in_process_run(cluster, fmus, inline_run):
     assert result.history == inline_run.history
 
 
+def test_dask_run_of_the_native_fmus_equals_the_python_fmus_run(cluster, native_fmus,
+                                                                 inline_run):
+    """The native FMUs shipped to the Dask workers: the GA's history bit for bit."""
+    result = tune(S2, scheduler=cluster.scheduler_address, fmus=native_fmus, **RUN)
+    assert result.history == inline_run.history and result.best == inline_run.best
+
+
 def test_dask_run_survives_a_killed_worker(cluster, fmus, inline_run):
     from distributed import Client
 
