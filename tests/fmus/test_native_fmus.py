@@ -220,3 +220,14 @@ def test_controller_driven_jacobi_style_bit_for_bit(fmus, native, held_inputs):
                 t += h
             got.append(np.array(rows))
     assert np.array_equal(got[0], got[1])
+
+
+def test_without_a_compiler_one_line_and_nothing_written(monkeypatch, tmp_path):
+    from fuzzyride.errors import FMUFileError
+    from fuzzyride.fmus import native_build
+
+    monkeypatch.setattr(native_build, "c_compiler", lambda: None)
+    with pytest.raises(FMUFileError, match="^cannot build the native QuarterCarPlant FMU: "
+                       "no C compiler") as err:
+        native_build.build_native_fmu("QuarterCarPlant", tmp_path / "out")
+    assert "\n" not in str(err.value) and not (tmp_path / "out").exists()
