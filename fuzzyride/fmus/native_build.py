@@ -60,8 +60,8 @@ def compile_physics(out_dir: str | Path, *flags: str) -> Path:
     """The physics alone as a shared library ``libfuzzyride_physics.so`` in ``out_dir``: what
     the function-level tests call through ctypes, against the Python model."""
     sources = [NATIVE / s for s in PHYSICS_SOURCES if (NATIVE / s).is_file()]
-    return compile_shared(sources, Path(out_dir) / "libfuzzyride_physics.so", *flags,
-                          what="the native physics")
+    return compile_shared(sources, Path(out_dir) / "libfuzzyride_physics.so",
+                          "-DFR_EXPORT_PHYSICS", *flags, what="the native physics")
 
 
 # -- the FMUs ---------------------------------------------------------------------------

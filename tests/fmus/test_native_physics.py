@@ -179,7 +179,7 @@ def test_a_planted_bug_in_the_c_fails_the_comparison(lib, tmp_path):
     assert planted != text
     (src / "corner.c").write_text(planted)
     bad = Physics(compile_shared([src / "corner.c", src / "control.c"], tmp_path / "bad.so",
-                                 what="planted"))
+                                 "-DFR_EXPORT_PHYSICS", what="planted"))
     c, py = bad.constants(P), qc.PlantConstants(P, False)
     x, u, t, h, r, _, _ = next(_cases(1, 1))
     assert _hex(bad.step(x, t, h, u, r, BUMP, c)) != _hex(qc.step(x, t, h, u, r, BUMP, py))

@@ -5,6 +5,13 @@
 #ifndef FUZZYRIDE_CONTROL_H
 #define FUZZYRIDE_CONTROL_H
 
+/* Hidden in an FMU's binary (even where its sources are compiled with the default
+ * visibility): two FMUs of different builds in one process's global scope never lend
+ * each other their physics. The function-level tests' library exports them. */
+#if defined(__GNUC__) && !defined(FR_EXPORT_PHYSICS)
+#pragma GCC visibility push(hidden)
+#endif
+
 #include <stdbool.h>
 #include <stddef.h>
 
@@ -69,5 +76,9 @@ double fr_controller_schedule(const fr_controller *core, double z1);
 double fr_controller_evaluate(fr_controller *core, double z1, double z2, double z3,
                               double z4, double F);
 void fr_controller_advance(fr_controller *core, double step);
+
+#if defined(__GNUC__) && !defined(FR_EXPORT_PHYSICS)
+#pragma GCC visibility pop
+#endif
 
 #endif

@@ -7,6 +7,13 @@
 #ifndef FUZZYRIDE_CORNER_H
 #define FUZZYRIDE_CORNER_H
 
+/* Hidden in an FMU's binary (even where its sources are compiled with the default
+ * visibility): two FMUs of different builds in one process's global scope never lend
+ * each other their physics. The function-level tests' library exports them. */
+#if defined(__GNUC__) && !defined(FR_EXPORT_PHYSICS)
+#pragma GCC visibility push(hidden)
+#endif
+
 #include <stdbool.h>
 
 #define FR_GRAVITY 9.81
@@ -61,5 +68,9 @@ fr_corner_state fr_integrate(const fr_corner_state *x, double t, double h, doubl
                              double road_extra, const fr_bump *bump,
                              const fr_plant_constants *c, double max_substep);
 double fr_stop_step_hint(double z1, double z2, double zmax);
+
+#if defined(__GNUC__) && !defined(FR_EXPORT_PHYSICS)
+#pragma GCC visibility pop
+#endif
 
 #endif

@@ -14,7 +14,17 @@
 /* config.h defines the table of variables here, once */
 #define FR_DEFINE_VARIABLES
 
+/* The table of variables and the model's hooks are this binary's own, hidden even where
+ * the sources are compiled with the default visibility (fmpy compile's CMake build of
+ * the source FMU): else another FMU of this family loaded into the process's global scope
+ * (RTLD_GLOBAL) would lend this one its table and hooks, to run on this model's data. */
+#if defined(__GNUC__)
+#pragma GCC visibility push(hidden)
+#endif
 #include "fmi2_cs.h"
+#if defined(__GNUC__)
+#pragma GCC visibility pop
+#endif
 
 typedef enum {
     MODE_INSTANTIATED = 1,
@@ -369,10 +379,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             || !settable(inst, "fmi2SetReal", vr[k]))
             return fmi2Error;
         if (!isfinite(value[k])) {
-            LOG_ERROR(inst, "fmi2SetReal: %s %s = %g %s at t=%.17g s is not finite",
+            const char *unit = fr_variables[vr[k]].unit;
+            LOG_ERROR(inst, "fmi2SetReal: %s %s = %g%s%s at t=%.17g s is not finite",
                       fr_variables[vr[k]].causality == FR_INPUT ? "input" : "parameter",
-                      fr_variables[vr[k]].name, value[k], fr_variables[vr[k]].unit,
-                      inst->data.time);
+                      fr_variables[vr[k]].name, value[k], strcmp(unit, "1") ? " " : "",
+                      strcmp(unit, "1") ? unit : "", inst->data.time);
             return fail(inst);
         }
     }

@@ -7,6 +7,13 @@
 #ifndef FUZZYRIDE_VEHICLE_H
 #define FUZZYRIDE_VEHICLE_H
 
+/* Hidden in an FMU's binary (even where its sources are compiled with the default
+ * visibility): two FMUs of different builds in one process's global scope never lend
+ * each other their physics. The function-level tests' library exports them. */
+#if defined(__GNUC__) && !defined(FR_EXPORT_PHYSICS)
+#pragma GCC visibility push(hidden)
+#endif
+
 #include <stdbool.h>
 
 #include "corner.h"
@@ -149,5 +156,9 @@ void fr_vehicle_measure(const fr_vehicle_state *x, double t, const double roads[
                         const fr_bump bumps[4], const fr_vehicle_constants *vc,
                         double out[FR_VEHICLE_N_OUTPUTS]);
 bool fr_vehicle_check_state(const fr_vehicle_state *x);
+
+#if defined(__GNUC__) && !defined(FR_EXPORT_PHYSICS)
+#pragma GCC visibility pop
+#endif
 
 #endif
