@@ -59,10 +59,13 @@ def test_the_check_finds_pythonfmus_use_after_free_at_exit(fmus, tmp_path):
 
 
 @pytest.mark.slow
-def test_fuzzyride_simulate_of_a_closed_loop_is_clean(fmu_dir, tmp_path):
+@pytest.mark.parametrize("kind,vehicle", [("python", "quarter"), ("native", "quarter"),
+                                          ("native", "full")])
+def test_fuzzyride_simulate_of_a_closed_loop_is_clean(fmu_dir, tmp_path, kind, vehicle):
+    """Our CLI with the pythonfmu FMUs or the native ones (the quarter car and the car)."""
     env = dict(os.environ, FUZZYRIDE_FMU_DIR=str(fmu_dir))
     result = memcheck([str(BIN / "fuzzyride"), "simulate", "--design", "paper-C2fs",
-                       "--amplitude", "0.05", "--stop-time", "0.8", "--json"],
-                      env=env, cwd=tmp_path)
+                       "--amplitude", "0.11", "--stop-time", "0.8", "--json", "--fmus", kind,
+                       "--vehicle", vehicle], env=env, cwd=tmp_path)
     assert result.returncode == 0, result.summary()
     assert result.clean, result.summary()

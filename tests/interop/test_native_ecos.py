@@ -96,7 +96,7 @@ def ours(native) -> dict[str, dict[str, float]]:
     return {"quarter": quarter, "car": car}
 
 
-def run_ecos_empty_env(ecos: Path, case: str, ssp: Path, cwd: Path, *wrapper: str):
+def run_ecos_empty_env(program: Path, case: str, ssp: Path, cwd: Path, *wrapper: str):
     """ecos on ``ssp`` with an empty environment (as ``env -i``), its CSV limited to the
     plant's peak signals; ``wrapper`` (strace ...) runs it. ecos unpacks into /tmp then
     (no TMPDIR): what it leaves there from this run is removed."""
@@ -107,7 +107,7 @@ def run_ecos_empty_env(ecos: Path, case: str, ssp: Path, cwd: Path, *wrapper: st
     tmp = Path("/tmp")
     before = set(tmp.iterdir())
     try:
-        proc = subprocess.run([*wrapper, str(ecos), "simulate", "--path", str(ssp),
+        proc = subprocess.run([*wrapper, str(program), "simulate", "--path", str(ssp),
                                "--stopTime", str(STOP), "--stepSize", str(STEP), "-l", "warn",
                                "--parameterSet", parameter_set, "--csvConfig", str(config)],
                               cwd=cwd, env={}, capture_output=True, text=True, timeout=300)
