@@ -125,8 +125,8 @@ def build_fmus(out_dir: str | Path | None = None, kind: str = DEFAULT_FMU_KIND) 
     ``out_dir`` itself; ensure_fmus keeps them in its ``native/``)."""
     _check_kind(kind)
     if kind == "native":
-        out = Path(out_dir) if out_dir is not None else default_fmu_dir() / "native"
-        return FMUPaths(*(native_build.build_native_fmu(m, out) for m in native_build.MODELS))
+        return native_build.build_native_fmus(
+            out_dir if out_dir is not None else native_build.native_fmu_dir())
     out = Path(out_dir) if out_dir is not None else default_fmu_dir()
     out.mkdir(parents=True, exist_ok=True)
     core = core_package_name()

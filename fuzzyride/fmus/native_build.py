@@ -284,17 +284,17 @@ def native_fmu_hash(path: Path) -> str | None:
         return None
 
 
-def build_native_fmus(out_dir: str | Path | None = None) -> FMUPaths:
-    """Build the three native FMUs into ``native_fmu_dir(out_dir)``."""
-    out = native_fmu_dir(out_dir)
-    return FMUPaths(*(build_native_fmu(m, out) for m in MODELS))
+def build_native_fmus(out_dir: str | Path) -> FMUPaths:
+    """Build the three native FMUs into ``out_dir``."""
+    return FMUPaths(*(build_native_fmu(m, out_dir) for m in MODELS))
 
 
 def ensure_native_fmus(out_dir: str | Path | None = None) -> FMUPaths:
     """The native FMUs of the FMU folder ``out_dir``, (re)built when missing or stale."""
-    paths = fmu_paths(native_fmu_dir(out_dir))
+    out = native_fmu_dir(out_dir)
+    paths = fmu_paths(out)
     current = native_hash()
     if all(native_fmu_hash(p) == current for p in (paths.plant, paths.controller,
                                                    paths.vehicle)):
         return paths
-    return build_native_fmus(out_dir)
+    return build_native_fmus(out)

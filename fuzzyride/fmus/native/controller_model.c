@@ -78,26 +78,6 @@ void fr_model_outputs(fr_data *d)
     evaluate(d, false);
 }
 
-static int positive(const fr_data *d, char *msg, unsigned int vr, const char *unit)
-{
-    double v = d->r[vr];
-    if (isfinite(v) && v > 0.0)
-        return 0;
-    snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number > 0",
-             fr_variables[vr].name, v, unit);
-    return 1;
-}
-
-static int nonnegative(const fr_data *d, char *msg, unsigned int vr, const char *unit)
-{
-    double v = d->r[vr];
-    if (isfinite(v) && v >= 0.0)
-        return 0;
-    snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number >= 0",
-             fr_variables[vr].name, v, unit);
-    return 1;
-}
-
 static int option(const fr_data *d, char *msg, unsigned int vr, int count)
 {
     int v = d->i[vr];
@@ -117,12 +97,12 @@ int fr_model_exit_init(fr_data *d, char *msg)
         snprintf(msg, FR_MESSAGE, "n_rules = %d must be between 1 and %d", m, FR_MAX_RULES);
         return 1;
     }
-    if (positive(d, msg, VR_lam_t, "1/s") || positive(d, msg, VR_lam_c, "1/s")
-        || positive(d, msg, VR_alpha, "N/m5") || positive(d, msg, VR_gamma, "")
-        || positive(d, msg, VR_Ps, "Pa") || positive(d, msg, VR_A_p, "m2")
-        || positive(d, msg, VR_z1_max, "m") || positive(d, msg, VR_F1, "N")
-        || nonnegative(d, msg, VR_k_c, "") || nonnegative(d, msg, VR_beta, "1/s")
-        || nonnegative(d, msg, VR_envelope_tau, "s"))
+    if (fr_refuse_real(d, msg, VR_lam_t, 1) || fr_refuse_real(d, msg, VR_lam_c, 1)
+        || fr_refuse_real(d, msg, VR_alpha, 1) || fr_refuse_real(d, msg, VR_gamma, 1)
+        || fr_refuse_real(d, msg, VR_Ps, 1) || fr_refuse_real(d, msg, VR_A_p, 1)
+        || fr_refuse_real(d, msg, VR_z1_max, 1) || fr_refuse_real(d, msg, VR_F1, 1)
+        || fr_refuse_real(d, msg, VR_k_c, 0) || fr_refuse_real(d, msg, VR_beta, 0)
+        || fr_refuse_real(d, msg, VR_envelope_tau, 0))
         return 1;
     if (!(d->r[VR_k_c] > 0.0)) {
         /* the Python controller divides by it too and refuses it (ZeroDivisionError) */

@@ -121,6 +121,26 @@ static void apply_start_values(fr_data *d)
     fr_model_reset(d);
 }
 
+int fr_refuse_real(const fr_data *d, char *msg, unsigned int vr, int sign)
+{
+    double v = d->r[vr];
+    const char *name = fr_variables[vr].name, *unit = fr_variables[vr].unit;
+    const char *space = strcmp(unit, "1") ? " " : "";
+    if (strcmp(unit, "1") == 0)
+        unit = "";
+    if (sign > 0 && !(isfinite(v) && v > 0.0))
+        snprintf(msg, FR_MESSAGE, "%s = %.17g%s%s must be a finite number > 0", name, v,
+                 space, unit);
+    else if (sign == 0 && !(isfinite(v) && v >= 0.0))
+        snprintf(msg, FR_MESSAGE, "%s = %.17g%s%s must be a finite number >= 0", name, v,
+                 space, unit);
+    else if (!isfinite(v))
+        snprintf(msg, FR_MESSAGE, "%s = %.17g%s%s is not finite", name, v, space, unit);
+    else
+        return 0;
+    return 1;
+}
+
 /* -- inquiry ------------------------------------------------------------------------- */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }

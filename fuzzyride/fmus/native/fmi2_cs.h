@@ -57,4 +57,9 @@ void fr_model_outputs(fr_data *d);
 
 extern const fr_variable fr_variables[N_VARIABLES];
 
+/* For the models' checks: 0 if the Real vr is a finite number > 0 (sign 1), >= 0 (sign 0)
+ * or any finite number (sign -1), else 1 with why in msg, naming it with its value and
+ * unit (the python slaves' wording). */
+int fr_refuse_real(const fr_data *d, char *msg, unsigned int vr, int sign);
+
 #endif

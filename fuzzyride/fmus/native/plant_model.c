@@ -1,7 +1,6 @@
 /* QuarterCarPlant: the variables of fuzzyride/fmus/slaves/quarter_car_plant.py mapped to
  * the corner's physics (corner.c); no physics and no FMI here (fmi2_cs.h). */
 #include <math.h>
-#include <stdio.h>
 
 #include "fmi2_cs.h"
 
@@ -25,21 +24,6 @@ void fr_model_real_set(fr_data *d, unsigned int vr)
 void fr_model_outputs(fr_data *d)
 {
     (void)d; /* refreshed at every step */
-}
-
-static int check(const fr_data *d, char *msg, unsigned int vr, int positive)
-{
-    double v = d->r[vr];
-    if (positive > 0 && !(isfinite(v) && v > 0.0))
-        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number > 0",
-                        fr_variables[vr].name, v, fr_variables[vr].unit), 1;
-    if (positive == 0 && !(isfinite(v) && v >= 0.0))
-        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number >= 0",
-                        fr_variables[vr].name, v, fr_variables[vr].unit), 1;
-    if (!isfinite(v))
-        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s is not finite",
-                        fr_variables[vr].name, v, fr_variables[vr].unit), 1;
-    return 0;
 }
 
 static void update_outputs(fr_data *d, double t)
@@ -74,11 +58,13 @@ int fr_model_exit_init(fr_data *d, char *msg)
     fr_plant_params p;
     int k;
     for (k = 0; k < 13; k++)
-        if (check(d, msg, PARAMS[k], POSITIVE[k]))
+        if (fr_refuse_real(d, msg, PARAMS[k], POSITIVE[k]))
             return 1;
-    if (check(d, msg, VR_bump_amplitude, -1) || check(d, msg, VR_bump_start, -1)
-        || check(d, msg, VR_bump_duration, 1) || check(d, msg, VR_max_substep, 1)
-        || check(d, msg, VR_u, -1) || check(d, msg, VR_road_in, -1))
+    if (fr_refuse_real(d, msg, VR_bump_amplitude, -1)
+        || fr_refuse_real(d, msg, VR_bump_start, -1)
+        || fr_refuse_real(d, msg, VR_bump_duration, 1)
+        || fr_refuse_real(d, msg, VR_max_substep, 1) || fr_refuse_real(d, msg, VR_u, -1)
+        || fr_refuse_real(d, msg, VR_road_in, -1))
         return 1;
     p.Mb = d->r[VR_Mb];
     p.Mw = d->r[VR_Mw];

@@ -31,21 +31,6 @@ void fr_model_real_set(fr_data *d, unsigned int vr)
 
 void fr_model_outputs(fr_data *d) { (void)d; }
 
-static int check(const fr_data *d, char *msg, unsigned int vr, int sign)
-{
-    double v = d->r[vr];
-    const char *name = fr_variables[vr].name, *unit = fr_variables[vr].unit;
-    if (!isfinite(v))
-        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s is not finite", name, v, unit), 1;
-    if (sign > 0 && !(v > 0.0))
-        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number > 0", name,
-                        v, unit), 1;
-    if (sign == 0 && !(v >= 0.0))
-        return snprintf(msg, FR_MESSAGE, "%s = %.17g %s must be a finite number >= 0", name,
-                        v, unit), 1;
-    return 0;
-}
-
 static void update_outputs(fr_data *d, double t)
 {
     fr_model_state *s = &d->s;
@@ -76,7 +61,7 @@ int fr_model_exit_init(fr_data *d, char *msg)
     double *b = &d->r[VR_mass], *c = &d->r[VR_Mw], x, y, half;
     int k;
     for (k = 0; k < 11; k++)
-        if (check(d, msg, VR_mass + k, BODY_SIGN[k]))
+        if (fr_refuse_real(d, msg, VR_mass + k, BODY_SIGN[k]))
             return 1;
     x = d->r[VR_seat_x];
     y = d->r[VR_seat_y];
@@ -94,19 +79,21 @@ int fr_model_exit_init(fr_data *d, char *msg)
         return 1;
     }
     for (k = 0; k < 12; k++)
-        if (check(d, msg, VR_Mw + k, CORNER_SIGN[k]))
+        if (fr_refuse_real(d, msg, VR_Mw + k, CORNER_SIGN[k]))
             return 1;
     if (!(d->i[VR_bump_pattern] >= 0 && d->i[VR_bump_pattern] < FR_VEHICLE_N_BUMP_PATTERNS)) {
         snprintf(msg, FR_MESSAGE, "bump_pattern = %d must be one of 0 (axle), 1 (left), "
                  "2 (right), 3 (diagonal)", d->i[VR_bump_pattern]);
         return 1;
     }
-    if (check(d, msg, VR_bump_amplitude, -1) || check(d, msg, VR_bump_start, -1)
-        || check(d, msg, VR_bump_duration, 1) || check(d, msg, VR_max_substep, 1)
-        || check(d, msg, VR_speed, 1))
+    if (fr_refuse_real(d, msg, VR_bump_amplitude, -1)
+        || fr_refuse_real(d, msg, VR_bump_start, -1)
+        || fr_refuse_real(d, msg, VR_bump_duration, 1)
+        || fr_refuse_real(d, msg, VR_max_substep, 1) || fr_refuse_real(d, msg, VR_speed, 1))
         return 1;
     for (k = 0; k < 4; k++)
-        if (check(d, msg, VR_u_fl + k, -1) || check(d, msg, VR_road_in_fl + k, -1))
+        if (fr_refuse_real(d, msg, VR_u_fl + k, -1)
+            || fr_refuse_real(d, msg, VR_road_in_fl + k, -1))
             return 1;
     vp.mass = b[0];
     vp.Ixx = b[1];
