@@ -186,17 +186,32 @@ def test_car_bump_traces_bit_for_bit(fmus, native, design, pattern, step, bars):
     assert traces[0].corner_contacts == traces[1].corner_contacts
 
 
+def _eight_rules(rng) -> dict:
+    """Start values of a controller of the most rules the FMU takes (8), random gains."""
+    edges = np.sort(rng.uniform(0.0, 0.08, 14))
+    values = {"n_rules": 8}
+    for i in range(7):
+        values[f"c[{i + 1}]"], values[f"d[{i + 1}]"] = float(edges[2 * i]), float(
+            edges[2 * i + 1])
+    for i in range(8):
+        for j, scale in enumerate((3e4, 3e3, 3e4, 3e3)):
+            values[f"K[{i + 1},{j + 1}]"] = float(rng.normal(scale=scale))
+    return values
+
+
+@pytest.mark.parametrize("rules", [3, 8])
 @pytest.mark.parametrize("held_inputs", [0, 1])
-def test_controller_driven_jacobi_style_bit_for_bit(fmus, native, held_inputs):
+def test_controller_driven_jacobi_style_bit_for_bit(fmus, native, held_inputs, rules):
     """Both controllers driven alike with random inputs, a Jacobi master's way on some
     steps (outputs read before the new inputs are set: the held inputs extrapolated, or
-    held), with every option of the law varied."""
-    rng = np.random.default_rng(held_inputs)
-    design = resolve_design("paper-C3fs")
-    values = dict(design.controller_start_values(), held_inputs=held_inputs,
-                  envelope_tau=0.02, hold_compensation=1, fcmd_derivative=0)
+    held), with the law's options varied: paper-C3fs and eight random rules."""
+    base = (resolve_design("paper-C3fs").controller_start_values() if rules == 3
+            else _eight_rules(np.random.default_rng(7)))
+    values = dict(base, held_inputs=held_inputs, envelope_tau=0.02,
+                  hold_compensation=1 + held_inputs, fcmd_derivative=held_inputs)
     inputs = ["z1", "z2", "z3", "z4", "F"]
-    outputs = ["u", "F_cmd", "dF_cmd", "h", "zc", "step_limit", "eta[1]", "eta[2]", "eta[3]"]
+    outputs = ["u", "F_cmd", "dF_cmd", "h", "zc", "step_limit",
+               *(f"eta[{i + 1}]" for i in range(8))]
     got = []
     for path in (fmus.controller, native.controller):
         rng = np.random.default_rng(held_inputs)
@@ -208,7 +223,7 @@ def test_controller_driven_jacobi_style_bit_for_bit(fmus, native, held_inputs):
             t = 0.0
             for _ in range(3000):
                 h = float(rng.choice([5e-5, 1e-4]))
-                x = [rng.normal(scale=0.03), rng.normal(scale=0.5), rng.normal(scale=0.02),
+                x = [rng.normal(scale=0.04), rng.normal(scale=0.5), rng.normal(scale=0.02),
                      rng.normal(scale=0.5), rng.uniform(-3600, 3600)]
                 if rng.random() < 0.5:  # Jacobi: read first, then set
                     rows.append(fmu.getReal(vout))
@@ -220,6 +235,8 @@ def test_controller_driven_jacobi_style_bit_for_bit(fmus, native, held_inputs):
                 t += h
             got.append(np.array(rows))
     assert np.array_equal(got[0], got[1])
+    blended = (got[0][:, 6:] > 0.0).sum(axis=1) >= 2
+    assert blended.sum() > 5  # transitions between rules crossed
 
 
 def test_without_a_compiler_one_line_and_nothing_written(monkeypatch, tmp_path):
