@@ -19,7 +19,6 @@ import json
 import shutil
 import sys
 import tempfile
-import zipfile
 from pathlib import Path
 
 import pythonfmu
@@ -37,6 +36,7 @@ from .layout import (  # noqa: F401 - FMUPaths and default_fmu_dir: the callers'
     default_fmu_dir,
     fmu_kind_refusal,
     fmu_paths,
+    resource_text,
 )
 
 #: The FMU's resource naming its copy of the shared modules (its content hash: ensure_fmus).
@@ -152,11 +152,7 @@ def build_controller_fmu(out_dir: str | Path, defaults: dict[str, float | int],
 
 def fmu_core_name(path: Path) -> str | None:
     """The embedded core package name of an FMU built here, or None if unreadable."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            return z.read(f"resources/{CORE_FILE}").decode().strip()
-    except (OSError, KeyError, zipfile.BadZipFile):
-        return None
+    return resource_text(path, CORE_FILE)
 
 
 def ensure_fmus(out_dir: str | Path | None = None, kind: str = DEFAULT_FMU_KIND) -> FMUPaths:

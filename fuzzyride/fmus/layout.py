@@ -5,6 +5,7 @@ a set of FMUs. Read by both builds (build.py, native_build.py)."""
 from __future__ import annotations
 
 import os
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,6 +51,16 @@ def fmu_kind_refusal(kind) -> str | None:
     if kind in FMU_KINDS:
         return None
     return f"fmus = {kind!r} must be one of {', '.join(FMU_KINDS)}"
+
+
+def resource_text(path: Path, name: str) -> str | None:
+    """The text of the FMU's ``resources/<name>`` (stripped), None if the file is not an
+    FMU or has no such resource: the marks the builds leave to tell a stale FMU."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return z.read(f"resources/{name}").decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
 
 
 def fmu_paths(out: Path) -> FMUPaths:

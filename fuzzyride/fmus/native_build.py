@@ -29,7 +29,15 @@ from fuzzyride.files import atomic_open
 
 from .binaries import NATIVE, c_compiler
 from .interface import CONTROLLER_MODEL, PLANT_MODEL, VEHICLE_PLANT_MODEL
-from .layout import CORE_MODULES, HERE, SLAVES, FMUPaths, default_fmu_dir, fmu_paths
+from .layout import (
+    CORE_MODULES,
+    HERE,
+    SLAVES,
+    FMUPaths,
+    default_fmu_dir,
+    fmu_paths,
+    resource_text,
+)
 
 #: The physics, no FMI in it (corner.c: the quarter car; control.c: the controller's law;
 #: vehicle.c: the full car's body on four corners).
@@ -277,11 +285,7 @@ def native_fmu_dir(out_dir: str | Path | None = None) -> Path:
 
 def native_fmu_hash(path: Path) -> str | None:
     """The build hash a native FMU carries, or None (not one, unreadable)."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            return z.read(f"resources/{NATIVE_FILE}").decode().strip()
-    except (OSError, KeyError, zipfile.BadZipFile):
-        return None
+    return resource_text(path, NATIVE_FILE)
 
 
 def build_native_fmus(out_dir: str | Path) -> FMUPaths:
