@@ -25,6 +25,9 @@ def cmd_export(args) -> int:
                        " it needs --ssp or --single-fmu")
     if vehicle is not None and args.single_fmu:
         raise CLIError("--single-fmu is for the quarter car: closed_loop.fmu holds one corner")
+    if vehicle is not None and not args.ssp and args.vehicle_param:
+        raise CLIError("--vehicle-param sets the plant parameter set of closed_loop_car.ssp: "
+                       "it needs --ssp")
     if vehicle is not None and not args.ssp and (args.bump_pattern or args.speed):
         raise CLIError("--bump-pattern and --speed set the bump of closed_loop_car.ssp: "
                        "they need --ssp")

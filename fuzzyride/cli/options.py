@@ -67,19 +67,24 @@ def built_fmus(args):
     return ensure_fmus(args.fmu_dir, kind=args.fmus)
 
 
-def fmus_of(args):
+def fmus_of(args, car: bool = False):
     """The FMUs of the run options: the built ones (of ``--fmus``) unless a file is
-    given; each file checked before any work (FMUFileError, one line)."""
+    given; each file checked before any work (FMUFileError, one line). On the car
+    (``car``) the --plant-fmu file is the vehicle plant (the FMUPaths' ``vehicle``)."""
     from fuzzyride.cosim.fmu import load_fmu
     from fuzzyride.fmus.build import FMUPaths
 
     plant, ctrl = args.plant_fmu, args.controller_fmu
-    if plant is None or ctrl is None:
-        built = built_fmus(args)
-        plant, ctrl = plant or built.plant, ctrl or built.controller
     for path in (plant, ctrl):
-        load_fmu(path)  # FMUFileError (one line) for a missing or corrupt file
-    return FMUPaths(plant=Path(plant), controller=Path(ctrl))
+        if path is not None:
+            load_fmu(path)  # FMUFileError (one line) for a missing or corrupt file
+    built = built_fmus(args) if plant is None or ctrl is None else None
+    ctrl = Path(ctrl) if ctrl is not None else built.controller
+    if car:
+        vehicle = Path(plant) if plant is not None else built.vehicle
+        return FMUPaths(plant=built.plant if built else vehicle, controller=ctrl,
+                        vehicle=vehicle)
+    return FMUPaths(plant=Path(plant) if plant is not None else built.plant, controller=ctrl)
 
 
 def design_of(args):
@@ -147,7 +152,8 @@ def add_fmu_options(p: argparse.ArgumentParser) -> None:
                    "ones in its native/)")
     add_fmu_kind(p)
     p.add_argument("--plant-fmu", type=Path, default=None,
-                   help="use this plant FMU file instead of the built one")
+                   help="use this plant FMU file instead of the built one (with --vehicle "
+                   "full a VehiclePlant FMU)")
     p.add_argument("--controller-fmu", type=Path, default=None,
                    help="use this controller FMU file instead of the built one")
 
@@ -274,6 +280,9 @@ def vehicle_of(args):
     if reason:
         raise CLIError(f"vehicle parameters: {reason}")
     plant = plant_of(args)
+    if plant is not None and plant.Mb != nominal.corner.Mb:
+        raise CLIError("--plant Mb: the car has no Mb; its sprung mass is --vehicle-param "
+                       "mass=M (each corner carries its share)")
     return nominal.replace(**changes, **({"corner": plant} if plant is not None else {}))
 
 
@@ -295,7 +304,12 @@ def add_early_stop(p: argparse.ArgumentParser) -> None:
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message (usage stays behind --help)."""
+    """argparse with a one-line error message (usage stays behind --help) and no
+    abbreviated flags (``--plant`` must never be taken as ``--plant-fmu``)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .options import add_run_options, built_fmus, output_dir, progress_bar
+from .options import add_run_options, fmus_of, output_dir, progress_bar
 
 
 def cmd_reproduce(args) -> int:
@@ -23,7 +23,7 @@ def cmd_reproduce(args) -> int:
     try:
         results = reproduce(args.out, step=args.step, stop_time=args.stop_time,
                             common_q=not args.no_common_q, progress=progress,
-                            fmus=built_fmus(args))
+                            fmus=fmus_of(args))
     finally:
         for b in bars.values():
             b.close()

@@ -16,7 +16,6 @@ from .options import (
     add_run_options,
     add_vehicle_options,
     amplitude,
-    built_fmus,
     design_of,
     fmus_of,
     int_at_least,
@@ -132,7 +131,7 @@ def _car_ride(args, vehicle) -> int:
     rear = resolve_design(args.rear_design) if args.rear_design else None
     if rear is not None and design is None:
         raise CLIError("--rear-design needs --design on the front axle")
-    fmus = built_fmus(args)
+    fmus = fmus_of(args, car=True)
     plant = {"tire_lift_off": True} if args.lift_off else {}
     kwargs = dict(rear_design=rear, vehicle=vehicle, fmus=fmus, step=args.step, plant=plant)
     record = None
@@ -333,12 +332,14 @@ def _car_compare(args, vehicle) -> int:
     each --amplitude, in --bump-pattern) and on two-track roads, against the passive
     car (fuzzyride/cosim/car_compare.py)."""
     from fuzzyride.cosim.car_compare import car_bump_rows, car_ride_row
+    from fuzzyride.cosim.plants import plant_changes
     from fuzzyride.cosim.ride import car_ride
     from fuzzyride.cosim.tracks import car_road_from_spec
     from fuzzyride.synthesis.design import resolve_design
 
-    if args.amplitude and not args.bumps:
-        raise CLIError("--amplitude is for the car's bumps: add --bumps")
+    for flag, used in (("--amplitude", args.amplitude), ("--bump-pattern", args.bump_pattern)):
+        if used and not args.bumps:
+            raise CLIError(f"{flag} is for the car's bumps: add --bumps")
     roads = [car_road_from_spec(spec, vehicle=vehicle, speed=args.speed, length=args.length,
                                 step=args.step, seed=args.seed, lead_in=args.lead_in)
              for spec in args.road]  # bad specs refused before any work
@@ -347,13 +348,14 @@ def _car_compare(args, vehicle) -> int:
     if rear is not None and not args.designs:
         raise CLIError("--rear-design needs a design on the front axle, not --passive alone")
     amplitudes = args.amplitude or [0.05]
-    fmus = built_fmus(args)
+    fmus = fmus_of(args, car=True)
     total = (len(amplitudes) * (1 + len(args.designs)) if args.bumps else 0) \
         + len(roads) * len(designs)
     bar = progress_bar(total=total, unit="run", desc="compare", leave=False,
                        disable=args.json and not args.progress)
     out: dict = {"vehicle": "full", "designs": [d.name if d else "passive" for d in designs],
-                 "rear_design": rear.name if rear else None}
+                 "rear_design": rear.name if rear else None,
+                 "plant": plant_changes(vehicle.corner)}
     try:
         if args.bumps:
             out["bumps"] = car_bump_rows(

@@ -18,7 +18,6 @@ from .options import (
     add_run_options,
     add_vehicle_options,
     amplitude,
-    built_fmus,
     design_of,
     fmus_of,
     output_dir,
@@ -110,7 +109,7 @@ def simulate_car(args, vehicle) -> int:
         raise CLIError("--rear-design needs --design on the front axle, not --passive")
     pattern = args.bump_pattern or "axle"
     speed = args.speed or DEFAULT_SPEED
-    fmus = built_fmus(args)
+    fmus = fmus_of(args, car=True)
     with CarRunner(design, rear_design=rear, vehicle=vehicle, fmus=fmus, step=args.step,
                    stop_time=args.stop_time, speed=speed) as car:
         trace = car.trace(args.amplitude, pattern)
@@ -244,12 +243,15 @@ def sweep_car(args, grid, vehicle) -> int:
     try:
         result = car_sweep(design, grid, args.bump_pattern or "axle", rear_design=rear,
                            vehicle=vehicle, plant=vehicle.corner,
-                           fmus=built_fmus(args), step=args.step,
+                           fmus=fmus_of(args, car=True), step=args.step,
+                           stop_time=args.stop_time,
                            speed=args.speed or DEFAULT_SPEED, progress=progress)
     finally:
         if bar is not None:
             bar.close()
-    data = result.to_dict()
+    from fuzzyride.cosim.plants import plant_changes
+
+    data = dict(result.to_dict(), plant=plant_changes(vehicle.corner))
     if args.json:
         print(json.dumps(data))
         return 0

@@ -25,7 +25,6 @@ from .options import (
     add_executor_options,
     add_run_options,
     add_vehicle_options,
-    built_fmus,
     fmus_of,
     int_at_least,
     output_dir,
@@ -126,10 +125,7 @@ def cmd_tune(args) -> int:
             **({"plant": car.vehicle.corner} if car is not None else {}))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    fmus = fmus_of(args)
-    if car is not None:
-
-        fmus = dataclasses.replace(fmus, vehicle=built_fmus(args).vehicle)
+    fmus = fmus_of(args, car=car is not None)
     state = {"gen": 0, "best": None, "evals": 0, "bar": None}
 
     def on_start(history):  # a resumed run: the bar starts where the run stopped
@@ -241,9 +237,6 @@ def car_of(args):
     if args.early_stop:
         raise CLIError("--early-stop is for the quarter car; the car's bump runs go to the "
                        "horizon")
-    if args.plant_fmu is not None:
-        raise CLIError("--plant-fmu is the quarter car's plant; the car runs the "
-                       "VehiclePlant FMU of --fmu-dir")
     from fuzzyride.cosim.car import DEFAULT_SPEED
     from fuzzyride.tuning.car import PATTERN, CarTuning
 

@@ -151,6 +151,10 @@ class CarRunner:
         self.design, self.rear_design = design, rear
         vehicle = vehicle or VehicleParameters()
         self.plant = plant or vehicle.corner  # the corner of all four wheels
+        if self.plant.Mb != PlantParameters().Mb:
+            raise ValueError(f"plant Mb = {self.plant.Mb!r} kg: the car has no Mb; its "
+                             "sprung mass is the vehicle's mass (each corner carries its "
+                             "share)")
         self.vehicle = check_vehicle(vehicle.replace(corner=self.plant))
         self.speed = speed
         self.step = step
@@ -249,14 +253,15 @@ def car_sweep(design, amplitudes, pattern: str = "axle", *, rear_design=None,
               vehicle: VehicleParameters | None = None, plant: PlantParameters | None = None,
               fmus: FMUPaths | None = None, step: float = DEFAULT_STEP,
               speed: float = DEFAULT_SPEED, a_star_tol: float = A_STAR_TOL,
-              progress=None) -> CarSweepResult:
+              stop_time: float = DEFAULT_STOP_TIME, progress=None) -> CarSweepResult:
     """The car's bump sweep of ``design`` (front; ``rear_design`` on the rear axle) and of
     the passive car over ``amplitudes`` [m] in ``pattern``: X(a) per corner against the
     passive car's same corner, a* by the quarter car's bracket and bisection
     (scenarios.bracket_a_star) on "any corner hits its stop". ``progress(done, total)``
-    after each run of the grid."""
+    after each run of the grid; ``stop_time`` [s] ends each run."""
     grid = np.asarray(sorted(float(a) for a in amplitudes))
-    opts = dict(vehicle=vehicle, plant=plant, fmus=fmus, step=step, speed=speed)
+    opts = dict(vehicle=vehicle, plant=plant, fmus=fmus, step=step, speed=speed,
+                stop_time=stop_time)
     total, done = 2 * len(grid), 0
     with CarRunner(design, rear_design=rear_design, **opts) as car, \
             CarRunner(None, **opts) as passive:

@@ -1,0 +1,93 @@
+"""Flags the car used to accept and drop: each is now used, or refused in one line (exit
+2, nothing written). The car's runs use the native FMUs where only some FMU is needed
+(the python and native FMUs give the same numbers: tests/fmus/test_native_fmus.py)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from fuzzyride.cosim.car import CarRunner, car_sweep
+from fuzzyride.cosim.plants import plant_value
+from fuzzyride.fmus.parameters import PlantParameters
+
+from .test_cli import run
+
+CAR = ["--vehicle", "full", "--design", "paper-C2fs"]
+
+
+def _refused(proc, says):
+    assert proc.returncode == 2, proc.stderr
+    assert says in proc.stderr.strip().splitlines()[-1] and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("args,says", [
+    (["simulate", *CAR, "--amplitude", "0.05", "--plant", "Mb=350"], "the car has no Mb"),
+    (["sweep", *CAR, "--plant", "Mb=+10%"], "the car has no Mb"),
+    (["ride", *CAR, "--road", "iso8608:C", "--plant", "Mb=350"], "the car has no Mb"),
+    (["compare", "paper-C2fs", "--vehicle", "full", "--road", "iso8608:C",
+      "--bump-pattern", "diagonal"], "--bump-pattern is for the car's bumps: add --bumps"),
+    (["simulate", *CAR, "--amplitude", "0.05", "--plant-fmu", "missing.fmu"],
+     "missing.fmu: no such FMU file"),
+    (["sweep", *CAR, "--controller-fmu", "missing.fmu"], "missing.fmu: no such FMU file"),
+    (["ride", *CAR, "--road", "iso8608:C", "--plant-fmu", "missing.fmu"],
+     "no such FMU file"),
+    (["compare", "paper-C2fs", "--vehicle", "full", "--road", "iso8608:C", "--plant-fmu",
+      "missing.fmu"], "no such FMU file"),
+    (["tune", "--vehicle", "full", "--rules", "2", "--plant-fmu", "missing.fmu"],
+     "no such FMU file"),
+    (["reproduce", "--plant-fmu", "missing.fmu"], "no such FMU file"),
+    (["tune", "--rules", "2", "--plant", "Mb=350"], "unrecognized arguments: --plant"),
+    (["robust", "--design", "paper-C2fs", "--vary", "Mb=250:350", "--plant", "Mb=350"],
+     "unrecognized arguments"),
+])
+def test_refused_in_one_line_before_any_work(cli_env, tmp_path, args, says):
+    out = ["--out", str(tmp_path / "out")] if args[0] in ("tune", "reproduce", "robust") else []
+    _refused(run([*args, *out], cli_env), says)
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_export_of_the_car_needs_the_ssp_for_its_vehicle_parameters(cli_env, tmp_path):
+    out = tmp_path / "exp"
+    _refused(run(["export", "paper-C2fs", "--vehicle", "full", "--vehicle-param",
+                  "mass=1500", "--out", str(out)], cli_env), "it needs --ssp")
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_the_car_runs_the_vehicle_plant_file_it_is_given(cli_env, native_fmus):
+    """--plant-fmu on the car is the vehicle plant: the native one given beside the python
+    controller runs (the same peaks as the python pair), a quarter-car plant is refused."""
+    base = ["simulate", *CAR, "--amplitude", "0.05", "--json"]
+    given = run([*base, "--plant-fmu", str(native_fmus.vehicle)], cli_env, check=True)
+    built = run(base, cli_env, check=True)
+    drop = ("cosim_seconds",)
+    a, b = (json.loads(p.stdout) for p in (given, built))
+    assert {k: v for k, v in a.items() if k not in drop} == {
+        k: v for k, v in b.items() if k not in drop}
+    _refused(run([*base, "--plant-fmu", str(native_fmus.plant)], cli_env),
+             "a QuarterCarPlant FMU given as the plant, which must be a VehiclePlant")
+
+
+def test_the_car_sweep_takes_its_stop_time_and_records_the_plant(cli_env, native_fmus):
+    """At 5 m/s the rear wheels meet the bump at 1.06 s: with the horizon ended at 1.0 s
+    the rear corners' X is that of the pitch the front bump sets off (not the whole
+    horizon's), the front's as over the whole horizon; the command line's sweep is the library's."""
+    kt = PlantParameters(Kt=plant_value("Kt", "+10%"))
+    opts = dict(fmus=native_fmus, a_star_tol=0.02, speed=5.0, plant=kt)
+    whole = car_sweep("paper-C2fs", [0.03, 0.12], **opts)
+    short = car_sweep("paper-C2fs", [0.03, 0.12], stop_time=1.0, **opts)
+    assert np.array_equal(whole.X["fl"], short.X["fl"])
+    assert not np.array_equal(short.X["rl"], whole.X["rl"])
+    proc = run(["sweep", *CAR, "--amplitudes", "0.03:0.12:0.09", "--plant", "Kt=+10%",
+                "--speed", "5", "--stop-time", "1.0", "--fmus", "native", "--json"], cli_env,
+               check=True)
+    data = json.loads(proc.stdout)
+    assert data["plant"] == {"Kt": pytest.approx(209000.0)}
+    assert data["X"]["rl"] == short.X["rl"].tolist()
+
+
+def test_a_car_runner_refuses_a_quarter_car_body_mass():
+    with pytest.raises(ValueError, match="the car has no Mb"):
+        CarRunner("paper-C2fs", plant=PlantParameters(Mb=350.0))
