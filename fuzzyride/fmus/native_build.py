@@ -154,10 +154,14 @@ def model_description(model: str, defaults: dict | None = None,
         for name in sources:
             if name.endswith(".c"):
                 ElementTree.SubElement(files, "File", name=name)
+    # the GUID: of everything but the build's time (the same sources, the same GUID)
+    date = root.attrib.pop("generationDateAndTime", None)
     root.set("guid", "")
     text = ElementTree.tostring(root)
     root.set("guid", "{" + str(uuid.uuid5(_GUID_NAMESPACE, hashlib.sha256(text).hexdigest()))
              + "}")
+    if date is not None:
+        root.set("generationDateAndTime", date)
     return root
 
 

@@ -248,3 +248,13 @@ def test_without_a_compiler_one_line_and_nothing_written(monkeypatch, tmp_path):
                        "no C compiler") as err:
         native_build.build_native_fmu("QuarterCarPlant", tmp_path / "out")
     assert "\n" not in str(err.value) and not (tmp_path / "out").exists()
+
+
+def test_the_guid_is_the_content_s():
+    """The same sources and start values give the same GUID whenever built; other start
+    values (an exported design) another one."""
+    from fuzzyride.fmus.native_build import model_description
+
+    first = model_description("SuspensionController").get("guid")
+    assert model_description("SuspensionController").get("guid") == first
+    assert model_description("SuspensionController", {"n_rules": 2}).get("guid") != first
