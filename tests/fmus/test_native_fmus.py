@@ -255,6 +255,12 @@ def test_the_guid_is_the_content_s():
     values (an exported design) another one."""
     from fuzzyride.fmus.native_build import model_description
 
-    first = model_description("SuspensionController").get("guid")
-    assert model_description("SuspensionController").get("guid") == first
+    import time
+
+    first = model_description("SuspensionController")
+    time.sleep(1.05)  # the build's time (seconds) moves on
+    second = model_description("SuspensionController")
+    assert second.get("generationDateAndTime") != first.get("generationDateAndTime")
+    assert second.get("guid") == first.get("guid")
+    first = first.get("guid")
     assert model_description("SuspensionController", {"n_rules": 2}).get("guid") != first
