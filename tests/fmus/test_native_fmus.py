@@ -253,9 +253,9 @@ def test_without_a_compiler_one_line_and_nothing_written(monkeypatch, tmp_path):
 def test_the_guid_is_the_content_s():
     """The same sources and start values give the same GUID whenever built; other start
     values (an exported design) another one."""
-    from fuzzyride.fmus.native_build import model_description
-
     import time
+
+    from fuzzyride.fmus.native_build import model_description
 
     first = model_description("SuspensionController")
     time.sleep(1.05)  # the build's time (seconds) moves on
