@@ -18,6 +18,7 @@ import numpy as np
 
 from fuzzyride.errors import StepAccuracyWarning
 from fuzzyride.fmus.parameters import RoadBump
+from fuzzyride.fmus.vehicle import CORNERS
 from fuzzyride.synthesis.design import Design, resolve_design
 
 from .master import DEFAULT_STOP_TIME, Trace
@@ -193,3 +194,61 @@ def bump_metrics(trace: Trace, amplitude: float, z1_max: float, corner: str = ""
         max_fcmd_step=(float(np.max(np.abs(np.diff(trace[fcmd]))))
                        if fcmd in trace.names and len(trace.data) > 1 else math.nan),
     )
+
+
+#: The body's recorded signals whose peaks a car run reports.
+BODY_PEAKS = ("heave_acc", "pitch_acc", "roll_acc", "seat_acc")
+
+
+@dataclass(frozen=True)
+class CarResult:
+    """Metrics of one car run over a bump: per corner (``fl`` ...) the quarter car's, and
+    the body's peaks. SI units: m, m/s^2, rad/s^2, N, s."""
+
+    amplitude: float
+    pattern: str
+    speed: float
+    corners: dict[str, BumpResult]
+    peak_heave_acc: float
+    peak_pitch_acc: float
+    peak_roll_acc: float
+    peak_seat_acc: float
+    stop_contacts: int
+    cosim_seconds: float
+
+    @property
+    def limit_hit(self) -> bool:
+        """Whether any corner reached its stop."""
+        return any(r.limit_hit for r in self.corners.values())
+
+    def ratios(self, passive: CarResult) -> dict[str, float]:
+        """X of each corner: its peak body acceleration over the passive car's same
+        corner on the same bump (NaN where the passive corner does not move)."""
+        return {k: (r.peak_body_acc / passive.corners[k].peak_body_acc
+                    if passive.corners[k].peak_body_acc > 0 else math.nan)
+                for k, r in self.corners.items()}
+
+    def to_dict(self) -> dict:
+        return {
+            "amplitude": self.amplitude, "pattern": self.pattern, "speed": self.speed,
+            "corners": {k: {key: v for key, v in r.to_dict().items()
+                            if key not in ("amplitude", "cosim_seconds")}
+                        for k, r in self.corners.items()},
+            "peak_heave_acc": self.peak_heave_acc, "peak_pitch_acc": self.peak_pitch_acc,
+            "peak_roll_acc": self.peak_roll_acc, "peak_seat_acc": self.peak_seat_acc,
+            "limit_hit": self.limit_hit, "stop_contacts": self.stop_contacts,
+            "cosim_seconds": self.cosim_seconds,
+        }
+
+
+def car_metrics(trace: Trace, amplitude: float, pattern: str, speed: float,
+                z1_max: float) -> CarResult:
+    """The metrics of a car run's trace."""
+    corners = {k: bump_metrics(trace, amplitude, z1_max, corner=f"_{k}",
+                               stop_contacts=trace.corner_contacts.get(k, 0))
+               for k in CORNERS}
+    peaks = {s: float(np.max(np.abs(trace[s]))) for s in BODY_PEAKS}
+    return CarResult(amplitude=amplitude, pattern=pattern, speed=speed, corners=corners,
+                     peak_heave_acc=peaks["heave_acc"], peak_pitch_acc=peaks["pitch_acc"],
+                     peak_roll_acc=peaks["roll_acc"], peak_seat_acc=peaks["seat_acc"],
+                     stop_contacts=trace.stop_contacts, cosim_seconds=trace.cosim_seconds)

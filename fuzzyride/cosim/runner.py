@@ -4,6 +4,8 @@ across runs."""
 
 from __future__ import annotations
 
+import math
+
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.synthesis.design import Design
@@ -15,22 +17,28 @@ from .bumps import (
     BumpResult,
     as_design,
     bump_metrics,
+    car_metrics,
     check_amplitude,
     check_bump_horizon,
     check_step,
 )
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, EarlyStop, Trace
 from .stepping import step_control
+from .vehicles import Vehicle
 
 
 class BumpRunner:
     """Runs bumps for one controller (``design``) or for the passive suspension
-    (``design`` None), reusing one pair of FMU instances across runs."""
+    (``design`` None) on a ``vehicle`` (default the quarter car of ``plant``; the car:
+    ``Vehicle.car(...)``, with ``rear_design`` on its rear axle, default ``design``),
+    reusing the FMU instances (the plant and a controller per corner) across runs."""
 
     def __init__(
         self,
         design: Design | None = None,
         *,
+        vehicle: Vehicle | None = None,
+        rear_design: Design | None = None,
         fmus: FMUPaths | None = None,
         plant: PlantParameters | None = None,
         step: float = DEFAULT_STEP,
@@ -38,48 +46,97 @@ class BumpRunner:
         start_at_bump: bool = True,
         early_stop: bool = False,
     ):
-        design = as_design(design)
+        design, rear = as_design(design), as_design(rear_design)
+        if vehicle is not None and plant is not None:
+            raise ValueError("give the plant as the vehicle's corner (Vehicle.quarter(plant), "
+                             "Vehicle.car(body, plant))")
+        vehicle = vehicle or Vehicle.quarter(plant)
+        if rear is not None and not vehicle.is_car:
+            raise ValueError("a rear design is the car's: the quarter car has one corner")
+        if rear is not None and design is None:
+            raise ValueError("a rear design needs a design on the front axle (--design)")
+        if early_stop and vehicle.is_car:
+            raise ValueError("early stop is the quarter car's: the car's bump runs go to "
+                             "the horizon")
+        rear = rear or (design if vehicle.is_car else None)
         check_bump_horizon(stop_time)
-        check_step(step, design.inner.lam_t if design is not None else None)
-        self.design = design
+        for d in {id(design): design, id(rear): rear}.values():
+            check_step(step, d.inner.lam_t if d is not None else None)
+        self.vehicle = vehicle
+        self.design, self.rear_design = design, rear
         self.start_at_bump = start_at_bump
         self.early_stop = EarlyStop(after=BUMP_END) if early_stop else None
         self.fmus = fmus or ensure_fmus()
-        self.plant = plant or PlantParameters()
+        self.plant = vehicle.corner
         self.step = step
         self.step_controlled = step_control(step) is not None
         self.stop_time = stop_time
-        self.controller_values = design.controller_start_values() if design else None
-        self.loop = ClosedLoop(self.fmus.plant, self.fmus.controller if design else None)
-        defaults = PlantParameters()
-        self.plant_values = {k: v for k, v in self.plant.as_dict().items()
-                             if v != getattr(defaults, k)}
-        self.plant_values["passive"] = design is None
+        self.controller_values = vehicle.controller_values(design, rear)
+        self.loop = ClosedLoop(vehicle.plant_fmu(self.fmus),
+                               self.fmus.controller if design else None, wiring=vehicle.wiring)
+        self.plant_values = vehicle.plant_values(passive=design is None)
+
+    @property
+    def speed(self) -> float:
+        """The car's speed over a bump [m/s] (the quarter car has none: NaN)."""
+        return self.vehicle.speed if self.vehicle.is_car else math.nan
+
+    def use(self, design: Design, rear_design: Design | None = None) -> None:
+        """Run ``design`` (and on the car's rear axle ``rear_design``, default ``design``)
+        from the next run on, on the same FMU instances (a runner made with a design: a
+        passive runner has no controllers)."""
+        self.design = design
+        self.rear_design = (rear_design or design) if self.vehicle.is_car else None
+        self.controller_values = self.vehicle.controller_values(design, rear_design)
 
     def trace(self, amplitude: float, eta_signals: int = 0, start_time: float = 0.0,
-              record_controller: bool = True) -> Trace:
-        """Co-simulate one bump of ``amplitude`` [m] from ``start_time`` [s]; the full trace
-        (of the controller only u unless ``record_controller``)."""
-        values = dict(self.plant_values, bump_amplitude=check_amplitude(amplitude))
+              record_controller: bool | tuple[str, ...] = True,
+              pattern: str | None = None) -> Trace:
+        """Co-simulate one bump of ``amplitude`` [m] (on the car in ``pattern``, default
+        axle) from ``start_time`` [s]; the full trace (of the controller only u unless
+        ``record_controller``)."""
+        values = dict(self.plant_values, bump_amplitude=check_amplitude(amplitude),
+                      **self.vehicle.bump_values(pattern))
         return self.loop.run(values, self.controller_values, stop_time=self.stop_time,
                              step=self.step, eta_signals=eta_signals, start_time=start_time,
                              early_stop=self.early_stop, record_controller=record_controller)
 
-    def run(self, amplitude: float) -> BumpResult:
-        """Peaks of one bump. With ``start_at_bump`` (default) the stepping starts when the
-        bump does: before it the road is flat, the initial state is zero and the controller
-        commands nothing, so plant and controller are exactly at rest and the peaks are
-        those of the full horizon (tests/cosim/test_closed_loop.py)."""
+    def run(self, amplitude: float, pattern: str | None = None) -> BumpResult:
+        """Peaks of one bump (on the car in ``pattern``, default axle). With
+        ``start_at_bump`` (default) the stepping starts when the bump does: before it the
+        road is flat, the initial state is zero and the controller commands nothing, so
+        plant and controller are exactly at rest and the peaks are those of the full
+        horizon (tests/cosim/test_closed_loop.py)."""
         start = BUMP_START if self.start_at_bump and self.stop_time > BUMP_START else 0.0
-        return bump_metrics(self.trace(amplitude, start_time=start,
-                                       record_controller=("F_cmd",)),
-                            amplitude, self.plant.z1_max)
+        trace = self.trace(amplitude, start_time=start, record_controller=("F_cmd",),
+                           pattern=pattern)
+        return self.metrics(trace, amplitude, pattern)
+
+    def metrics(self, trace: Trace, amplitude: float, pattern: str | None = None):
+        """The metrics of a trace of this runner: the quarter car's BumpResult, the car's
+        CarResult (per corner and for the body)."""
+        if not self.vehicle.is_car:
+            return bump_metrics(trace, amplitude, self.plant.z1_max)
+        return car_metrics(trace, amplitude, pattern or "axle", self.speed,
+                           self.plant.z1_max)
+
+    def drive(self, road, sink=None, plant: dict | None = None) -> Trace:
+        """Co-simulate over ``road`` (its road inputs at the step midpoints, no built-in
+        bump) from 0 to its end, the record streamed to ``sink``; ``plant``: more plant
+        start values (``tire_lift_off``)."""
+        values = dict(self.plant_values, **(plant or {}))
+        return self.loop.run(values, self.controller_values, stop_time=road.duration,
+                             step=self.step, road=road, sink=sink, record_controller=False)
 
     def coarse(self, result: BumpResult) -> bool:
         """Whether ``result`` (a run of this runner) is not step-converged: its force
-        command moved by more than COARSE_FCMD_JUMP * F1 in one step."""
-        return (self.design is not None and not self.step_controlled
-                and result.max_fcmd_step > COARSE_FCMD_JUMP * self.design.inner.F1)
+        command moved by more than COARSE_FCMD_JUMP * F1 in one step (on the car: at a
+        corner)."""
+        if self.design is None or self.step_controlled:
+            return False
+        results = (result.corners.values() if self.vehicle.is_car else (result,))
+        return any(r.max_fcmd_step > COARSE_FCMD_JUMP * self.design.inner.F1
+                   for r in results)
 
     def close(self) -> None:
         self.loop.close()

@@ -1,0 +1,129 @@
+"""A vehicle is corners on a body. The quarter car is the one-corner vehicle with no body
+(its corner's signals unsuffixed: z1, body_acc, ...); the full car has four corners (fl,
+fr, rl, rr: z1_fl ...) on a body that heaves, pitches and rolls, met by a bump pattern at
+a speed. Everything a run needs to know about which vehicle it runs is here, once: its
+plant FMU and wiring, its start values, its corners' signal suffixes, its bump.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from fuzzyride.checks import check_positive
+from fuzzyride.fmus import interface
+from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.fmus.vehicle import BUMP_PATTERNS, CORNERS, VehicleParameters, vehicle_refusal
+
+from .wiring import QUARTER_CAR, VEHICLE, Wiring
+
+#: The car's default forward speed [m/s] on a bump: 20 m/s = 72 km/h, the rear wheels
+#: meet the bump (a + b)/V = 0.14 s after the front ones (default car).
+DEFAULT_SPEED = 20.0
+
+
+def vehicle_values(vehicle: VehicleParameters, plant: PlantParameters) -> dict:
+    """The vehicle plant's start values of ``vehicle`` and the corner ``plant`` (Mb, the
+    quarter car's body, is not a corner parameter of the car: the body is ``mass``)."""
+    values = vehicle.as_dict()
+    values.update({k: v for k, v in plant.as_dict().items() if k != "Mb"})
+    return values
+
+
+def check_vehicle(vehicle: VehicleParameters) -> VehicleParameters:
+    """``vehicle`` if every value is one the plant takes, else ValueError (one line)."""
+    reason = vehicle_refusal(vehicle.as_dict())
+    if reason:
+        raise ValueError(f"vehicle: {reason}")
+    return vehicle
+
+
+def check_pattern(pattern: str) -> str:
+    if pattern not in BUMP_PATTERNS:
+        raise ValueError(f"bump pattern {pattern!r} must be one of {', '.join(BUMP_PATTERNS)}")
+    return pattern
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The corner of every wheel (``corner``) on the car's ``body`` at ``speed`` [m/s], or
+    the quarter car (``body`` None: one corner, its own body mass Mb, no speed)."""
+
+    corner: PlantParameters = field(default_factory=PlantParameters)
+    body: VehicleParameters | None = None
+    speed: float = DEFAULT_SPEED
+
+    @classmethod
+    def quarter(cls, plant: PlantParameters | None = None) -> Vehicle:
+        return cls(corner=plant or PlantParameters())
+
+    @classmethod
+    def car(cls, body: VehicleParameters | None = None, plant: PlantParameters | None = None,
+            speed: float = DEFAULT_SPEED) -> Vehicle:
+        """The full car: ``body`` (default the car of docs/vehicle.md) with ``plant`` (default
+        the body's corner) at every wheel; ValueError for a quarter car's body mass Mb
+        (the car's sprung mass is the body's), a body the plant refuses or a speed that is
+        not a finite number > 0."""
+        body = body or VehicleParameters()
+        plant = plant or body.corner
+        if plant.Mb != PlantParameters().Mb:
+            raise ValueError(f"plant Mb = {plant.Mb!r} kg: the car has no Mb; its sprung "
+                             "mass is the vehicle's mass (each corner carries its share)")
+        speed = check_positive("speed", speed, "m/s")
+        return cls(corner=plant, body=check_vehicle(body.replace(corner=plant)), speed=speed)
+
+    @property
+    def is_car(self) -> bool:
+        return self.body is not None
+
+    @property
+    def corners(self) -> tuple[str, ...]:
+        """The corners' names: ("",) for the quarter car, CORNERS for the car."""
+        return CORNERS if self.is_car else ("",)
+
+    @staticmethod
+    def suffix(corner: str) -> str:
+        """The suffix of ``corner``'s signals: "" (the quarter car), "_fl" ..."""
+        return f"_{corner}" if corner else ""
+
+    @property
+    def wiring(self) -> Wiring:
+        return VEHICLE if self.is_car else QUARTER_CAR
+
+    def plant_fmu(self, fmus: FMUPaths):
+        """The plant FMU of this vehicle among ``fmus``."""
+        return fmus.vehicle if self.is_car else fmus.plant
+
+    def plant_values(self, passive: bool) -> dict:
+        """The plant's start values: the quarter car's changes from the nominal corner, the
+        car's every body and corner value and its speed; ``passive`` last."""
+        if self.is_car:
+            values = vehicle_values(self.body, self.corner)
+            values.update(passive=passive, speed=self.speed)
+            return values
+        defaults = PlantParameters()
+        values = {k: v for k, v in self.corner.as_dict().items()
+                  if v != getattr(defaults, k)}
+        values["passive"] = passive
+        return values
+
+    def bump_values(self, pattern: str | None) -> dict:
+        """The start values of the bump ``pattern`` (the car's; None: axle), {} for the
+        quarter car, which has no pattern (ValueError if one is given)."""
+        if not self.is_car:
+            if pattern is not None:
+                raise ValueError(f"bump pattern {pattern!r}: the quarter car has one wheel "
+                                 "(patterns are the car's)")
+            return {}
+        return {"bump_pattern": interface.BUMP_PATTERN_CODES[check_pattern(pattern or "axle")]}
+
+    def controller_values(self, front, rear=None):
+        """The controllers' start values: the quarter car's one dict, the car's per corner
+        (``rear`` on the rear axle, default ``front``); None without a design."""
+        if front is None:
+            return None
+        values = front.controller_start_values()
+        if not self.is_car:
+            return values
+        back = (rear or front).controller_start_values()
+        return [values if k.startswith("f") else back for k in CORNERS]
