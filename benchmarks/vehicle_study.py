@@ -135,8 +135,8 @@ def corner_summary(r) -> dict:
 
 
 def body_summary(r) -> dict:
-    return {"peak_heave_acc": r.peak_heave_acc, "peak_pitch_acc": r.peak_pitch_acc,
-            "peak_roll_acc": r.peak_roll_acc, "peak_seat_acc": r.peak_seat_acc}
+    return {"peak_heave_acc": r.body["heave_acc"], "peak_pitch_acc": r.body["pitch_acc"],
+            "peak_roll_acc": r.body["roll_acc"], "peak_seat_acc": r.body["seat_acc"]}
 
 
 def car_bump_cell(design: str, pattern: str, grid, tol: float, fmus, passive: PassiveCar,

@@ -145,9 +145,10 @@ def simulate_car(args, vehicle) -> int:
     for k, r in result.corners.items():
         print(f"{k:6s}  {r.peak_body_acc:20.4f}  {r.peak_travel:11.5f}  {r.peak_force:10.1f}"
               f"  {r.stop_contacts}")
-    print(f"peak heave / pitch / roll acc.  {result.peak_heave_acc:.4f} m/s^2, "
-          f"{result.peak_pitch_acc:.4f}, {result.peak_roll_acc:.4f} rad/s^2")
-    print(f"peak seat acc.  {result.peak_seat_acc:.4f} m/s^2")
+    body = result.body
+    print(f"peak heave / pitch / roll acc.  {body['heave_acc']:.4f} m/s^2, "
+          f"{body['pitch_acc']:.4f}, {body['roll_acc']:.4f} rad/s^2")
+    print(f"peak seat acc.  {body['seat_acc']:.4f} m/s^2")
     print(f"limit hit       {'yes' if result.limit_hit else 'no'}")
     print(f"cosim seconds   {result.cosim_seconds:.3f}")
     return 0

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -132,9 +132,19 @@ def scenario_amplitude(name: str) -> float:
     return amplitude
 
 
+#: The body's recorded signals whose peaks a car run reports.
+BODY_PEAKS = ("heave_acc", "pitch_acc", "roll_acc", "seat_acc")
+
+
 @dataclass(frozen=True)
 class BumpResult:
-    """Metrics of one bump run. SI units: m, m/s^2, N, s."""
+    """Metrics of one bump run of a vehicle. SI units: m, m/s^2, rad/s^2, N, s.
+
+    The quarter car's: its corner's peaks. The car's: per corner (``corners``: fl, fr, rl,
+    rr, each the quarter car's metrics of its signals) and the body's peaks (``body``:
+    heave_acc, pitch_acc, roll_acc, seat_acc), its bump ``pattern`` and ``speed``; the
+    top-level peaks are then the largest over the corners, ``limit_hit`` any corner's and
+    ``stop_contacts`` their sum."""
 
     amplitude: float
     peak_body_acc: float
@@ -148,6 +158,12 @@ class BumpResult:
     #: largest change of the force command F_cmd over one communication step [N] (NaN:
     #: passive, or not recorded); beyond COARSE_FCMD_JUMP * F1 the step is too coarse
     max_fcmd_step: float = math.nan
+    #: the car's: its corners' metrics by corner, its body's peaks, its bump pattern and
+    #: speed [m/s] (empty, "" and NaN on the quarter car)
+    corners: dict = field(default_factory=dict, hash=False)
+    body: dict = field(default_factory=dict, hash=False)
+    pattern: str = ""
+    speed: float = math.nan
 
     @classmethod
     def failed(cls, amplitude: float, error: str) -> BumpResult:
@@ -157,7 +173,30 @@ class BumpResult:
         return cls(amplitude=amplitude, peak_body_acc=nan, peak_travel=nan, peak_force=nan,
                    limit_hit=True, stop_contacts=0, cosim_seconds=0.0, error=error)
 
+    @classmethod
+    def of_corners(cls, amplitude: float, corners: dict, body: dict, pattern: str,
+                   speed: float, stop_contacts: int, cosim_seconds: float) -> BumpResult:
+        """The car's result of its ``corners``' results and its ``body``'s peaks."""
+        rs = corners.values()
+        return cls(amplitude=amplitude, peak_body_acc=max(r.peak_body_acc for r in rs),
+                   peak_travel=max(r.peak_travel for r in rs),
+                   peak_force=max(r.peak_force for r in rs),
+                   limit_hit=any(r.limit_hit for r in rs), stop_contacts=stop_contacts,
+                   cosim_seconds=cosim_seconds,
+                   max_fcmd_step=max(r.max_fcmd_step for r in rs), corners=dict(corners),
+                   body=dict(body), pattern=pattern, speed=speed)
+
+    def ratios(self, passive: BumpResult) -> dict[str, float]:
+        """X of each corner (the quarter car's one: ""): its peak body acceleration over
+        the passive vehicle's same corner on the same bump (NaN where it does not move)."""
+        mine = self.corners or {"": self}
+        theirs = passive.corners or {"": passive}
+        return {k: (r.peak_body_acc / theirs[k].peak_body_acc
+                    if theirs[k].peak_body_acc > 0 else math.nan) for k, r in mine.items()}
+
     def to_dict(self) -> dict:
+        if self.corners:
+            return self._car_dict()
         out = {
             "amplitude": self.amplitude, "peak_body_acc": _finite(self.peak_body_acc),
             "peak_travel": _finite(self.peak_travel), "peak_force": _finite(self.peak_force),
@@ -169,6 +208,22 @@ class BumpResult:
         if not math.isnan(self.max_fcmd_step):
             out["max_fcmd_step"] = self.max_fcmd_step
         return out
+
+    def _car_dict(self) -> dict:
+        return {
+            "amplitude": self.amplitude, "pattern": self.pattern, "speed": self.speed,
+            "corners": {k: {key: v for key, v in r.to_dict().items()
+                            if key not in ("amplitude", "cosim_seconds")}
+                        for k, r in self.corners.items()},
+            **{f"peak_{name}": self.body[name] for name in BODY_PEAKS},
+            "limit_hit": self.limit_hit, "stop_contacts": self.stop_contacts,
+            "cosim_seconds": self.cosim_seconds,
+        }
+
+
+#: The car's results are BumpResults (with corners and a body): the name the car's code
+#: used for them.
+CarResult = BumpResult
 
 
 def _finite(x: float) -> float | None:
@@ -196,59 +251,13 @@ def bump_metrics(trace: Trace, amplitude: float, z1_max: float, corner: str = ""
     )
 
 
-#: The body's recorded signals whose peaks a car run reports.
-BODY_PEAKS = ("heave_acc", "pitch_acc", "roll_acc", "seat_acc")
-
-
-@dataclass(frozen=True)
-class CarResult:
-    """Metrics of one car run over a bump: per corner (``fl`` ...) the quarter car's, and
-    the body's peaks. SI units: m, m/s^2, rad/s^2, N, s."""
-
-    amplitude: float
-    pattern: str
-    speed: float
-    corners: dict[str, BumpResult]
-    peak_heave_acc: float
-    peak_pitch_acc: float
-    peak_roll_acc: float
-    peak_seat_acc: float
-    stop_contacts: int
-    cosim_seconds: float
-
-    @property
-    def limit_hit(self) -> bool:
-        """Whether any corner reached its stop."""
-        return any(r.limit_hit for r in self.corners.values())
-
-    def ratios(self, passive: CarResult) -> dict[str, float]:
-        """X of each corner: its peak body acceleration over the passive car's same
-        corner on the same bump (NaN where the passive corner does not move)."""
-        return {k: (r.peak_body_acc / passive.corners[k].peak_body_acc
-                    if passive.corners[k].peak_body_acc > 0 else math.nan)
-                for k, r in self.corners.items()}
-
-    def to_dict(self) -> dict:
-        return {
-            "amplitude": self.amplitude, "pattern": self.pattern, "speed": self.speed,
-            "corners": {k: {key: v for key, v in r.to_dict().items()
-                            if key not in ("amplitude", "cosim_seconds")}
-                        for k, r in self.corners.items()},
-            "peak_heave_acc": self.peak_heave_acc, "peak_pitch_acc": self.peak_pitch_acc,
-            "peak_roll_acc": self.peak_roll_acc, "peak_seat_acc": self.peak_seat_acc,
-            "limit_hit": self.limit_hit, "stop_contacts": self.stop_contacts,
-            "cosim_seconds": self.cosim_seconds,
-        }
-
-
 def car_metrics(trace: Trace, amplitude: float, pattern: str, speed: float,
-                z1_max: float) -> CarResult:
-    """The metrics of a car run's trace."""
+                z1_max: float) -> BumpResult:
+    """The metrics of a car run's trace: per corner the quarter car's metrics of its
+    signals, the body's peaks."""
     corners = {k: bump_metrics(trace, amplitude, z1_max, corner=f"_{k}",
                                stop_contacts=trace.corner_contacts.get(k, 0))
                for k in CORNERS}
-    peaks = {s: float(np.max(np.abs(trace[s]))) for s in BODY_PEAKS}
-    return CarResult(amplitude=amplitude, pattern=pattern, speed=speed, corners=corners,
-                     peak_heave_acc=peaks["heave_acc"], peak_pitch_acc=peaks["pitch_acc"],
-                     peak_roll_acc=peaks["roll_acc"], peak_seat_acc=peaks["seat_acc"],
-                     stop_contacts=trace.stop_contacts, cosim_seconds=trace.cosim_seconds)
+    body = {s: float(np.max(np.abs(trace[s]))) for s in BODY_PEAKS}
+    return BumpResult.of_corners(amplitude, corners, body, pattern, speed,
+                                 trace.stop_contacts, trace.cosim_seconds)

@@ -45,8 +45,8 @@ def car_bump_row(result: CarResult, passive: CarResult, design: str,
     for key, metric in BUMP_WORST:
         corner, value = _worst({k: getattr(r, metric) for k, r in result.corners.items()})
         row[key], row[f"{key}_corner"] = value, corner
-    row.update(peak_seat_acc=result.peak_seat_acc, peak_heave_acc=result.peak_heave_acc,
-               peak_pitch_acc=result.peak_pitch_acc, peak_roll_acc=result.peak_roll_acc)
+    row.update({f"peak_{name}": result.body[name]
+                for name in ("seat_acc", "heave_acc", "pitch_acc", "roll_acc")})
     ratios = result.ratios(passive)
     row["X"] = {k: (None if not math.isfinite(x) else x) for k, x in ratios.items()}
     finite = [x for x in ratios.values() if math.isfinite(x)]

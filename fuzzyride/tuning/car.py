@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 from fuzzyride.checks import check_positive
 from fuzzyride.cosim.car import (
+    BODY_PEAKS,
     DEFAULT_SPEED,
     CarResult,
     CarRunner,
@@ -109,8 +110,7 @@ class CarBumpScore:
                    peak_force=max(r.peak_force for r in corners),
                    limit_hit=result.limit_hit, worst_corner=worst, X_corners=X,
                    peak_travel_corners={k: r.peak_travel for k, r in result.corners.items()},
-                   peak_heave_acc=result.peak_heave_acc, peak_pitch_acc=result.peak_pitch_acc,
-                   peak_roll_acc=result.peak_roll_acc, peak_seat_acc=result.peak_seat_acc)
+                   **{f"peak_{name}": result.body[name] for name in BODY_PEAKS})
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ def test_the_decoupled_car_is_four_quarter_cars(fmus, designs, name):
                 assert r.peak_travel == pytest.approx(ref.peak_travel, rel=5e-3), k
                 assert r.peak_force == pytest.approx(ref.peak_force, rel=5e-3), k
                 assert r.limit_hit == ref.limit_hit
-            assert got.peak_roll_acc < 1e-9
+            assert got.body["roll_acc"] < 1e-9
 
 
 def test_the_rear_corners_follow_the_front_ones_a_wheelbase_later(fmus, designs):
@@ -87,8 +87,8 @@ def test_the_car_on_a_diagonal_bump_matches_the_monolithic_reference(fmus, desig
                 assert value < 1e-6
             else:
                 assert value == pytest.approx(ref[key], rel=5e-3), key
-    for value, key in ((got.peak_heave_acc, "heave_acc"), (got.peak_pitch_acc, "pitch_acc"),
-                       (got.peak_roll_acc, "roll_acc"), (got.peak_seat_acc, "seat_acc")):
+    for value, key in ((got.body["heave_acc"], "heave_acc"), (got.body["pitch_acc"], "pitch_acc"),
+                       (got.body["roll_acc"], "roll_acc"), (got.body["seat_acc"], "seat_acc")):
         assert value == pytest.approx(ref[key], rel=5e-3), key
 
 
@@ -100,11 +100,11 @@ def test_pitch_and_roll_are_excited_where_they_should_be(fmus, designs):
         axle = car.run(0.05, "axle")
         diagonal = car.run(0.05, "diagonal")
         left = car.run(0.05, "left")
-    assert axle.peak_pitch_acc > 0.1 and axle.peak_roll_acc < 1e-9
-    assert diagonal.peak_roll_acc > 0.1 and diagonal.peak_pitch_acc > 0.1
+    assert axle.body["pitch_acc"] > 0.1 and axle.body["roll_acc"] < 1e-9
+    assert diagonal.body["roll_acc"] > 0.1 and diagonal.body["pitch_acc"] > 0.1
     for front, right in (("fl", "fr"), ("rl", "rr")):
         assert left.corners[front].peak_travel > 2 * left.corners[right].peak_travel
-    assert left.peak_roll_acc > 0.1
+    assert left.body["roll_acc"] > 0.1
 
 
 def test_x_of_a_corner_is_against_the_passive_cars_same_corner(fmus, designs):
