@@ -73,12 +73,12 @@ def measure_car(name: str, fmus) -> dict:
     for mb in MASSES:
         sw = car_sweep(design, grid, "axle", vehicle=payload(mb), fmus=fmus)
         a = sw.amplitudes
-        mid = [x for k in CORNERS for x in sw.X[k][(a > lo + 1e-12) & (a <= hi + 1e-12)]
+        mid = [x for k in CORNERS for x in sw.X_corners[k][(a > lo + 1e-12) & (a <= hi + 1e-12)]
                if np.isfinite(x)]
-        row[f"Mb={mb:g}"] = {"X_0_5": float(sw.X_0_5()),
+        row[f"Mb={mb:g}"] = {"X_0_5": float(sw.X_0_5),
                              "X_max_mid": float(max(mid, default=np.nan)),
                              "a_star": float(sw.a_star),
-                             "X_0_5_corner": {k: float(sw.X_0_5(k)) for k in CORNERS}}
+                             "X_0_5_corner": {k: float(sw.X_0_5_of(k)) for k in CORNERS}}
     road = car_road_from_spec("iso8608:C", speed=20.0, length=200.0, step=FIXED_STEP, seed=1)
     m = car_ride(design, road, fmus=fmus)
     tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])

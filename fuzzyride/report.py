@@ -323,7 +323,7 @@ def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out:
                       plant=vehicle.corner, fmus=fmus, step=step, speed=DEFAULT_SPEED)
         car["sweeps"][pattern] = s.to_dict()
         a_star = _fmt(100 * s.a_star) + ("" if s.a_star_found else " (lower bound)")
-        rows.append([pattern, _fmt(s.X_0_5()), *(_fmt(s.X_0_5(k)) for k in CORNERS), a_star])
+        rows.append([pattern, _fmt(s.X_0_5), *(_fmt(s.X_0_5_of(k)) for k in CORNERS), a_star])
     blocks += [Block("p", f"Bumps over {amplitudes} m:"), Block("table", rows)]
 
     say("car ride")

@@ -260,10 +260,11 @@ def sweep_car(args, grid, vehicle) -> int:
     print(f"design   {result.design} (rear {result.rear_design}), {result.pattern} bump at "
           f"{result.speed:g} m/s")
     print(f"a*       {result.a_star:.5f} m{bound} (no corner on its stop)")
-    print("X(0,5)   " + ", ".join(f"{k} {result.X_0_5(k):.4f}" for k in result.X))
-    print("   a [m]  " + "  ".join(f"X {k:2s}  " for k in result.X))
+    X = result.X_corners
+    print("X(0,5)   " + ", ".join(f"{k} {result.X_0_5_of(k):.4f}" for k in X))
+    print("   a [m]  " + "  ".join(f"X {k:2s}  " for k in X))
     for i, a in enumerate(result.amplitudes):
-        print(f"  {a:.4f}  " + "  ".join(f"{result.X[k][i]:7.4f}" for k in result.X))
+        print(f"  {a:.4f}  " + "  ".join(f"{X[k][i]:7.4f}" for k in X))
     return 0
 
 

@@ -13,24 +13,15 @@ car's speed), ``left``/``right`` (one track), ``diagonal`` (front left, then rea
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
-import numpy as np
-
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.parameters import PlantParameters
-from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
+from fuzzyride.fmus.vehicle import VehicleParameters
 from fuzzyride.synthesis.design import Design
 
 from .bumps import BODY_PEAKS, CarResult, car_metrics  # noqa: F401 - re-exported
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, Trace
 from .runner import BumpRunner
-from .scenarios import (
-    A_STAR_TOL,
-    SMALL_BUMP_LIMIT,
-    bracket_a_star,
-)
+from .scenarios import A_STAR_TOL, SweepResult, sweep
 from .vehicles import (  # noqa: F401 - the car's pieces, here too for this module's callers
     DEFAULT_SPEED,
     Vehicle,
@@ -73,75 +64,17 @@ class CarRunner(BumpRunner):
         return super().run(amplitude, pattern)
 
 
-@dataclass(frozen=True)
-class CarSweepResult:
-    """X(a) of every corner over an amplitude grid for one bump pattern, with the car's
-    a* (the largest amplitude at which no corner hits its stop) and X(0,5) per corner.
-    Amplitudes in m."""
-
-    design: str
-    rear_design: str
-    pattern: str
-    speed: float
-    amplitudes: np.ndarray
-    closed: tuple[CarResult, ...]
-    open_loop: tuple[CarResult, ...]
-    #: corner -> X(a) over the grid
-    X: dict[str, np.ndarray]
-    a_star: float
-    a_star_bracket: tuple[float, float]
-    a_star_found: bool
-
-    def X_0_5(self, corner: str | None = None) -> float:
-        """The largest X over 0 < a <= 5 cm of ``corner``, or of the worst corner (None)."""
-        small = self.amplitudes <= SMALL_BUMP_LIMIT + 1e-12
-        corners = [corner] if corner else list(self.X)
-        values = [x for k in corners for x in self.X[k][small] if math.isfinite(x)]
-        return max(values) if values else math.nan
-
-    def to_dict(self) -> dict:
-        return {
-            "design": self.design, "rear_design": self.rear_design, "pattern": self.pattern,
-            "speed": self.speed, "amplitudes": self.amplitudes.tolist(),
-            "X": {k: [None if not math.isfinite(v) else v for v in x]
-                  for k, x in self.X.items()},
-            "X_0_5": {k: self.X_0_5(k) for k in self.X}, "X_0_5_worst": self.X_0_5(),
-            "a_star": self.a_star, "a_star_bracket": list(self.a_star_bracket),
-            "a_star_found": self.a_star_found,
-        }
-
-
 def car_sweep(design, amplitudes, pattern: str = "axle", *, rear_design=None,
               vehicle: VehicleParameters | None = None, plant: PlantParameters | None = None,
               fmus: FMUPaths | None = None, step: float = DEFAULT_STEP,
               speed: float = DEFAULT_SPEED, a_star_tol: float = A_STAR_TOL,
-              stop_time: float = DEFAULT_STOP_TIME, progress=None) -> CarSweepResult:
-    """The car's bump sweep of ``design`` (front; ``rear_design`` on the rear axle) and of
-    the passive car over ``amplitudes`` [m] in ``pattern``: X(a) per corner against the
-    passive car's same corner, a* by the quarter car's bracket and bisection
-    (scenarios.bracket_a_star) on "any corner hits its stop". ``progress(done, total)``
-    after each run of the grid; ``stop_time`` [s] ends each run."""
-    grid = np.asarray(sorted(float(a) for a in amplitudes))
-    opts = dict(vehicle=vehicle, plant=plant, fmus=fmus, step=step, speed=speed,
-                stop_time=stop_time)
-    total, done = 2 * len(grid), 0
-    with CarRunner(design, rear_design=rear_design, **opts) as car, \
-            CarRunner(None, **opts) as passive:
-        closed, open_ = [], []
-        for a in grid:
-            for runner, out in ((car, closed), (passive, open_)):
-                out.append(runner.run(a, pattern))
-                done += 1
-                if progress is not None:
-                    progress(done, total)
-        hits = {float(a): r.limit_hit for a, r in zip(grid, closed, strict=True)}
-        (below, above), found = bracket_a_star(lambda a: car.run(a, pattern), hits,
-                                               a_star_tol)
-    X = {k: np.array([c.ratios(p)[k] for c, p in zip(closed, open_, strict=True)])
-         for k in CORNERS}
-    front = car.design.name if car.design else "passive"
-    rear = car.rear_design.name if car.rear_design else front
-    return CarSweepResult(design=front, rear_design=rear, pattern=pattern, speed=car.speed,
-                          amplitudes=grid, closed=tuple(closed), open_loop=tuple(open_),
-                          X=X, a_star=below, a_star_bracket=(below, above),
-                          a_star_found=found)
+              stop_time: float = DEFAULT_STOP_TIME, progress=None, runs=None,
+              open_loop=None) -> SweepResult:
+    """The sweep (scenarios.sweep) of ``design`` (front; ``rear_design`` on the rear axle)
+    and of the passive car over ``amplitudes`` [m] in ``pattern`` on the car of
+    ``vehicle``, ``plant`` and ``speed``: X(a) per corner against the passive car's same
+    corner (``X_corners``), a* on "any corner hits its stop"."""
+    return sweep(design, amplitudes, vehicle=Vehicle.car(vehicle, plant, speed),
+                 rear_design=rear_design, pattern=pattern, fmus=fmus, step=step,
+                 stop_time=stop_time, a_star_tol=a_star_tol, progress=progress, runs=runs,
+                 open_loop=open_loop)

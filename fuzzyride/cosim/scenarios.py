@@ -50,6 +50,7 @@ from .bumps import (  # noqa: F401 - the bump run's pieces, re-exported for the 
 from .master import DEFAULT_STEP, DEFAULT_STOP_TIME
 from .plants import plant_changes
 from .runner import BumpRunner  # noqa: F401 - re-exported
+from .vehicles import Vehicle
 
 
 class PassiveResults:
@@ -61,10 +62,13 @@ class PassiveResults:
     def __init__(self, *, fmus: FMUPaths | None = None, plant: PlantParameters | None = None,
                  step: float = DEFAULT_STEP, stop_time: float = DEFAULT_STOP_TIME,
                  early_stop: bool = False,
-                 runner_factory: Callable[[], BumpRunner] | None = None):
-        self.key = ((plant or PlantParameters()).as_dict(), step, stop_time, early_stop)
+                 runner_factory: Callable[[], BumpRunner] | None = None,
+                 vehicle: Vehicle | None = None, pattern: str | None = None):
+        self.key = passive_key(vehicle or Vehicle.quarter(plant), step, stop_time, early_stop,
+                               pattern)
+        self.pattern = pattern
         self._factory = runner_factory or (lambda: BumpRunner(
-            None, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
+            None, fmus=fmus, plant=plant, vehicle=vehicle, step=step, stop_time=stop_time,
             early_stop=early_stop))
         self._results: dict[float, BumpResult] = {}
 
@@ -79,7 +83,7 @@ class PassiveResults:
             return
         with self._factory() as runner:
             for a in todo:
-                self._results[a] = runner.run(a)
+                self._results[a] = runner.run(a, self.pattern)
                 if on_run is not None:
                     on_run()
 
@@ -97,6 +101,15 @@ class PassiveResults:
     def peak(self, amplitude: float) -> float:
         """Passive peak |x_b''| [m/s^2] at ``amplitude`` [m]."""
         return self[amplitude].peak_body_acc
+
+
+def passive_key(vehicle: Vehicle, step, stop_time: float, early_stop: bool,
+                pattern: str | None) -> tuple:
+    """What passive results of the same settings share: the quarter car's plant, the
+    step, the horizon and the early stop; the car's body, speed and bump pattern too."""
+    key = (vehicle.corner.as_dict(), step, stop_time, early_stop)
+    return key + ((vehicle.body.as_dict(), vehicle.speed, pattern or "axle")
+                  if vehicle.is_car else ())
 
 
 def find_a_star(
@@ -157,7 +170,11 @@ def bracket_a_star(
 
 @dataclass(frozen=True)
 class SweepResult:
-    """X(a) over an amplitude grid, with a* and X(0,5). Amplitudes in m, peaks in SI."""
+    """X(a) over an amplitude grid, with a* and X(0,5). Amplitudes in m, peaks in SI.
+
+    The car's: ``X_corners`` the X(a) of each corner against the passive car's same
+    corner, ``X`` the worst corner's at each amplitude, ``X_0_5`` the worst corner's; a*
+    the largest amplitude at which no corner hits its stop."""
 
     design: str
     amplitudes: np.ndarray
@@ -172,6 +189,17 @@ class SweepResult:
     coarse: tuple[float, ...] = ()
     #: the plant parameters that differ from the nominal car (a plant variant), by name
     plant: dict = field(default_factory=dict)
+    #: the car's: X(a) by corner, the rear axle's design, the bump pattern, the speed [m/s]
+    X_corners: dict = field(default_factory=dict)
+    rear_design: str = ""
+    pattern: str = ""
+    speed: float = math.nan
+
+    def X_0_5_of(self, corner: str | None = None) -> float:
+        """The largest X over 0 < a <= 5 cm of the car's ``corner`` (None: the worst)."""
+        if corner is None:
+            return self.X_0_5
+        return _small_max(self.amplitudes, self.X_corners[corner])
 
     @property
     def X_max_mid(self) -> float:
@@ -187,6 +215,8 @@ class SweepResult:
         return float(np.max(x)) if x.size else float("nan")
 
     def to_dict(self) -> dict:
+        if self.X_corners:
+            return self._car_dict()
         return {
             "design": self.design,
             "plant": dict(self.plant),
@@ -207,6 +237,26 @@ class SweepResult:
             "failed": [float(c.amplitude) for c in self.closed if c.error],
             "step_too_coarse_at": list(self.coarse),
         }
+
+    def _car_dict(self) -> dict:
+        return {
+            "design": self.design, "rear_design": self.rear_design, "pattern": self.pattern,
+            "speed": self.speed, "amplitudes": self.amplitudes.tolist(),
+            "X": {k: [None if not math.isfinite(v) else v for v in x]
+                  for k, x in self.X_corners.items()},
+            "X_0_5": {k: self.X_0_5_of(k) for k in self.X_corners},
+            "X_0_5_worst": self.X_0_5,
+            "a_star": self.a_star, "a_star_bracket": list(self.a_star_bracket),
+            "a_star_found": self.a_star_found,
+            "failed": [float(c.amplitude) for c in self.closed if c.error],
+            "step_too_coarse_at": list(self.coarse),
+        }
+
+
+def _small_max(amplitudes: np.ndarray, X: np.ndarray) -> float:
+    """The largest finite X over 0 < a <= 5 cm (NaN if none): X(0,5)."""
+    small = (amplitudes <= SMALL_BUMP_LIMIT + 1e-12) & np.isfinite(X)
+    return float(np.max(X[small])) if np.any(small) else float("nan")
 
 
 def parse_amplitudes(spec: str) -> np.ndarray:
@@ -246,8 +296,13 @@ def sweep(
     early_stop: bool = False,
     runs: Callable[[Design | None, list[float], Callable[[], None]], list[BumpResult]]
     | None = None,
+    vehicle: Vehicle | None = None,
+    rear_design: Design | None = None,
+    pattern: str | None = None,
 ) -> SweepResult:
-    """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m].
+    """Bump sweep of a design (None: the passive suspension) over ``amplitudes`` [m], on
+    the quarter car of ``plant`` or on ``vehicle`` (the car: ``rear_design`` on its rear
+    axle, the bump in ``pattern``, default axle; X per corner, a* on any corner's stop).
 
     DesignError before any run for abscissas the plant's controller would refuse
     (beyond z1_max, out of order). ``open_loop`` may hold passive results of earlier runs
@@ -259,8 +314,12 @@ def sweep(
     calling ``tick`` after each; the a* bisection after the grid runs here. Every run
     starts from reset FMU instances, so the results are those of the serial sweep, bit
     for bit (wall times aside)."""
-    design = as_design(design)
+    design, rear_design = as_design(design), as_design(rear_design)
     check_bump_horizon(stop_time)
+    if vehicle is not None and plant is not None:
+        raise ValueError("give the plant as the vehicle's corner")
+    vehicle = vehicle or Vehicle.quarter(plant)
+    vehicle.bump_values(pattern)  # a pattern on the quarter car, an unknown one: refused
     grid = np.asarray(
         list(amplitudes) if amplitudes is not None else parse_amplitudes(DEFAULT_AMPLITUDES),
         dtype=float,
@@ -270,18 +329,20 @@ def sweep(
     for a in grid:
         check_amplitude(a)
     grid = np.sort(grid)
-    plant = plant or PlantParameters()
+    plant = vehicle.corner
     # the controller would refuse such a design at every run, which the sweep records as
     # failed runs (NaN X, a* 0): say why once instead
     reason = design and check_abscissas(design.c, design.d, plant.z1_max)
     if reason:
         raise DesignError(reason, field="c/d", source=design.name)
     fmus = fmus or ensure_fmus()
-    cache = open_loop or PassiveResults(fmus=fmus, plant=plant, step=step,
-                                        stop_time=stop_time, early_stop=early_stop)
-    if cache.key != (plant.as_dict(), step, stop_time, early_stop):
+    cache = open_loop or PassiveResults(fmus=fmus, vehicle=vehicle, step=step,
+                                        stop_time=stop_time, early_stop=early_stop,
+                                        pattern=pattern)
+    if cache.key != passive_key(vehicle, step, stop_time, early_stop, pattern):
         raise ValueError("open_loop holds passive results of other settings (plant, step, "
-                         "horizon or early stop) than this sweep's")
+                         "horizon, early stop, the car's body, speed or pattern) than this "
+                         "sweep's")
     missing = cache.missing(grid)
     total = len(missing) + (grid.size if design is not None else 0)
     done = 0
@@ -296,13 +357,14 @@ def sweep(
         cache.add(missing, runs(None, list(missing), tick))
     cache.fill(missing, on_run=tick)
     opened = [cache[a] for a in grid]
-    runner = BumpRunner(design, fmus=fmus, plant=plant, step=step, stop_time=stop_time,
-                        early_stop=early_stop)
+    runner = BumpRunner(design, vehicle=vehicle, rear_design=rear_design, fmus=fmus,
+                        step=step, stop_time=stop_time, early_stop=early_stop)
+
     def run(a: float) -> BumpResult:
         """A closed-loop run; one an FMU refuses (a diverged state) is recorded as failed
         and the sweep goes on (the runner makes fresh instances for the next run)."""
         try:
-            return runner.run(a)
+            return runner.run(a, pattern)
         except FMUError as exc:
             return BumpResult.failed(a, str(exc))
 
@@ -318,17 +380,23 @@ def sweep(
             run, {float(a): r.limit_hit for a, r in zip(grid, closed, strict=True)},
             a_star_tol)
     except KeyboardInterrupt:
-        done = [{"amplitude": r.amplitude, "X": _finite(r.peak_body_acc / o.peak_body_acc),
+        done = [{"amplitude": r.amplitude, "X": _x_of(r, o, vehicle, json=True),
                  **r.to_dict()} for r, o in zip(closed, opened, strict=False)]
         raise Interrupted(f"sweep interrupted after {len(done)} of {grid.size} amplitudes",
                           {"design": design.name if design else "passive",
                            "interrupted": True, "curve": done}) from None
     finally:
         runner.close()
-    X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, opened,
-                                                                      strict=True)])
-    small = (grid <= SMALL_BUMP_LIMIT + 1e-12) & np.isfinite(X)
-    X_0_5 = float(np.max(X[small])) if np.any(small) else float("nan")
+    if vehicle.is_car:
+        X_corners = {k: np.array([_x_of(c, o, vehicle)[k] for c, o in zip(closed, opened,
+                                                                           strict=True)])
+                     for k in vehicle.corners}
+        X = np.fmax.reduce(np.array(list(X_corners.values())), axis=0)
+    else:
+        X_corners = {}
+        X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, opened,
+                                                                          strict=True)])
+    X_0_5 = _small_max(grid, X)
     too_coarse = [c for c in closed if runner.coarse(c)]
     coarse = tuple(float(c.amplitude) for c in too_coarse)
     if coarse:
@@ -337,5 +405,18 @@ def sweep(
         coarse=coarse,
         design=design.name if design else "passive", amplitudes=grid, closed=tuple(closed),
         open_loop=tuple(opened), X=X, a_star=bracket[0], a_star_bracket=bracket,
-        X_0_5=X_0_5, a_star_found=found, plant=plant_changes(plant),
+        X_0_5=X_0_5, a_star_found=found, plant=plant_changes(plant), X_corners=X_corners,
+        **({"rear_design": runner.rear_design.name if runner.rear_design else "passive",
+            "pattern": pattern or "axle", "speed": vehicle.speed} if vehicle.is_car else {}),
     )
+
+
+def _x_of(closed: BumpResult, opened: BumpResult, vehicle: Vehicle, json: bool = False):
+    """X of a run: the quarter car's one number, the car's by corner (NaN where the run
+    failed); ``json``: NaN as None."""
+    if not vehicle.is_car:
+        x = closed.peak_body_acc / opened.peak_body_acc
+        return _finite(x) if json else x
+    x = ({k: math.nan for k in vehicle.corners} if closed.error
+         else closed.ratios(opened))
+    return {k: _finite(v) for k, v in x.items()} if json else x

@@ -78,14 +78,14 @@ def test_the_car_sweep_takes_its_stop_time_and_records_the_plant(cli_env, native
     opts = dict(fmus=native_fmus, a_star_tol=0.02, speed=5.0, plant=kt)
     whole = car_sweep("paper-C2fs", [0.03, 0.12], **opts)
     short = car_sweep("paper-C2fs", [0.03, 0.12], stop_time=1.0, **opts)
-    assert np.array_equal(whole.X["fl"], short.X["fl"])
-    assert not np.array_equal(short.X["rl"], whole.X["rl"])
+    assert np.array_equal(whole.X_corners["fl"], short.X_corners["fl"])
+    assert not np.array_equal(short.X_corners["rl"], whole.X_corners["rl"])
     proc = run(["sweep", *CAR, "--amplitudes", "0.03:0.12:0.09", "--plant", "Kt=+10%",
                 "--speed", "5", "--stop-time", "1.0", "--fmus", "native", "--json"], cli_env,
                check=True)
     data = json.loads(proc.stdout)
     assert data["plant"] == {"Kt": pytest.approx(209000.0)}
-    assert data["X"]["rl"] == short.X["rl"].tolist()
+    assert data["X"]["rl"] == short.X_corners["rl"].tolist()
 
 
 def test_a_car_runner_refuses_a_quarter_car_body_mass():

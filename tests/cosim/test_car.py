@@ -141,6 +141,6 @@ def test_the_car_sweep_brackets_a_star_and_gives_x_per_corner(fmus, designs):
         assert car.run(above, "diagonal").limit_hit
     for i, (closed, passive) in enumerate(zip(result.closed, result.open_loop, strict=True)):
         for k in CORNERS:
-            assert result.X[k][i] == pytest.approx(
+            assert result.X_corners[k][i] == pytest.approx(
                 closed.corners[k].peak_body_acc / passive.corners[k].peak_body_acc)
-    assert result.X_0_5() == max(result.X[k][0] for k in CORNERS)
+    assert result.X_0_5 == max(result.X_corners[k][0] for k in CORNERS)
