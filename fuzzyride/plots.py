@@ -64,7 +64,8 @@ def plot_sweeps(sweeps: Sequence[SweepResult], path: str | Path, title: str = ""
     ax = fig.subplots()
     styles = ["-", "--", ":", "-."]
     for i, s in enumerate(sweeps):
-        ax.plot(100 * s.amplitudes, s.X, styles[i % 4], label=f"{s.design} "
+        car = f", {s.pattern} bump, worst corner" if s.X_corners else ""
+        ax.plot(100 * s.amplitudes, s.X, styles[i % 4], label=f"{s.design}{car} "
                 f"(X(0,5) = {s.X_0_5:.3f}, max X 5-9 cm = {s.X_max_mid:.2f}, "
                 f"a* = {100 * s.a_star:.2f} cm)")
         if s.a_star_found:

@@ -155,7 +155,11 @@ def simulate_car(args, vehicle) -> int:
 
 
 def cmd_sweep(args) -> int:
+    """``sweep``: X(a), a* and X(0,5) of a design on the quarter car or the car (X per
+    corner, a* on any corner's stop), in this process or on the executors."""
     from fuzzyride.cosim.scenarios import parse_amplitudes, sweep
+    from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
+    from fuzzyride.synthesis.design import resolve_design
 
     try:
         grid = parse_amplitudes(args.amplitudes)
@@ -163,13 +167,20 @@ def cmd_sweep(args) -> int:
         raise CLIError(str(exc)) from None
     if grid.size == 0:
         raise CLIError(f"amplitudes {args.amplitudes!r} give no amplitude > 0")
-    vehicle = vehicle_of(args)
-    if vehicle is not None:
-        return sweep_car(args, grid, vehicle)
+    body = vehicle_of(args)
+    car = body is not None
+    if car and args.early_stop:
+        raise CLIError("--early-stop is for the quarter car's sweep; the car's bump runs go "
+                       "to the horizon")
     design = design_of(args)
-    plant = plant_of(args)
-    fmus = fmus_of(args)
-    bar = run_bar(args, "sweep")
+    rear = resolve_design(args.rear_design) if car and args.rear_design else None
+    if rear is not None and design is None:
+        raise CLIError("--rear-design needs --design on the front axle, not --passive")
+    vehicle = (Vehicle.car(body, body.corner, args.speed or DEFAULT_SPEED) if car
+               else Vehicle.quarter(plant_of(args)))
+    pattern = (args.bump_pattern or "axle") if car else None
+    fmus = fmus_of(args, car=car)
+    bar = run_bar(args, "car sweep" if car else "sweep")
     progress = progress_callback(bar)
 
     executor = None
@@ -179,12 +190,13 @@ def cmd_sweep(args) -> int:
         from fuzzyride.tuning.parallel import executor_runs
 
         executor = make_executor(args.workers, args.scheduler)
-        runs = executor_runs(executor, design, fmus, plant=plant, step=args.step,
-                             stop_time=args.stop_time, early_stop=args.early_stop)
+        runs = executor_runs(executor, design, fmus, vehicle=vehicle, rear_design=rear,
+                             pattern=pattern, step=args.step, stop_time=args.stop_time,
+                             early_stop=args.early_stop)
     try:
-        result = sweep(design, grid, fmus=fmus, plant=plant, step=args.step,
-                       stop_time=args.stop_time, progress=progress,
-                       early_stop=args.early_stop, runs=runs)
+        result = sweep(design, grid, fmus=fmus, vehicle=vehicle, rear_design=rear,
+                       pattern=pattern, step=args.step, stop_time=args.stop_time,
+                       progress=progress, early_stop=args.early_stop, runs=runs)
     except Interrupted as stop:  # keep what was finished: printed before the exit code 130
         if bar is not None:
             bar.close()
@@ -208,6 +220,8 @@ def cmd_sweep(args) -> int:
         plot_sweeps([result], args.plot)
     if args.json:
         print(json.dumps(data))
+    elif car:
+        _print_car_sweep(result)
     else:
         bound = "" if result.a_star_found else " (no hit found: lower bound)"
         print(f"design   {data['design']}")
@@ -226,46 +240,21 @@ def cmd_sweep(args) -> int:
     return 0
 
 
-def sweep_car(args, grid, vehicle) -> int:
-    """``sweep --vehicle full``: X(a) of every corner and the car's a* for one bump
-    pattern, in this process."""
-    from fuzzyride.cosim.car import DEFAULT_SPEED, car_sweep
-    from fuzzyride.synthesis.design import resolve_design
-
-    for flag, used in (("--workers", args.workers > 1), ("--scheduler", args.scheduler),
-                       ("--early-stop", args.early_stop), ("--plot", args.plot)):
-        if used:
-            raise CLIError(f"{flag} is for the quarter car's sweep; the car's runs here")
-    design = design_of(args)
-    rear = resolve_design(args.rear_design) if args.rear_design else None
-    bar = run_bar(args, "car sweep")
-    progress = progress_callback(bar)
-
-    try:
-        result = car_sweep(design, grid, args.bump_pattern or "axle", rear_design=rear,
-                           vehicle=vehicle, plant=vehicle.corner,
-                           fmus=fmus_of(args, car=True), step=args.step,
-                           stop_time=args.stop_time,
-                           speed=args.speed or DEFAULT_SPEED, progress=progress)
-    finally:
-        if bar is not None:
-            bar.close()
-    from fuzzyride.cosim.plants import plant_changes
-
-    data = dict(result.to_dict(), plant=plant_changes(vehicle.corner))
-    if args.json:
-        print(json.dumps(data))
-        return 0
+def _print_car_sweep(result) -> None:
     bound = "" if result.a_star_found else " (no hit found: lower bound)"
     print(f"design   {result.design} (rear {result.rear_design}), {result.pattern} bump at "
           f"{result.speed:g} m/s")
+    if result.plant:
+        print("plant    " + ", ".join(f"{k} = {v:g}" for k, v in result.plant.items()))
     print(f"a*       {result.a_star:.5f} m{bound} (no corner on its stop)")
     X = result.X_corners
     print("X(0,5)   " + ", ".join(f"{k} {result.X_0_5_of(k):.4f}" for k in X))
     print("   a [m]  " + "  ".join(f"X {k:2s}  " for k in X))
     for i, a in enumerate(result.amplitudes):
+        if result.closed[i].error:
+            print(f"  {a:.4f}  failed: {result.closed[i].error}")
+            continue
         print(f"  {a:.4f}  " + "  ".join(f"{X[k][i]:7.4f}" for k in X))
-    return 0
 
 
 def add_commands(sub) -> None:

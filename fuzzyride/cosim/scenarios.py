@@ -250,6 +250,7 @@ class SweepResult:
             "a_star_found": self.a_star_found,
             "failed": [float(c.amplitude) for c in self.closed if c.error],
             "step_too_coarse_at": list(self.coarse),
+            "plant": dict(self.plant),
         }
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME
 from fuzzyride.cosim.scenarios import BumpResult, BumpRunner
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.errors import FMUError, StepAccuracyWarning
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.parameters import PlantParameters
@@ -35,6 +36,18 @@ class BumpTask(ShipsFMUs):
     step: float = DEFAULT_STEP
     stop_time: float = DEFAULT_STOP_TIME
     early_stop: bool = False
+    #: the car's: its vehicle (None: the quarter car of ``plant``), rear axle's design and
+    #: bump pattern
+    vehicle: Vehicle | None = None
+    rear_design: Design | None = None
+    pattern: str | None = None
+
+    @property
+    def files(self) -> dict[str, str]:
+        files = super().files
+        if self.vehicle is not None and self.vehicle.is_car:
+            files["vehicle"] = str(self.fmus.vehicle)
+        return files
 
     def _runner(self, closed: bool) -> BumpRunner:
         key = (self, closed)
@@ -47,14 +60,16 @@ class BumpTask(ShipsFMUs):
             with warnings.catch_warnings():  # the sweep in the caller has warned
                 warnings.simplefilter("ignore", StepAccuracyWarning)
                 runner = _runners[key] = BumpRunner(
-                    self.design if closed else None, fmus=self.fmus, plant=self.plant,
-                    step=self.step, stop_time=self.stop_time, early_stop=self.early_stop)
+                    self.design if closed else None, fmus=self.fmus,
+                    vehicle=self.vehicle or Vehicle.quarter(self.plant),
+                    rear_design=self.rear_design if closed else None, step=self.step,
+                    stop_time=self.stop_time, early_stop=self.early_stop)
         return runner
 
     def __call__(self, x: Sequence[float]) -> BumpResult:
         a, closed = float(x[0]), bool(x[1])
         try:
-            return self._runner(closed).run(a)
+            return self._runner(closed).run(a, self.pattern)
         except FMUError as exc:
             return BumpResult.failed(a, str(exc))
 
@@ -65,11 +80,16 @@ class BumpTask(ShipsFMUs):
 def executor_runs(executor: Executor, design: Design | None, fmus: FMUPaths, *,
                   plant: PlantParameters | None = None, step: float = DEFAULT_STEP,
                   stop_time: float = DEFAULT_STOP_TIME, early_stop: bool = False,
+                  vehicle: Vehicle | None = None, rear_design: Design | None = None,
+                  pattern: str | None = None,
                   ) -> Callable[[Design | None, list[float], Callable[[], None]],
                                 list[BumpResult]]:
-    """The ``runs`` of a sweep of ``design`` on ``executor`` (started here, once)."""
+    """The ``runs`` of a sweep of ``design`` on ``executor`` (started here, once), on the
+    quarter car of ``plant`` or on ``vehicle`` (the car: ``rear_design``, ``pattern``)."""
+    if vehicle is not None and not vehicle.is_car:
+        plant, vehicle = vehicle.corner, None
     executor.start(BumpTask(design, fmus, plant or PlantParameters(), step, stop_time,
-                            early_stop))
+                            early_stop, vehicle, rear_design, pattern))
 
     def runs(which: Design | None, amplitudes: list[float], tick: Callable[[], None]
              ) -> list[BumpResult]:

@@ -91,3 +91,69 @@ def test_the_car_sweep_takes_its_stop_time_and_records_the_plant(cli_env, native
 def test_a_car_runner_refuses_a_quarter_car_body_mass():
     with pytest.raises(ValueError, match="the car has no Mb"):
         CarRunner("paper-C2fs", plant=PlantParameters(Mb=350.0))
+
+
+def test_the_car_sweep_on_two_workers_is_the_serial_sweep_bit_for_bit(cli_env, tmp_path):
+    """sweep --vehicle full on two local worker processes: the same JSON as in this
+    process (wall times aside: there are none in a sweep's JSON); --plot draws it."""
+    args = ["sweep", *CAR, "--amplitudes", "0.03:0.12:0.03", "--bump-pattern", "diagonal",
+            "--fmus", "native", "--json"]
+    serial = json.loads(run([*args, "--workers", "1"], cli_env, check=True).stdout)
+    plot = tmp_path / "car-sweep.png"
+    parallel = json.loads(run([*args, "--workers", "2", "--plot", str(plot)], cli_env,
+                              check=True).stdout)
+    assert parallel == serial and serial["a_star_found"] and serial["failed"] == []
+    assert plot.stat().st_size > 10_000
+
+
+def test_the_car_sweep_records_a_refused_run_and_goes_on(native_fmus):
+    """tuned-m2 with its second rule's gains times 1e300 on the car: the 30 cm bump's
+    valve inputs overflow (u = inf, refused); that run is recorded as failed (X NaN at
+    every corner, JSON null), the 5 cm one kept."""
+    import dataclasses
+
+    from fuzzyride.cosim.scenarios import sweep
+    from fuzzyride.cosim.vehicles import Vehicle
+    from fuzzyride.synthesis.design import load_design
+
+    base = load_design("tuned-m2")
+    absurd = dataclasses.replace(base, lam=None, rho=None, gains=(
+        base.gains[0], tuple(k * 1e300 for k in base.gains[1])))
+    result = sweep(absurd, [0.05, 0.3], vehicle=Vehicle.car(), fmus=native_fmus)
+    data = result.to_dict()
+    assert data["failed"] == [0.3] and "inf" in result.closed[1].error
+    assert all(x[0] > 0 and x[1] is None for x in data["X"].values())
+    assert result.X_0_5 == max(x[0] for x in data["X"].values())
+    json.dumps(data, allow_nan=False)
+
+
+def test_ctrl_c_stops_the_car_sweep_and_keeps_the_finished_points(native_fmus):
+    """The quarter car's deferred SIGINT on the car's sweep: Interrupted with the
+    finished amplitudes and each one's X per corner, the same as a sweep of those."""
+    import os
+    import signal
+
+    from fuzzyride.cosim import interrupts
+    from fuzzyride.cosim.scenarios import sweep
+    from fuzzyride.cosim.vehicles import Vehicle
+    from fuzzyride.errors import Interrupted
+
+    grid = [0.01, 0.02, 0.03, 0.04]
+    previous = signal.getsignal(signal.SIGINT)
+    interrupts.install()
+    try:
+        def progress(done, total):
+            if done == len(grid) + 2:  # the passive runs, then 2 closed-loop runs
+                os.kill(os.getpid(), signal.SIGINT)
+
+        with pytest.raises(Interrupted) as info:
+            sweep("paper-C2fs", grid, vehicle=Vehicle.car(), fmus=native_fmus,
+                  progress=progress)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        interrupts.REQUEST.requested = False
+    partial = info.value.partial
+    assert [p["amplitude"] for p in partial["curve"]] == grid[:2]
+    again = sweep("paper-C2fs", grid[:2], vehicle=Vehicle.car(), fmus=native_fmus)
+    assert [p["X"] for p in partial["curve"]] == [
+        {k: again.X_corners[k][i] for k in again.X_corners} for i in range(2)]
