@@ -169,9 +169,6 @@ def cmd_sweep(args) -> int:
         raise CLIError(f"amplitudes {args.amplitudes!r} give no amplitude > 0")
     body = vehicle_of(args)
     car = body is not None
-    if car and args.early_stop:
-        raise CLIError("--early-stop is for the quarter car's sweep; the car's bump runs go "
-                       "to the horizon")
     design = design_of(args)
     rear = resolve_design(args.rear_design) if car and args.rear_design else None
     if rear is not None and design is None:

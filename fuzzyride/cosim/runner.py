@@ -22,7 +22,7 @@ from .bumps import (
     check_bump_horizon,
     check_step,
 )
-from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, EarlyStop, Trace
+from .master import DEFAULT_STEP, DEFAULT_STOP_TIME, ClosedLoop, Trace
 from .stepping import step_control
 from .vehicles import Vehicle
 
@@ -55,9 +55,6 @@ class BumpRunner:
             raise ValueError("a rear design is the car's: the quarter car has one corner")
         if rear is not None and design is None:
             raise ValueError("a rear design needs a design on the front axle (--design)")
-        if early_stop and vehicle.is_car:
-            raise ValueError("early stop is the quarter car's: the car's bump runs go to "
-                             "the horizon")
         rear = rear or (design if vehicle.is_car else None)
         check_bump_horizon(stop_time)
         for d in {id(design): design, id(rear): rear}.values():
@@ -65,7 +62,7 @@ class BumpRunner:
         self.vehicle = vehicle
         self.design, self.rear_design = design, rear
         self.start_at_bump = start_at_bump
-        self.early_stop = EarlyStop(after=BUMP_END) if early_stop else None
+        self.early_stop = vehicle.early_stop(BUMP_END) if early_stop else None
         self.fmus = fmus or ensure_fmus()
         self.plant = vehicle.corner
         self.step = step

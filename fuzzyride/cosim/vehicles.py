@@ -15,6 +15,7 @@ from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.fmus.vehicle import BUMP_PATTERNS, CORNERS, VehicleParameters, vehicle_refusal
 
+from .master import EarlyStop
 from .wiring import QUARTER_CAR, VEHICLE, Wiring
 
 #: The car's default forward speed [m/s] on a bump: 20 m/s = 72 km/h, the rear wheels
@@ -116,6 +117,17 @@ class Vehicle:
                                  "(patterns are the car's)")
             return {}
         return {"bump_pattern": interface.BUMP_PATTERN_CODES[check_pattern(pattern or "axle")]}
+
+    def early_stop(self, bump_end: float) -> EarlyStop:
+        """The early stop of a bump run (master.EarlyStop) on this vehicle: from the end of
+        the bump (``bump_end`` [s]; on the car its rear wheels', a wheelbase later at its
+        speed) on, once travel, body acceleration and force of every corner have died
+        out."""
+        if not self.is_car:
+            return EarlyStop(after=bump_end)
+        return EarlyStop(after=bump_end + self.body.wheelbase / self.speed,
+                         signals=tuple(f"{s}{self.suffix(k)}" for k in self.corners
+                                       for s in EarlyStop.signals))
 
     def controller_values(self, front, rear=None):
         """The controllers' start values: the quarter car's one dict, the car's per corner

@@ -157,3 +157,22 @@ def test_ctrl_c_stops_the_car_sweep_and_keeps_the_finished_points(native_fmus):
     again = sweep("paper-C2fs", grid[:2], vehicle=Vehicle.car(), fmus=native_fmus)
     assert [p["X"] for p in partial["curve"]] == [
         {k: again.X_corners[k][i] for k in again.X_corners} for i in range(2)]
+
+
+def test_the_car_sweep_with_early_stop_keeps_every_x_and_a_star(cli_env, native_fmus):
+    """--early-stop on the car ends each run once every corner has died out after the
+    rear wheels' bump: the runs end before the horizon, and the sweep's X of every
+    corner and a* are those of the whole horizon (benchmarks/car_early_stop.py: every
+    pattern, three designs)."""
+    from fuzzyride.cosim.scenarios import BumpRunner
+    from fuzzyride.cosim.vehicles import Vehicle
+
+    with BumpRunner("paper-C2fs", vehicle=Vehicle.car(), fmus=native_fmus,
+                    early_stop=True) as runner:
+        trace = runner.trace(0.05, pattern="diagonal", start_time=0.5)
+    assert trace.stopped_early and trace["time"][-1] < 1.4
+    args = ["sweep", *CAR, "--amplitudes", "0.02:0.12:0.02", "--bump-pattern", "diagonal",
+            "--fmus", "native", "--json"]
+    whole = json.loads(run(args, cli_env, check=True).stdout)
+    early = json.loads(run([*args, "--early-stop"], cli_env, check=True).stdout)
+    assert early == whole
