@@ -291,16 +291,34 @@ CAR_RIDE_TABLE = (("aw_seat", "a_w seat [m/s²]", 1.0, ".3f"),
                   ("stop_contacts", "stop contacts", 1.0, "d"))
 
 
+def _num(value, fmt: str) -> str:
+    return "–" if value is None or value != value else format(value, fmt)
+
+
 def _car_name(row: dict) -> str:
     rear = row["rear_design"]
     return row["design"] + (f" / {rear}" if rear != row["design"] else "")
 
 
-def car_markdown_tables(bumps: list[dict], rides: list[dict]) -> str:
-    """The rows of ``compare --vehicle full`` as Markdown tables: the bumps', the rides'."""
+def car_markdown_tables(bumps: list[dict], rides: list[dict],
+                        sweeps: list[dict] = ()) -> str:
+    """The rows of ``compare --vehicle full`` as Markdown tables: the sweeps' (X(0,5) and
+    a*), the single bumps', the rides'."""
     from fuzzyride.fmus.vehicle import CORNERS
 
     tables = []
+    if sweeps:
+        head = ["design", "bump", "X(0,5) worst", *(f"X(0,5) {k}" for k in CORNERS),
+                "a* [cm]", "max X 5-9 cm"]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in sweeps:
+            cells = [_car_name(r), f"{r['pattern']} @ {r['speed']:g} m/s",
+                     _num(r["X_0_5"], ".3f"),
+                     *(_num(r["X_0_5_corners"][k], ".3f") for k in CORNERS),
+                     _num(100 * r["a_star"], ".2f") + ("" if r["a_star_found"] else " (>)"),
+                     _num(r["X_max_mid"], ".2f")]
+            lines.append("| " + " | ".join(cells) + " |")
+        tables.append("\n".join(lines))
     if bumps:
         head = ["design", "bump", *(h for _, h, _, _ in CAR_BUMP_TABLE),
                 *(f"X {k}" for k in CORNERS), "stop contacts"]
@@ -349,8 +367,12 @@ def _car_compare(args, vehicle) -> int:
         raise CLIError("--rear-design needs a design on the front axle, not --passive alone")
     amplitudes = args.amplitude or [0.05]
     fmus = fmus_of(args, car=True)
-    total = (len(amplitudes) * (1 + len(args.designs)) if args.bumps else 0) \
-        + len(roads) * len(designs)
+    from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES, parse_amplitudes
+
+    sweep_runs = len(parse_amplitudes(DEFAULT_AMPLITUDES)) * (1 + len(args.designs))
+    total = ((sweep_runs if args.bumps else 0)
+             + (len(amplitudes) * (1 + len(args.designs)) if args.bumps and args.amplitude
+                else 0) + len(roads) * len(designs))
     bar = progress_bar(total=total, unit="run", desc="compare", leave=False,
                        disable=args.json and not args.progress)
     out: dict = {"vehicle": "full", "designs": [d.name if d else "passive" for d in designs],
@@ -358,7 +380,10 @@ def _car_compare(args, vehicle) -> int:
                  "plant": plant_changes(vehicle.corner)}
     try:
         if args.bumps:
-            out["bumps"] = car_bump_rows(
+            out["bumps"] = _car_sweep_rows(args, designs, rear, vehicle, fmus,
+                                           lambda: bar.update(1))
+        if args.bumps and args.amplitude:
+            out["bump_runs"] = car_bump_rows(
                 designs, amplitudes, args.bump_pattern or "axle", rear_design=rear,
                 vehicle=vehicle, fmus=fmus, step=args.step, speed=args.speed,
                 progress=lambda done, _total: bar.update(1))
@@ -374,17 +399,48 @@ def _car_compare(args, vehicle) -> int:
         bar.close()
     if rides:
         out["rides"] = rides
-    out["markdown"] = car_markdown_tables(out.get("bumps", []), rides)
+    out["markdown"] = car_markdown_tables(out.get("bump_runs", []), rides,
+                                          out.get("bumps", []))
     if args.plot:
         from fuzzyride.plots import plot_car_compare
 
-        plot_car_compare(out.get("bumps", []), rides, args.plot,
+        plot_car_compare(out.get("bump_runs", []), rides, args.plot,
                          title="the car" + (f", rear axle {rear.name}" if rear else ""))
     if args.json:
         print(json.dumps(out))
         return 0
     print(out["markdown"])
     return 0
+
+
+def _car_sweep_rows(args, designs, rear, body, fmus, tick) -> list[dict]:
+    """``compare --vehicle full --bumps``: each design's sweep on the car over the default
+    grid in --bump-pattern, against one passive car: X(0,5) of the worst corner and of
+    each, a*, the largest X over 5-9 cm."""
+    from fuzzyride.cosim.scenarios import (
+        DEFAULT_AMPLITUDES,
+        PassiveResults,
+        parse_amplitudes,
+        sweep,
+    )
+    from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
+
+    grid = parse_amplitudes(DEFAULT_AMPLITUDES)
+    vehicle = Vehicle.car(body, body.corner, args.speed or DEFAULT_SPEED)
+    pattern = args.bump_pattern or "axle"
+    passive = PassiveResults(fmus=fmus, vehicle=vehicle, step=args.step, pattern=pattern)
+    rows = []
+    for d in designs:
+        if d is None:
+            continue  # X(a) of the passive car is 1 by definition
+        s = sweep(d, grid, vehicle=vehicle, rear_design=rear, pattern=pattern, fmus=fmus,
+                  step=args.step, open_loop=passive, progress=lambda *_: tick())
+        rows.append({"design": s.design, "rear_design": s.rear_design, "pattern": pattern,
+                     "speed": s.speed, "X_0_5": s.X_0_5,
+                     "X_0_5_corners": {k: s.X_0_5_of(k) for k in s.X_corners},
+                     "a_star": s.a_star, "a_star_found": s.a_star_found,
+                     "X_max_mid": None if s.X_max_mid != s.X_max_mid else s.X_max_mid})
+    return rows
 
 
 def _compare_bumps(args, designs, fmus) -> tuple[list[dict], list]:

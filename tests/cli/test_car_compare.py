@@ -22,15 +22,26 @@ def _json(args, env):
     return json.loads(proc.stdout)
 
 
-def test_compare_on_a_bump_is_two_simulate_runs(cli_env):
-    """Two designs, the rear axle on a third, on the car's 5 cm diagonal bump at 15 m/s:
-    each row's worst-corner peaks, seat acceleration and X per corner are those of
-    ``simulate --vehicle full --json`` of that design and of the passive car."""
-    common = ["--vehicle", "full", "--bump-pattern", "diagonal", "--speed", "15"]
+def test_compare_on_a_bump_is_two_simulate_runs_and_their_sweeps(cli_env):
+    """Two designs, the rear axle on a third, on the car's diagonal bump at 15 m/s (the
+    native FMUs: the same numbers as the python ones, tests/fmus/test_native_fmus.py):
+    each 5 cm row's worst-corner peaks, seat acceleration and X per corner are those of
+    ``simulate --vehicle full --json`` of that design and of the passive car; each
+    design's sweep row (X(0,5) worst and per corner, a*) is ``sweep --vehicle full``'s."""
+    common = ["--vehicle", "full", "--bump-pattern", "diagonal", "--speed", "15",
+              "--fmus", "native"]
     out = _json(["compare", "paper-C2fs", "tuned-m2", "--passive", "--bumps", "--amplitude",
                  "0.05", "--rear-design", "paper-C3fs", "--json", *common], cli_env)
     assert out["designs"] == ["passive", "paper-C2fs", "tuned-m2"] and "rides" not in out
-    rows = {row["design"]: row for row in out["bumps"]}
+    swept = {row["design"]: row for row in out["bumps"]}
+    assert set(swept) == {"paper-C2fs", "tuned-m2"}
+    one = _json(["sweep", "--design", "paper-C2fs", "--rear-design", "paper-C3fs", "--json",
+                 *common], cli_env)
+    row = swept["paper-C2fs"]
+    assert (row["X_0_5"], row["X_0_5_corners"], row["a_star"]) == (
+        one["X_0_5_worst"], one["X_0_5"], one["a_star"])
+    assert "X(0,5) worst" in out["markdown"] and "a* [cm]" in out["markdown"]
+    rows = {row["design"]: row for row in out["bump_runs"]}
     sim = ["simulate", "--amplitude", "0.05", "--json", *common]
     passive = _json([*sim, "--passive"], cli_env)
     assert rows["passive"]["X"] == dict.fromkeys(CORNERS, 1.0)
