@@ -234,18 +234,12 @@ def car_of(args):
         if args.per_axle:
             raise CLIError("--per-axle is for the car: add --vehicle full")
         return None
-    if args.early_stop:
-        raise CLIError("--early-stop is for the quarter car; the car's bump runs go to the "
-                       "horizon")
     from fuzzyride.cosim.car import DEFAULT_SPEED
     from fuzzyride.tuning.car import PATTERN, CarTuning
 
-    if args.bump_pattern not in (None, PATTERN):
-        raise CLIError(f"--bump-pattern {args.bump_pattern}: the car's tuning runs the "
-                       f"{PATTERN} bump (issue 24)")
     try:
         return CarTuning(vehicle=vehicle, speed=args.speed or DEFAULT_SPEED,
-                         per_axle=args.per_axle)
+                         per_axle=args.per_axle, pattern=args.bump_pattern or PATTERN)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
 

@@ -46,11 +46,13 @@ class CarRunner(BumpRunner):
         step: float = DEFAULT_STEP,
         stop_time: float = DEFAULT_STOP_TIME,
         speed: float = DEFAULT_SPEED,
+        early_stop: bool = False,
     ):
         if rear_design is not None and design is None:
             raise ValueError("a rear design needs a design on the front axle (--design)")
         super().__init__(design, vehicle=Vehicle.car(vehicle, plant, speed),
-                         rear_design=rear_design, fmus=fmus, step=step, stop_time=stop_time)
+                         rear_design=rear_design, fmus=fmus, step=step, stop_time=stop_time,
+                         early_stop=early_stop)
 
     def trace(self, amplitude: float, pattern: str = "axle", start_time: float = 0.0,
               record_controller: bool | tuple[str, ...] = True) -> Trace:

@@ -30,6 +30,7 @@ from fuzzyride.cosim.car import (
     DEFAULT_SPEED,
     CarResult,
     CarRunner,
+    check_pattern,
     check_vehicle,
 )
 from fuzzyride.cosim.master import FIXED_STEP
@@ -59,20 +60,23 @@ class CarTuning:
             (a + b) / speed after the front ones
         per_axle: a front and a rear design (the genes twice) instead of one design on
             all four corners
+        pattern: the bump pattern of every bump scenario (default axle)
     """
 
     vehicle: VehicleParameters = field(default_factory=VehicleParameters)
     speed: float = DEFAULT_SPEED
     per_axle: bool = False
+    pattern: str = PATTERN
 
     def __post_init__(self):
         check_vehicle(self.vehicle)  # ValueError (one line)
         object.__setattr__(self, "speed", check_positive("speed", self.speed, "m/s"))
+        check_pattern(self.pattern)
 
     def describe(self) -> dict:
         """JSON-able (the run's settings, the checkpoint's check)."""
         return {"model": "full", "body": self.vehicle.as_dict(), "speed": self.speed,
-                "pattern": PATTERN, "per_axle": self.per_axle}
+                "pattern": self.pattern, "per_axle": self.per_axle}
 
 
 @dataclass(frozen=True)
@@ -148,19 +152,19 @@ class CarRideScore:
 
 
 def car_open_loop_peaks(car: CarTuning, plant: PlantParameters, fmus: FMUPaths | None = None,
-                        *, step, stop_time: float, amplitudes: Sequence[float]
-                        ) -> tuple[tuple[float, ...], ...]:
-    """The passive car's peak |x_b''| [m/s^2] of each corner (CORNERS order) on the axle
-    bump of each amplitude [m]; ValueError where a corner does not move."""
+                        *, step, stop_time: float, amplitudes: Sequence[float],
+                        early_stop: bool = False) -> tuple[tuple[float, ...], ...]:
+    """The passive car's peak |x_b''| [m/s^2] of each corner (CORNERS order) on the bump
+    (``car.pattern``) of each amplitude [m]; ValueError where a corner does not move."""
     with CarRunner(None, vehicle=car.vehicle, plant=plant, fmus=fmus, step=step,
-                   stop_time=stop_time, speed=car.speed) as passive:
+                   stop_time=stop_time, speed=car.speed, early_stop=early_stop) as passive:
         out = []
         for a in amplitudes:
-            r = passive.run(a, PATTERN)
+            r = passive.run(a, car.pattern)
             peaks = tuple(r.corners[k].peak_body_acc for k in CORNERS)
             if not all(p > 0 and math.isfinite(p) for p in peaks):
                 raise ValueError(f"the passive car's corners do not all move on the "
-                                 f"{a!r} m axle bump: peaks {peaks}")
+                                 f"{a!r} m {car.pattern} bump: peaks {peaks}")
             out.append(peaks)
     return tuple(out)
 
@@ -172,31 +176,33 @@ class CarRuns:
     once. Not thread-safe."""
 
     def __init__(self, car: CarTuning, plant: PlantParameters, fmus: FMUPaths, *, step,
-                 stop_time: float):
+                 stop_time: float, early_stop: bool = False):
         self.car, self.plant, self.fmus = car, plant, fmus
-        self.step, self.stop_time = step, stop_time
+        self.step, self.stop_time, self.early_stop = step, stop_time, early_stop
         self._bumps: CarRunner | None = None
         self._rides: dict[float, CarRunner] = {}
         self._roads: dict[str, object] = {}
 
     def _runner(self, runner: CarRunner | None, front: Design, rear: Design | None,
-                step, speed: float) -> CarRunner:
+                step, speed: float, early_stop: bool = False) -> CarRunner:
         rear = rear or front
         if runner is None:
             with warnings.catch_warnings():  # the settings have warned once already
                 warnings.simplefilter("ignore", StepAccuracyWarning)
                 return CarRunner(front, rear_design=rear, vehicle=self.car.vehicle,
                                  plant=self.plant, fmus=self.fmus, step=step,
-                                 stop_time=self.stop_time, speed=speed)
+                                 stop_time=self.stop_time, speed=speed,
+                                 early_stop=early_stop)
         if runner.design is not front or runner.rear_design is not rear:
             runner.use(front, rear)  # the same instances, the candidate's start values
         return runner
 
     def bump(self, front: Design, rear: Design | None, amplitude: float) -> CarResult:
         """The car with ``front`` on the front axle and ``rear`` (None: ``front``) on the
-        rear axle over the axle bump of ``amplitude`` [m]."""
-        self._bumps = self._runner(self._bumps, front, rear, self.step, self.car.speed)
-        return self._bumps.run(amplitude, PATTERN)
+        rear axle over the bump (``car.pattern``) of ``amplitude`` [m]."""
+        self._bumps = self._runner(self._bumps, front, rear, self.step, self.car.speed,
+                                   self.early_stop)
+        return self._bumps.run(amplitude, self.car.pattern)
 
     def ride(self, front: Design, rear: Design | None, scenario: Scenario) -> CarRideScore:
         """The car over the ride ``scenario`` (ISO 8608 class, speed, length, road seed)

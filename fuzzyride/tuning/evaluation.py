@@ -113,9 +113,6 @@ class TuningSettings:
                              f"{model} car")
         if self.car is None:
             return
-        if self.early_stop:
-            raise ValueError("the early stop is the quarter car's: the car's bump runs go "
-                             "to the horizon")
         if self.car.vehicle.corner != self.plant:
             raise ValueError("the car's corner (car.vehicle.corner) must be the settings' "
                              "plant")
@@ -153,7 +150,8 @@ class TuningSettings:
         if self.car is not None:
             peaks = car_open_loop_peaks(
                 self.car, self.plant, fmus, step=self.step, stop_time=self.stop_time,
-                amplitudes=[parse_scenario(n).amplitude for n in self.bump_scenarios])
+                amplitudes=[parse_scenario(n).amplitude for n in self.bump_scenarios],
+                early_stop=self.early_stop)
             return dataclasses.replace(self, open_loop=tuple(zip(self.bump_scenarios, peaks,
                                                                  strict=True)))
         by_variant: dict = {}
@@ -404,7 +402,7 @@ class CandidateEvaluator:
         s = self.settings
         if self._car is None:
             self._car = CarRuns(s.car, s.plant, self.fmus, step=s.step,
-                                stop_time=s.stop_time)
+                                stop_time=s.stop_time, early_stop=s.early_stop)
         return self._car
 
     def _bump_score(self, designs: tuple[Design, ...], name: str

@@ -76,8 +76,6 @@ def one_error(stderr: str) -> str:
 
 @pytest.mark.parametrize("args, message", [
     (["--per-axle"], "--per-axle is for the car: add --vehicle full"),
-    (["--vehicle", "full", "--early-stop"], "--early-stop is for the quarter car"),
-    (["--vehicle", "full", "--bump-pattern", "diagonal"], "runs the axle bump"),
     (["--vehicle", "full", "--objective", "robust", "--variant", "Mb=350"],
      "plant variants of the full car are not supported"),
     (["--pareto", "aw_seat,X_0_5"], "aw_seat: the car's seat comfort, only with the full car"),

@@ -231,7 +231,7 @@ def test_the_cars_robust_objectives_are_its_seat_comfort_and_worst_tire(fmus, de
     (lambda: car_settings(fitness=RobustFitness()), "the fitness judges the quarter car"),
     (lambda: TuningSettings(space=SearchSpace(2), fitness=RobustFitness(
         vehicle="full", variants=((),))), "settings run the quarter car"),
-    (lambda: car_settings(early_stop=True), "early stop"),
+    (lambda: CarTuning(pattern="zigzag"), "bump pattern 'zigzag'"),
     (lambda: CarTuning(speed=-1.0), "speed"),
     (lambda: CarTuning(vehicle=VehicleParameters(a=-1.0)), "vehicle"),
 ])
@@ -239,6 +239,27 @@ def test_what_the_cars_tuning_does_not_take_is_refused_in_one_line(make, message
     with pytest.raises(ValueError, match=message) as info:
         make()
     assert "\n" not in str(info.value)
+
+
+def test_the_car_tuning_on_another_pattern_with_early_stop_scores_as_without(native_fmus):
+    """A candidate's scores on the car's diagonal bump with the early stop are those of
+    the whole horizon (tests/cli/test_vehicle_flags.py checks the car's early stop on
+    sweeps), and the diagonal bump is not the axle one."""
+    scores = {}
+    for pattern, early in (("diagonal", False), ("diagonal", True), ("axle", False)):
+        settings = TuningSettings(
+            space=SearchSpace(2), car=CarTuning(pattern=pattern), early_stop=early,
+            **SHORT).with_open_loop(native_fmus)
+        x = embed_design(load_design("paper-C2fs"), settings.space)
+        ev = CandidateEvaluator(settings, native_fmus)
+        try:
+            got = ev.evaluate(x)
+        finally:
+            ev.close()
+        assert got.status == "ok", got
+        scores[pattern, early] = got.scenarios
+    assert scores["diagonal", True] == scores["diagonal", False]
+    assert scores["diagonal", False] != scores["axle", False]
 
 
 # ------------------------------------------------------------ runs and checkpoints
