@@ -16,6 +16,7 @@ from .options import (
     CLIError,
     add_executor_options,
     add_fmu_options,
+    add_vehicle_options,
     fmus_of,
     int_at_least,
     name_value,
@@ -25,6 +26,7 @@ from .options import (
     progress_bar,
     progress_callback,
     step_setting,
+    vehicle_of,
 )
 
 _vary = name_value("--vary", "NAME=LO:HI, e.g. Mb=250:350 or Kt=-10%:+10%")
@@ -33,7 +35,7 @@ _vary = name_value("--vary", "NAME=LO:HI, e.g. Mb=250:350 or Kt=-10%:+10%")
 def cmd_robust(args) -> int:
     from fuzzyride.synthesis.design import resolve_design
     from fuzzyride.tuning.executors import make_executor
-    from fuzzyride.tuning.robust import RobustSettings, parse_range, run_study
+    from fuzzyride.tuning.robust import RobustSettings, parse_range, run_study, study_vehicle
 
     if args.samples is None and args.grid is None:
         raise CLIError("robust needs --samples N (random variants) or --grid K")
@@ -41,20 +43,39 @@ def cmd_robust(args) -> int:
 
     parse_amplitudes(args.amplitudes)  # ValueError (one line) before any run
     design = resolve_design(args.design)  # refused here, before any run, if it is not one
+    body = vehicle_of(args)
+    car = body is not None
+    if args.bump_pattern and not car:
+        raise CLIError("--bump-pattern is for the car: add --vehicle full")
+    car_settings = {}
+    if car:
+        from fuzzyride.fmus.vehicle import VehicleParameters
+
+        nominal = VehicleParameters().as_dict()
+        car_settings = dict(vehicle="full", pattern=args.bump_pattern or "axle",
+                            body={k: v for k, v in body.as_dict().items() if v != nominal[k]})
+    base = study_vehicle(car_settings.get("vehicle", "quarter"), car_settings.get("body"),
+                         args.speed)
     vary = {}
     for name, text in args.vary:
         if name in vary:
             raise CLIError(f"--vary {name} given twice")
-        vary[name] = parse_range(name, text)
+        vary[name] = parse_range(name, text, base)
     settings = RobustSettings(
         design=str(args.design), vary=vary, samples=args.samples or 0, seed=args.seed,
         grid=args.grid or 0, road=args.road, speed=args.speed, length=args.length,
-        road_seed=args.road_seed, step=args.step, amplitudes=args.amplitudes)
-    if args.road:
+        road_seed=args.road_seed, step=args.step, amplitudes=args.amplitudes,
+        **car_settings)
+    if args.road and car:
+        from fuzzyride.cosim.tracks import car_road_from_spec
+
+        car_road_from_spec(args.road, vehicle=base.body, speed=args.speed,
+                           length=args.length, step=args.step)
+    elif args.road:
         from fuzzyride.cosim.roads import road_from_spec
 
         road_from_spec(args.road, speed=args.speed, length=args.length, step=args.step)
-    fmus = fmus_of(args)
+    fmus = fmus_of(args, car=car)
     bar = progress_bar(total=None, unit="variant", desc=f"robust {design.name}",
                        disable=args.json and not args.progress)
     progress = progress_callback(bar)
@@ -92,6 +113,7 @@ def cmd_robust(args) -> int:
 def add_commands(sub) -> None:
     """Register ``robust``."""
     from fuzzyride.cosim.master import DEFAULT_STEP
+    from fuzzyride.fmus.vehicle import BUMP_PATTERNS
     from fuzzyride.tuning.robust import GRID
 
     p = sub.add_parser("robust", help="a design over sampled plant variants: X(0,5), the "
@@ -119,6 +141,10 @@ def add_commands(sub) -> None:
                    help=f"each variant's bump grid in metres, a* then bisected (default "
                    f"{GRID})")
     p.add_argument("--step", type=step_setting, default=DEFAULT_STEP, help=STEP_HELP)
+    add_vehicle_options(p, rear_design=False, bumps=False)
+    p.add_argument("--bump-pattern", choices=tuple(BUMP_PATTERNS), default=None,
+                   help="the car's bump: axle (default), left, right, diagonal; --vehicle "
+                   "full (its speed is --speed)")
     add_executor_options(p, "the variants")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
                    help="study folder: samples.jsonl (as it goes), study.json")

@@ -13,9 +13,16 @@ from fuzzyride.checks import check_positive
 from fuzzyride.fmus import interface
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.parameters import PlantParameters
-from fuzzyride.fmus.vehicle import BUMP_PATTERNS, CORNERS, VehicleParameters, vehicle_refusal
+from fuzzyride.fmus.vehicle import (
+    BUMP_PATTERNS,
+    CORNERS,
+    VEHICLE_UNITS,
+    VehicleParameters,
+    vehicle_refusal,
+)
 
 from .master import EarlyStop
+from .plants import plant_value, plant_variant
 from .wiring import QUARTER_CAR, VEHICLE, Wiring
 
 #: The car's default forward speed [m/s] on a bump: 20 m/s = 72 km/h, the rear wheels
@@ -129,6 +136,39 @@ class Vehicle:
                          signals=tuple(f"{s}{self.suffix(k)}" for k in self.corners
                                        for s in EarlyStop.signals))
 
+    def with_changes(self, changes: dict[str, float]) -> Vehicle:
+        """This vehicle with ``changes`` (name -> value, SI units): the quarter car's
+        corner parameters; on the car its body's (mass, Ixx, Iyy, a, b, ...) and its
+        corners' (every corner alike; not Mb: the car's sprung mass is ``mass``).
+        ValueError (one line) for an unknown name or a value the plant would refuse."""
+        if not self.is_car:
+            return Vehicle.quarter(self.corner.replace(**_corner_changes(changes)))
+        body = {k: v for k, v in changes.items() if k in VEHICLE_UNITS}
+        corner = {k: v for k, v in changes.items() if k not in VEHICLE_UNITS}
+        if "Mb" in corner:
+            raise ValueError("Mb: the car has no Mb; its sprung mass is the body's mass "
+                             "(each corner carries its share)")
+        plant = self.corner.replace(**_corner_changes(corner, also=tuple(VEHICLE_UNITS)))
+        return Vehicle.car(self.body.replace(**body, corner=plant), plant, self.speed)
+
+    def value(self, name: str, text: str) -> float:
+        """A parameter's value from text: in its SI unit, or ``+P%`` / ``-P%`` of this
+        vehicle's value (the car's body parameters too); ValueError (one line)."""
+        if self.is_car and name in VEHICLE_UNITS:
+            nominal = getattr(self.body, name)
+            try:
+                return (nominal * (1.0 + float(text[:-1]) / 100.0) if text.endswith("%")
+                        else float(text))
+            except ValueError:
+                raise ValueError(f"vehicle setting {name}={text}: {text!r} is not a number "
+                                 "or +P% / -P%") from None
+        if not self.is_car and name in VEHICLE_UNITS:
+            raise ValueError(f"{name} is the car's body: add --vehicle full")
+        if self.is_car and name == "Mb":
+            raise ValueError("Mb: the car has no Mb; its sprung mass is the body's mass "
+                             "(each corner carries its share)")
+        return plant_value(name, text)
+
     def controller_values(self, front, rear=None):
         """The controllers' start values: the quarter car's one dict, the car's per corner
         (``rear`` on the rear axle, default ``front``); None without a design."""
@@ -139,3 +179,15 @@ class Vehicle:
             return values
         back = (rear or front).controller_start_values()
         return [values if k.startswith("f") else back for k in CORNERS]
+
+
+def _corner_changes(changes: dict[str, float], also: tuple[str, ...] = ()) -> dict:
+    """``changes`` checked as corner (plant) parameters (plants.plant_variant's check;
+    ``also``: more names the caller takes, said in the error)."""
+    try:
+        plant_variant(changes)
+    except ValueError as exc:
+        if also and "is not one of" in str(exc):
+            raise ValueError(f"{exc}, or of the car's body: {', '.join(also)}") from None
+        raise
+    return dict(changes)

@@ -32,10 +32,11 @@ from typing import Any
 
 import numpy as np
 
-from fuzzyride.cosim.plants import plant_value, plant_variant
 from fuzzyride.cosim.scenarios import PassiveResults, as_design, parse_amplitudes, sweep
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.errors import TuningError
 from fuzzyride.fmus.build import FMUPaths
+from fuzzyride.fmus.vehicle import VehicleParameters
 
 from .executors import Executor, ShipsFMUs
 
@@ -49,19 +50,31 @@ SUMMARY = (("X_0_5", "max"), ("X_max_mid", "max"), ("a_star", "min"),
            ("stop_contacts_11cm", "max"))
 
 
-def parse_range(name: str, text: str) -> tuple[float, float]:
+def parse_range(name: str, text: str, vehicle: Vehicle | None = None
+                ) -> tuple[float, float]:
     """``LO:HI`` in SI units, or ``-P%:+P%`` of the nominal value -> (lo, hi); ValueError
-    (one line) otherwise."""
+    (one line) otherwise. On the car (``vehicle``) the body's parameters too (mass, Ixx,
+    Iyy, a, b, ...), and the corners' but Mb."""
+    vehicle = vehicle or Vehicle.quarter()
     lo_text, sep, hi_text = text.partition(":")
     if not sep:
         raise ValueError(f"--vary {name}={text}: need LO:HI in SI units or -P%:+P%, e.g. "
                          "Mb=250:350 or Kt=-10%:+10%")
-    lo, hi = (plant_value(name, part.strip()) for part in (lo_text, hi_text))
+    lo, hi = (vehicle.value(name, part.strip()) for part in (lo_text, hi_text))
     if not lo <= hi:
         raise ValueError(f"--vary {name}={text}: the range runs from {lo:g} up to {hi:g}?")
-    plant_variant({name: lo})  # both ends checked as the plant checks them
-    plant_variant({name: hi})
+    vehicle.with_changes({name: lo})  # both ends checked as the plant checks them
+    vehicle.with_changes({name: hi})
     return lo, hi
+
+
+def study_vehicle(vehicle: str = "quarter", body: dict | None = None,
+                  speed: float = 20.0) -> Vehicle:
+    """The vehicle a study's variants change: the nominal quarter car, or ("full") the car
+    of ``body`` (VehicleParameters' values by name) at ``speed`` [m/s]."""
+    if vehicle != "full":
+        return Vehicle.quarter()
+    return Vehicle.car(VehicleParameters().replace(**(body or {})), speed=speed)
 
 
 @dataclass(frozen=True)
@@ -80,6 +93,11 @@ class RobustSettings:
     road_seed: int = 1
     step: float = 5e-5
     amplitudes: str = GRID
+    #: the car's: "full" (every variant the car of ``body`` (VehicleParameters' values by
+    #: name) at ``speed`` over the bump ``pattern``), "quarter" (default) the quarter car
+    vehicle: str = "quarter"
+    body: dict = field(default_factory=dict)
+    pattern: str = "axle"
 
     def __post_init__(self):
         if not self.vary:
@@ -102,9 +120,16 @@ class RobustSettings:
         draws = lo + (hi - lo) * rng.random((self.samples, len(names)))
         return [dict(zip(names, map(float, row), strict=True)) for row in draws]
 
+    def base(self) -> Vehicle:
+        """The vehicle every variant changes (:func:`study_vehicle`)."""
+        return study_vehicle(self.vehicle, self.body, self.speed)
+
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["vary"] = {k: list(v) for k, v in self.vary.items()}
+        if self.vehicle != "full":  # the quarter car's settings as they always were
+            for key in ("vehicle", "body", "pattern"):
+                d.pop(key)
         return d
 
 
@@ -129,14 +154,16 @@ class RobustSample(ShipsFMUs):
 def measure_variant(settings: RobustSettings, fmus: FMUPaths,
                     changes: dict[str, float]) -> dict:
     """The metrics of one plant variant (module docstring)."""
-    plant = plant_variant(changes)
+    vehicle = settings.base().with_changes(changes)
+    car = vehicle.is_car
+    pattern = settings.pattern if car else None
     design = as_design(settings.design)  # once for the sweep and the ride
     grid = parse_amplitudes(settings.amplitudes)
-    passive = PassiveResults(fmus=fmus, plant=plant, step=settings.step)
-    closed = sweep(design, grid, fmus=fmus, plant=plant, step=settings.step,
-                   open_loop=passive)
-    open_sweep = sweep(None, grid, fmus=fmus, plant=plant, step=settings.step,
-                       open_loop=passive)
+    passive = PassiveResults(fmus=fmus, vehicle=vehicle, step=settings.step, pattern=pattern)
+    closed = sweep(design, grid, fmus=fmus, vehicle=vehicle, step=settings.step,
+                   open_loop=passive, pattern=pattern)
+    open_sweep = sweep(None, grid, fmus=fmus, vehicle=vehicle, step=settings.step,
+                       open_loop=passive, pattern=pattern)
     at_stop = int(np.argmin(np.abs(closed.amplitudes - STOP_AMPLITUDE)))
     out: dict[str, Any] = {
         "plant": dict(changes),
@@ -147,7 +174,11 @@ def measure_variant(settings: RobustSettings, fmus: FMUPaths,
         "stop_contacts_11cm": closed.closed[at_stop].stop_contacts,
         "step_too_coarse_at": list(closed.coarse),
     }
-    if settings.road:
+    if car:
+        out["X_0_5_corners"] = {k: _finite(closed.X_0_5_of(k)) for k in closed.X_corners}
+    if settings.road and car:
+        out.update(_car_ride(settings, vehicle, design, fmus))
+    elif settings.road:
         from fuzzyride.cosim.ride import METRICS, ride
         from fuzzyride.cosim.roads import road_from_spec
 
@@ -161,6 +192,22 @@ def measure_variant(settings: RobustSettings, fmus: FMUPaths,
 
 def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
+
+
+def _car_ride(settings: RobustSettings, vehicle: Vehicle, design, fmus: FMUPaths) -> dict:
+    """The car's ride metrics on the study's road (two tracks): the seat's a_w, a_v, and
+    the worst corner's RMS tire load ratio, lift-off fraction and travel."""
+    from fuzzyride.cosim.ride import car_ride
+    from fuzzyride.cosim.tracks import car_road_from_spec
+
+    road = car_road_from_spec(settings.road, vehicle=vehicle.body, speed=settings.speed,
+                              length=settings.length, seed=settings.road_seed,
+                              step=settings.step)
+    m = car_ride(design, road, vehicle=vehicle.body, fmus=fmus, step=settings.step)
+    c = m.corners
+    return {"ride_aw_seat": m.aw_seat, "ride_av_total": m.av_total,
+            **{f"ride_{key}": max(c[k][key] for k in c)
+               for key in ("rms_tire_load_ratio", "lift_off_fraction", "max_travel")}}
 
 
 class StudyLog:

@@ -176,3 +176,31 @@ def test_the_car_sweep_with_early_stop_keeps_every_x_and_a_star(cli_env, native_
     whole = json.loads(run(args, cli_env, check=True).stdout)
     early = json.loads(run([*args, "--early-stop"], cli_env, check=True).stdout)
     assert early == whole
+
+
+def test_robust_over_the_cars_body_and_corners_is_the_cars_sweep(cli_env, tmp_path,
+                                                                  native_fmus):
+    """robust --vehicle full --vary mass=... --vary Kt=...: each variant's X(0,5), a* and
+    stop contacts at 11 cm are those of the car's sweep of that body and corner; Mb on the
+    car and mass on the quarter car are refused in one line."""
+    grid = "0.02:0.12:0.02"
+    proc = run(["robust", "--design", "paper-C2fs", "--vehicle", "full", "--vary",
+                "mass=1000:1400", "--vary", "Kt=-10%:+10%", "--grid", "2", "--amplitudes",
+                grid, "--bump-pattern", "diagonal", "--fmus", "native", "--out",
+                str(tmp_path / "rob"), "--json"], cli_env, check=True)
+    study = json.loads(proc.stdout)
+    assert len(study["samples"]) == 4 and study["settings"]["vehicle"] == "full"
+    sample = next(s for s in study["samples"] if s["plant"]["mass"] == 1400.0
+                  and s["plant"]["Kt"] > 190000.0)
+    from fuzzyride.cosim.scenarios import parse_amplitudes
+    from fuzzyride.fmus.vehicle import VehicleParameters
+
+    one = car_sweep("paper-C2fs", parse_amplitudes(grid), "diagonal",
+                    vehicle=VehicleParameters(mass=1400.0),
+                    plant=PlantParameters(Kt=sample["plant"]["Kt"]), fmus=native_fmus)
+    assert (sample["X_0_5"], sample["a_star"]) == (one.X_0_5, one.a_star)
+    assert sample["X_0_5_corners"] == {k: one.X_0_5_of(k) for k in one.X_corners}
+    for args, says in ((["--vehicle", "full", "--vary", "Mb=250:350"], "the car has no Mb"),
+                       (["--vary", "mass=1000:1400"], "mass is the car's body")):
+        _refused(run(["robust", "--design", "paper-C2fs", *args, "--grid", "2", "--out",
+                      str(tmp_path / "bad")], cli_env), says)
