@@ -41,6 +41,7 @@ def fitness_of(args, car: bool = False):
     (--objective robust) or NSGA-II objectives (--pareto); ``car``: of the full car (the
     nominal car only); CLIError for options that do not go together."""
     from fuzzyride.tuning.fitness import (
+        DEFAULT_CAR_VARIANTS,
         DEFAULT_RIDE,
         DEFAULT_VARIANTS,
         RIDE_OBJECTIVES,
@@ -59,12 +60,8 @@ def fitness_of(args, car: bool = False):
     if args.small_bumps:
         raise CLIError("--small-bumps is the paper's J's; the robust objectives have their "
                        "own bump grid (docs/tuning.md)")
-    if car:
-        for flag, given in (("--variant", args.variant), ("--on-variants", args.on_variants)):
-            if given:
-                raise CLIError(f"{flag}: plant variants of the full car are not supported; "
-                               "its robust objectives take the nominal car")
-    variants = ((), *args.variant) if args.variant else ((),) if car else DEFAULT_VARIANTS
+    variants = (((), *args.variant) if args.variant
+                else DEFAULT_CAR_VARIANTS if car else DEFAULT_VARIANTS)
     names = tuple(args.pareto or ())
     limits = tuple((k, float(v)) for k, v in args.limit or ())
     ride = args.ride
@@ -327,7 +324,9 @@ def add_commands(sub) -> None:
     o.add_argument("--variant", type=variant_setting, action="append", default=None,
                    metavar="NAME=VALUE[,NAME=VALUE]",
                    help="a plant variant besides the nominal car (repeatable; SI units or "
-                   "+P%%/-P%%; default: Mb=250 and Mb=350)")
+                   "+P%%/-P%%; default: Mb=250 and Mb=350; the car: its body's mass, Ixx, "
+                   "Iyy, ... and its corners' parameters but Mb, default its payload: mass "
+                   "and inertias times 250/290 and 350/290)")
     o.add_argument("--on-variants", choices=("large", "bumps", "all"), default=None,
                    help="what each variant runs: large: the 11 cm bump only, the rest on the "
                    "nominal car (default); bumps: every bump; all: the ride too")
@@ -373,15 +372,20 @@ def objective_names(text: str) -> tuple[str, ...]:
 
 
 def variant_setting(text: str) -> dict[str, float]:
-    """``NAME=VALUE[,NAME=VALUE]`` -> {name: value in SI units} (VALUE or +P%/-P%)."""
+    """``NAME=VALUE[,NAME=VALUE]`` -> {name: value in SI units} (VALUE or +P%/-P%: of the
+    nominal corner's, or of the default car's body for mass, Ixx, ...)."""
     from fuzzyride.cosim.plants import plant_value
+    from fuzzyride.cosim.vehicles import Vehicle
+    from fuzzyride.fmus.vehicle import VEHICLE_UNITS
 
     pairs = [p.partition("=") for p in text.split(",")]
     if any(not sep or not k.strip() for k, sep, _ in pairs):
         raise argparse.ArgumentTypeError(f"{text!r}: need NAME=VALUE[,NAME=VALUE], e.g. "
                                          "Mb=350 or Mb=350,Kt=-10%")
     try:
-        return {k.strip(): plant_value(k.strip(), v.strip()) for k, _, v in pairs}
+        return {k.strip(): (Vehicle.car().value(k.strip(), v.strip())
+                            if k.strip() in VEHICLE_UNITS else plant_value(k.strip(), v.strip()))
+                for k, _, v in pairs}
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 

@@ -19,6 +19,7 @@ the early stop are the quarter car's only.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Sequence
@@ -37,6 +38,7 @@ from fuzzyride.cosim.master import FIXED_STEP
 from fuzzyride.cosim.ride import CarRideMeter
 from fuzzyride.cosim.stepping import fixed_step
 from fuzzyride.cosim.tracks import car_road_from_spec
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.errors import FMUError, StepAccuracyWarning
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.parameters import PlantParameters
@@ -151,6 +153,16 @@ class CarRideScore:
                    stop_contacts=int(m.stop_contacts), tire_load_corner=worst)
 
 
+def car_on(car: CarTuning, plant: PlantParameters, variant=()
+           ) -> tuple[CarTuning, PlantParameters]:
+    """The car and its corner on a plant ``variant`` (name-value pairs: the body's mass,
+    Ixx, ... and the corners' parameters but Mb); ValueError (one line) for a bad one."""
+    if not variant:
+        return car, plant
+    v = Vehicle.car(car.vehicle, plant, car.speed).with_changes(dict(variant))
+    return dataclasses.replace(car, vehicle=v.body), v.corner
+
+
 def car_open_loop_peaks(car: CarTuning, plant: PlantParameters, fmus: FMUPaths | None = None,
                         *, step, stop_time: float, amplitudes: Sequence[float],
                         early_stop: bool = False) -> tuple[tuple[float, ...], ...]:
@@ -179,30 +191,33 @@ class CarRuns:
                  stop_time: float, early_stop: bool = False):
         self.car, self.plant, self.fmus = car, plant, fmus
         self.step, self.stop_time, self.early_stop = step, stop_time, early_stop
-        self._bumps: CarRunner | None = None
-        self._rides: dict[float, CarRunner] = {}
+        self._bumps: dict = {}  # plant variant -> CarRunner
+        self._rides: dict = {}  # (speed, plant variant) -> CarRunner
         self._roads: dict[str, object] = {}
 
     def _runner(self, runner: CarRunner | None, front: Design, rear: Design | None,
-                step, speed: float, early_stop: bool = False) -> CarRunner:
+                step, speed: float, early_stop: bool = False, variant=()) -> CarRunner:
         rear = rear or front
         if runner is None:
+            car, plant = car_on(self.car, self.plant, variant)
             with warnings.catch_warnings():  # the settings have warned once already
                 warnings.simplefilter("ignore", StepAccuracyWarning)
-                return CarRunner(front, rear_design=rear, vehicle=self.car.vehicle,
-                                 plant=self.plant, fmus=self.fmus, step=step,
+                return CarRunner(front, rear_design=rear, vehicle=car.vehicle,
+                                 plant=plant, fmus=self.fmus, step=step,
                                  stop_time=self.stop_time, speed=speed,
                                  early_stop=early_stop)
         if runner.design is not front or runner.rear_design is not rear:
             runner.use(front, rear)  # the same instances, the candidate's start values
         return runner
 
-    def bump(self, front: Design, rear: Design | None, amplitude: float) -> CarResult:
-        """The car with ``front`` on the front axle and ``rear`` (None: ``front``) on the
-        rear axle over the bump (``car.pattern``) of ``amplitude`` [m]."""
-        self._bumps = self._runner(self._bumps, front, rear, self.step, self.car.speed,
-                                   self.early_stop)
-        return self._bumps.run(amplitude, self.car.pattern)
+    def bump(self, front: Design, rear: Design | None, scenario: Scenario) -> CarResult:
+        """The car (on the scenario's plant variant) with ``front`` on the front axle and
+        ``rear`` (None: ``front``) on the rear axle over the bump (``car.pattern``) of the
+        scenario's amplitude [m]."""
+        v = scenario.variant
+        runner = self._bumps[v] = self._runner(self._bumps.get(v), front, rear, self.step,
+                                               self.car.speed, self.early_stop, v)
+        return runner.run(scenario.amplitude, self.car.pattern)
 
     def ride(self, front: Design, rear: Design | None, scenario: Scenario) -> CarRideScore:
         """The car over the ride ``scenario`` (ISO 8608 class, speed, length, road seed)
@@ -211,20 +226,22 @@ class CarRuns:
         road = self._roads.get(scenario.name)
         if road is None:
             road = self._roads[scenario.name] = car_road_from_spec(
-                f"iso8608:{scenario.road_class}", vehicle=self.car.vehicle,
+                f"iso8608:{scenario.road_class}",
+                vehicle=car_on(self.car, self.plant, scenario.variant)[0].vehicle,
                 speed=scenario.speed, length=scenario.length, step=step,
                 seed=scenario.road_seed)
-        runner = self._runner(self._rides.get(scenario.speed), front, rear, step,
-                              scenario.speed)
-        self._rides[scenario.speed] = runner
+        key = (scenario.speed, scenario.variant)
+        runner = self._runner(self._rides.get(key), front, rear, step, scenario.speed,
+                              variant=scenario.variant)
+        self._rides[key] = runner
         meter = CarRideMeter(step, road.measure_from)
         trace = runner.drive(road, meter)
         return CarRideScore.of(meter.metrics(trace.corner_contacts, trace.cosim_seconds))
 
     def close(self) -> None:
         """Free the FMU instances (new ones are made on the next run)."""
-        runners = [r for r in (self._bumps, *self._rides.values()) if r is not None]
-        self._bumps, self._rides = None, {}
+        runners = [*self._bumps.values(), *self._rides.values()]
+        self._bumps, self._rides = {}, {}
         for r in runners:
             try:
                 r.close()

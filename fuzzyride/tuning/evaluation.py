@@ -34,10 +34,11 @@ from fuzzyride.errors import FMUError, FMUFileError, StepAccuracyWarning, Synthe
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
+from fuzzyride.fmus.vehicle import VEHICLE_UNITS
 from fuzzyride.synthesis.design import Design
 from fuzzyride.synthesis.disturbance import Formulation
 
-from .car import CarBumpScore, CarRideScore, CarRuns, CarTuning, car_open_loop_peaks
+from .car import CarBumpScore, CarRideScore, CarRuns, CarTuning, car_on, car_open_loop_peaks
 from .executors import ShipsFMUs
 from .family import base_formulation, check_family
 from .fitness import Fitness, PaperFitness
@@ -111,15 +112,18 @@ class TuningSettings:
         if judged is not None and judged != model:
             raise ValueError(f"the fitness judges the {judged} car, the settings run the "
                              f"{model} car")
+        variants = {parse_scenario(n).variant for n in self.scenarios}
         if self.car is None:
+            body = sorted({k for v in variants for k, _ in v if k in VEHICLE_UNITS})
+            if body:
+                raise ValueError(f"{body[0]} is the car's body: plant variants of it only "
+                                 "with the full car")
             return
         if self.car.vehicle.corner != self.plant:
             raise ValueError("the car's corner (car.vehicle.corner) must be the settings' "
                              "plant")
-        on_variants = [n for n in self.scenarios if parse_scenario(n).variant]
-        if on_variants:
-            raise ValueError(f"plant variants of the full car are not supported "
-                             f"({on_variants[0]})")
+        for v in variants:  # ValueError (one line) for Mb or a body the car refuses
+            car_on(self.car, self.plant, v)
 
     @property
     def formulation(self) -> Formulation:
@@ -147,22 +151,23 @@ class TuningSettings:
         """These settings with the passive peak of every bump scenario, each on its own
         plant variant's passive car (simulated once here); the full car: each corner's
         peak on the passive car's axle bump."""
-        if self.car is not None:
-            peaks = car_open_loop_peaks(
-                self.car, self.plant, fmus, step=self.step, stop_time=self.stop_time,
-                amplitudes=[parse_scenario(n).amplitude for n in self.bump_scenarios],
-                early_stop=self.early_stop)
-            return dataclasses.replace(self, open_loop=tuple(zip(self.bump_scenarios, peaks,
-                                                                 strict=True)))
         by_variant: dict = {}
         for n in self.bump_scenarios:
             sc = parse_scenario(n)
             by_variant.setdefault(sc.variant, []).append((n, sc.amplitude))
         peaks = {}
-        for items in by_variant.values():
-            plant = parse_scenario(items[0][0]).plant(self.plant)
-            values = open_loop_peaks(fmus, step=self.step, stop_time=self.stop_time,
-                                     plant=plant, amplitudes=[a for _, a in items])
+        for variant, items in by_variant.items():
+            amplitudes = [a for _, a in items]
+            if self.car is not None:
+                car, plant = car_on(self.car, self.plant, variant)
+                values = car_open_loop_peaks(car, plant, fmus, step=self.step,
+                                             stop_time=self.stop_time,
+                                             amplitudes=amplitudes,
+                                             early_stop=self.early_stop)
+            else:
+                plant = parse_scenario(items[0][0]).plant(self.plant)
+                values = open_loop_peaks(fmus, step=self.step, stop_time=self.stop_time,
+                                         plant=plant, amplitudes=amplitudes)
             peaks.update(zip((n for n, _ in items), values, strict=True))
         return dataclasses.replace(self, open_loop=tuple((n, peaks[n])
                                                          for n in self.bump_scenarios))
@@ -411,8 +416,7 @@ class CandidateEvaluator:
         peak = dict(self.settings.open_loop)[name]
         if self.settings.car is not None:
             rear = designs[1] if len(designs) > 1 else None
-            return CarBumpScore.of(self._car_runs().bump(designs[0], rear, sc.amplitude),
-                                   peak)
+            return CarBumpScore.of(self._car_runs().bump(designs[0], rear, sc), peak)
         return BumpScore.of(self._bump_runner(designs[0], sc).run(sc.amplitude), peak)
 
     def _ride_score(self, designs: tuple[Design, ...], name: str

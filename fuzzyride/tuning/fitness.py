@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from fuzzyride.cosim.scenarios import bump_scenario, scenario_amplitude
+from fuzzyride.fmus.vehicle import VEHICLE_UNITS, VehicleParameters
 
 from .scenario_set import as_variant, bump_on, ride_on
 
@@ -159,6 +160,20 @@ VEHICLES = ("quarter", "full")
 #: The robust fitness's default plant variants: the nominal car, 40 kg lighter and
 #: 60 kg heavier (SPEC §11's payload range 250-350 kg).
 DEFAULT_VARIANTS = ((), (("Mb", 250.0),), (("Mb", 350.0),))
+
+
+def payload(scale: float, body=None) -> tuple[tuple[str, float], ...]:
+    """The car's payload variant: ``body`` (default the default car) with its mass and
+    both inertias times ``scale`` (the radii of gyration kept)."""
+    b = body or VehicleParameters()
+    # 12 digits: 1160 kg x 250/290 is 1000 kg in the scenario names, not 999.9999999999999
+    return tuple(sorted((name, float(f"{getattr(b, name) * scale:.12g}"))
+                        for name in ("mass", "Ixx", "Iyy")))
+
+
+#: The car's default variants: the quarter car's payload (each corner 250 and 350 kg
+#: instead of 290) on the whole body: mass and inertias times 250/290 and 350/290.
+DEFAULT_CAR_VARIANTS = ((), payload(250.0 / 290.0), payload(350.0 / 290.0))
 #: What each plant variant runs besides the large bump (``on_variants``); the rest comes
 #: from the nominal car. Default "large": the payload moves a* most (docs/robust.md) and
 #: X over the small bumps least, and a robust run keeps to an hour on 2 cores.
@@ -219,6 +234,8 @@ class RobustFitness:
         for a in (*self.mid, self.large):
             if not (math.isfinite(a) and 0.0 < a <= 0.5):
                 raise ValueError(f"bump {a!r} m must be > 0 and <= 0.5 m")
+        if self.vehicle == "full" and self.variants is DEFAULT_VARIANTS:
+            object.__setattr__(self, "variants", DEFAULT_CAR_VARIANTS)
         if not self.variants or self.variants[0] != ():
             raise ValueError("the first plant variant of a robust fitness is the nominal "
                              "car, ()")
@@ -231,9 +248,13 @@ class RobustFitness:
         if car_only and self.vehicle != "full":
             raise ValueError(f"{', '.join(car_only)}: the car's seat comfort, only with the "
                              "full car (--vehicle full)")
-        if self.vehicle == "full" and self.variants != ((),):
-            raise ValueError("plant variants of the full car are not supported: its robust "
-                             "objectives take the nominal car only")
+        body = sorted({k for v in self.variants for k, _ in v if k in VEHICLE_UNITS})
+        if body and self.vehicle != "full":
+            raise ValueError(f"{body[0]} is the car's body: plant variants of it only with "
+                             "the full car (--vehicle full)")
+        if self.vehicle == "full" and any(k == "Mb" for v in self.variants for k, _ in v):
+            raise ValueError("Mb: the car has no Mb; its sprung mass is the body's mass "
+                             "(a variant of mass, Ixx, Iyy: its payload)")
         if len(set(self.objectives)) != len(self.objectives):
             raise ValueError(f"objectives {list(self.objectives)} name one twice")
         if any(n in RIDE_OBJECTIVES for n in names) and self.ride is None:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 from fuzzyride.cosim.plants import plant_variant
 from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.fmus.vehicle import VEHICLE_UNITS, vehicle_parameter_refusal
 
 #: A plant variant: (name, value) pairs in name order; () is the nominal car.
 Variant = tuple[tuple[str, float], ...]
@@ -29,9 +30,15 @@ ROAD_CLASSES = "ABCDEFGH"
 
 def as_variant(changes: Mapping[str, float] | Variant | None) -> Variant:
     """A plant variant in its canonical form (sorted, floats); ValueError (one line) for a
-    parameter the plant does not have or a value it would refuse."""
+    parameter the plant does not have or a value it would refuse. The car's body
+    parameters (mass, Ixx, ...) are names of a variant too (of the car's runs only)."""
     items = dict(changes or {})
-    plant_variant(items)  # raises for a bad name or value
+    for name, value in items.items():
+        if name in VEHICLE_UNITS:
+            reason = vehicle_parameter_refusal(name, value)
+            if reason:
+                raise ValueError(f"vehicle parameter {reason}")
+    plant_variant({k: v for k, v in items.items() if k not in VEHICLE_UNITS})
     return tuple(sorted((str(k), float(v)) for k, v in items.items()))
 
 

@@ -77,7 +77,8 @@ def one_error(stderr: str) -> str:
 @pytest.mark.parametrize("args, message", [
     (["--per-axle"], "--per-axle is for the car: add --vehicle full"),
     (["--vehicle", "full", "--objective", "robust", "--variant", "Mb=350"],
-     "plant variants of the full car are not supported"),
+     "the car has no Mb"),
+    (["--objective", "robust", "--variant", "mass=1400"], "mass is the car's body"),
     (["--pareto", "aw_seat,X_0_5"], "aw_seat: the car's seat comfort, only with the full car"),
 ])
 def test_bad_car_tuning_input_is_one_line_exit_2(args, message, cli_env, tmp_path):

@@ -33,7 +33,7 @@ from fuzzyride.tuning.driver import tune
 from fuzzyride.tuning.evaluation import CandidateEvaluator, EvaluateCandidate, TuningSettings
 from fuzzyride.tuning.executors import DaskExecutor, InlineExecutor, ProcessExecutor
 from fuzzyride.tuning.family import family_base
-from fuzzyride.tuning.fitness import DEFAULT_VARIANTS, RobustFitness, fitness_terms
+from fuzzyride.tuning.fitness import RobustFitness, fitness_terms
 from fuzzyride.tuning.space import (
     MU_RANGE,
     ROAD_VELOCITY_RHO_RANGE,
@@ -224,8 +224,9 @@ def test_the_cars_robust_objectives_are_its_seat_comfort_and_worst_tire(fmus, de
 
 
 @pytest.mark.parametrize("make, message", [
-    (lambda: RobustFitness(vehicle="full", variants=DEFAULT_VARIANTS),
-     "plant variants of the full car"),
+    (lambda: RobustFitness(vehicle="full", variants=((), (("Mb", 350.0),))),
+     "the car has no Mb"),
+    (lambda: RobustFitness(variants=((), (("mass", 1400.0),))), "mass is the car's body"),
     (lambda: RobustFitness(objectives=("aw_seat", "X_0_5"), ride=("C", 20.0, 10.0, 1)),
      "only with the full car"),
     (lambda: car_settings(fitness=RobustFitness()), "the fitness judges the quarter car"),
@@ -344,3 +345,34 @@ def test_a_dask_cluster_gives_the_in_process_evaluations(per_axle_task, tmp_path
             DaskExecutor(cluster.scheduler_address) as ex:
         ex.start(task)
         assert ex.map(xs) == want
+
+
+def test_the_cars_robust_objective_runs_its_payload_variants(native_fmus):
+    """RobustFitness on the car: by default the nominal car and its payload (mass and
+    inertias times 250/290 and 350/290); each variant's 11 cm bump score is the car's run
+    of that body against that body's passive car, worst corner."""
+    from fuzzyride.tuning.fitness import DEFAULT_CAR_VARIANTS, payload
+
+    fitness = RobustFitness(vehicle="full")
+    assert fitness.variants == DEFAULT_CAR_VARIANTS and len(fitness.variants) == 3
+    settings = TuningSettings(space=SearchSpace(2), car=CarTuning(), fitness=fitness,
+                              **SHORT).with_open_loop(native_fmus)
+    heavy = dict(payload(350.0 / 290.0))
+    assert heavy["mass"] == pytest.approx(1400.0)
+    name = next(n for n in settings.scenarios if "mass=" in n and "0.11" in n
+                and str(heavy["mass"]) in n)
+    x = embed_design(load_design("paper-C2fs"), settings.space)
+    ev = CandidateEvaluator(settings, native_fmus)
+    try:
+        got = ev.evaluate(x)
+    finally:
+        ev.close()
+    assert got.status == "ok", got.message
+    body = VehicleParameters().replace(**heavy)
+    design = settings.design(x).with_gains(got.gains)  # the candidate as the GA decodes it
+    with CarRunner(design, vehicle=body, fmus=native_fmus, **SHORT) as car, \
+            CarRunner(None, vehicle=body, fmus=native_fmus, **SHORT) as passive:
+        closed, opened = car.run(0.11), passive.run(0.11)
+    X = max(closed.ratios(opened).values())
+    assert got.scenarios[name].X == X
+    assert got.scenarios[name].peak_travel == closed.peak_travel
