@@ -274,19 +274,20 @@ class _Tee:
 BODY_SIGNALS = ("heave_acc", "pitch_acc", "roll_acc", "seat_acc")
 #: The car's ride CSV columns beside time (CORNER_CSV per corner, then the body).
 CORNER_CSV = ("road", "z1", "body_acc", "F", "tire_force", "tire_load")
-#: The metrics of a car corner (a RideMeter's), in table order.
-CORNER_METRICS = ("rms_body_acc", "aw_body_acc", "rms_travel", "max_travel",
-                  "stop_contacts", "rms_tire_load_ratio", "max_tire_load_ratio",
-                  "lift_off_fraction", "rms_force")
+#: The metrics of a car corner: the quarter car's ride metrics (a RideMeter's, METRICS)
+#: and the corner's static tire load [N].
+CORNER_METRICS = (*METRICS, "static_tire_load")
 
 
 @dataclass
 class CarRideMetrics:
     """The metrics of one car ride: per corner (``fl`` ...) the quarter car's
-    (CORNER_METRICS), and for the body and the seat: ``aw_seat`` (Wk on seat_acc) [m/s^2],
-    ``vdv_seat`` [m/s^1.75], ``aw_pitch`` and ``aw_roll`` (We on pitch_acc, roll_acc)
-    [rad/s^2], ``av_total`` sqrt(sum (k_j a_w,j)^2) with the seat-surface factors
-    (comfort.K_Z, K_ROLL, K_PITCH) [m/s^2], RMS and peak of BODY_SIGNALS; the road."""
+    (CORNER_METRICS; ``spectra``: per corner its body acceleration's and dynamic tire
+    load's PSD, as the quarter car's), and for the body and the seat: ``aw_seat`` (Wk on
+    seat_acc) [m/s^2], ``vdv_seat`` [m/s^1.75], ``aw_pitch`` and ``aw_roll`` (We on
+    pitch_acc, roll_acc) [rad/s^2], ``av_total`` sqrt(sum (k_j a_w,j)^2) with the
+    seat-surface factors (comfort.K_Z, K_ROLL, K_PITCH) [m/s^2], RMS and peak of
+    BODY_SIGNALS; the road."""
 
     corners: dict
     aw_seat: float
@@ -304,6 +305,8 @@ class CarRideMetrics:
     road: dict = field(default_factory=dict)
     cosim_seconds: float = math.nan
     wall_seconds: float = math.nan
+    #: corner -> (body acceleration PSD, dynamic tire load PSD), None without spectra
+    spectra: dict = field(default_factory=dict, repr=False)
 
     def as_dict(self) -> dict:
         return {"vehicle": self.vehicle, "design": self.design,
@@ -321,9 +324,9 @@ class CarRideMeter:
     """A car ride's metrics fed chunk by chunk (a master ``sink``): a RideMeter per corner
     on its suffixed signals, the seat's Wk and the body's pitch and roll We meters."""
 
-    def __init__(self, step: float, measure_from: float = 0.0):
+    def __init__(self, step: float, measure_from: float = 0.0, spectra: bool = True):
         self.h, self.measure_from = step, measure_from
-        self.corners = {k: RideMeter(step, measure_from, spectra=False, suffix=f"_{k}")
+        self.corners = {k: RideMeter(step, measure_from, spectra=spectra, suffix=f"_{k}")
                         for k in CORNERS}
         fs = 1.0 / step
         self.weighted = {"seat_acc": comfort.WeightedAcceleration(fs, "k"),
@@ -347,10 +350,13 @@ class CarRideMeter:
 
     def metrics(self, corner_contacts: dict, cosim_seconds: float = math.nan
                 ) -> CarRideMetrics:
-        corners = {}
+        corners, spectra = {}, {}
         for k, meter in self.corners.items():
-            m = meter.metrics(corner_contacts.get(k, 0)).as_dict()
+            metrics = meter.metrics(corner_contacts.get(k, 0))
+            m = metrics.as_dict()
             corners[k] = {key: m[key] for key in CORNER_METRICS}
+            spectra[k] = ((metrics.body_acc_psd, metrics.tire_force_psd)
+                          if metrics.body_acc_psd is not None else None)
         n = self.corners[CORNERS[0]].n
         seat, pitch, roll = (self.weighted[s] for s in ("seat_acc", "pitch_acc", "roll_acc"))
         body = {}
@@ -362,7 +368,8 @@ class CarRideMeter:
             aw_roll=roll.a_w, av_total=comfort.vibration_total_value(seat.a_w, roll.a_w,
                                                                      pitch.a_w),
             body=body, measured_seconds=n * self.h,
-            stop_contacts=sum(corner_contacts.values()), cosim_seconds=cosim_seconds)
+            stop_contacts=sum(corner_contacts.values()), cosim_seconds=cosim_seconds,
+            spectra=spectra)
 
 
 def car_csv_columns() -> tuple[str, ...]:

@@ -234,7 +234,7 @@ class CarRuns:
         runner = self._runner(self._rides.get(key), front, rear, step, scenario.speed,
                               variant=scenario.variant)
         self._rides[key] = runner
-        meter = CarRideMeter(step, road.measure_from)
+        meter = CarRideMeter(step, road.measure_from, spectra=False)
         trace = runner.drive(road, meter)
         return CarRideScore.of(meter.metrics(trace.corner_contacts, trace.cosim_seconds))
 

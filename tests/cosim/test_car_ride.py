@@ -53,9 +53,12 @@ def test_default_car_on_two_tracks_is_consistent(fmus):
     road = car_road_from_spec("iso8608:C", speed=SPEED, length=LENGTH, seed=2)
     car = car_ride(DESIGN, road, fmus=fmus)
     assert set(car.corners) == set(CORNERS)
-    for metrics in car.corners.values():
+    for k, metrics in car.corners.items():
         assert set(metrics) == set(CORNER_METRICS)
         assert 0 < metrics["aw_body_acc"] < metrics["rms_body_acc"] * 2
+        assert metrics["vdv"] > 0 and metrics["crest_factor"] > 1.0  # as the quarter car's
+        acc, tire = car.spectra[k]  # each corner's PSDs, as the quarter car's ride has
+        assert acc.freq.shape == acc.psd.shape and np.all(acc.psd >= 0) and tire.psd.max() > 0
     assert car.aw_roll > 0 and car.aw_pitch > 0 and car.aw_seat > 0
     assert car.av_total == pytest.approx(math.sqrt(
         car.aw_seat**2 + (comfort.K_ROLL * car.aw_roll) ** 2
