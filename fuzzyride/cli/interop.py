@@ -23,14 +23,13 @@ def cmd_export(args) -> int:
     if args.bump_amplitude is not None and not (args.ssp or args.single_fmu):
         raise CLIError("--bump-amplitude sets the bump of closed_loop.ssp or closed_loop.fmu:"
                        " it needs --ssp or --single-fmu")
-    if vehicle is not None and args.single_fmu:
-        raise CLIError("--single-fmu is for the quarter car: closed_loop.fmu holds one corner")
-    if vehicle is not None and not args.ssp and args.vehicle_param:
-        raise CLIError("--vehicle-param sets the plant parameter set of closed_loop_car.ssp: "
-                       "it needs --ssp")
-    if vehicle is not None and not args.ssp and (args.bump_pattern or args.speed):
-        raise CLIError("--bump-pattern and --speed set the bump of closed_loop_car.ssp: "
-                       "they need --ssp")
+    closed = args.ssp or args.single_fmu
+    if vehicle is not None and not closed and args.vehicle_param:
+        raise CLIError("--vehicle-param sets the plant's values in closed_loop_car.ssp or "
+                       "closed_loop_car.fmu: it needs --ssp or --single-fmu")
+    if vehicle is not None and not closed and (args.bump_pattern or args.speed):
+        raise CLIError("--bump-pattern and --speed set the bump of closed_loop_car.ssp or "
+                       "closed_loop_car.fmu: they need --ssp or --single-fmu")
     if args.link_python and args.fmus == "native":
         raise CLIError("--link-python is for the python FMUs: the native ones embed no "
                        "Python")

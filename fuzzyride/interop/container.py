@@ -63,21 +63,91 @@ def write_container(plant_fmu: str | Path, controller_fmu: str | Path, out: str 
     """Build ``closed_loop.fmu`` from the two FMUs into the file ``out`` (module
     docstring), the controller's z3 wired as ``z3_source`` says (the design's start
     value). FMUFileError (one line) if the toolbox refuses."""
+    def lay_out(folder: Path) -> dict:
+        names = []
+        for src in (plant_fmu, controller_fmu):
+            shutil.copy(src, folder / Path(src).name)
+            names.append(Path(src).name)
+        return container_description(*names, step, bump_amplitude, z3_source)
+
+    return _assemble(lay_out, CONTAINER_FILE, Path(out), step)
+
+
+#: The car's container file.
+CAR_CONTAINER_FILE = "closed_loop_car.fmu"
+#: The vehicle plant's parameters the car's container exposes.
+CAR_EXPOSED_PARAMETERS = ("bump_amplitude", "bump_start", "bump_duration", "bump_pattern",
+                          "speed", "mass", "Ixx", "Iyy")
+
+
+def car_container_description(plant: str, controllers: dict[str, str], step: float,
+                              plant_values: dict, controller_values: dict[str, dict]
+                              ) -> dict:
+    """The car's container in fmu-manipulation-toolbox's JSON form: the vehicle plant
+    ``plant`` and a controller FMU file per corner (``controllers``: corner -> its copy of
+    the controller FMU), the car's connections (interface.VEHICLE_CONNECTIONS, each
+    corner's z3 as its ``z3_source`` says), the plant's start values ``plant_values`` and
+    each corner's controller's ``controller_values`` (corner -> name -> value: the rear
+    axle's design, where it has its own)."""
+    comp = {interface.PLANT: plant, **{interface.controller_component(k): f
+                                       for k, f in controllers.items()}}
+    sources = {interface.controller_component(k): v.get("z3_source", 0)
+               for k, v in controller_values.items()}
+    links = [[comp[a], va, comp[b], vb]
+             for a, va, b, vb in interface.reading_z3(interface.VEHICLE_CONNECTIONS, sources)]
+    outputs = [[plant, s.name, s.name] for s in interface.VEHICLE_OUTPUTS]
+    outputs += [[controllers[k], name, f"{name}_{k}"] for k in controllers
+                for name in CONTROLLER_OUTPUTS]
+    inputs = [[name, plant, name] for name in CAR_EXPOSED_PARAMETERS]
+    inputs += [[s.name, plant, s.name] for s in interface.VEHICLE_INPUTS
+               if s.name.startswith("road_in")]
+    start = [[plant, name, value] for name, value in plant_values.items()]
+    start += [[controllers[k], name, value] for k, values in controller_values.items()
+              for name, value in values.items()]
+    return {
+        "name": CAR_CONTAINER_FILE, "step_size": step, "sequential": True, "mt": False,
+        "auto_link": False, "auto_input": False, "auto_output": False,
+        "auto_parameter": False, "auto_local": False,
+        "fmu": [plant, *controllers.values()], "link": links, "output": outputs,
+        "input": inputs, "start": start,
+    }
+
+
+def write_car_container(plant_fmu: str | Path, controller_fmu: str | Path, out: str | Path,
+                        *, plant_values: dict, controller_values: dict[str, dict],
+                        step: float = interface.DEFAULT_STEP) -> Path:
+    """Build the car's ``closed_loop_car.fmu`` into the file ``out``: the vehicle plant and
+    four instances of the controller (a copy of its FMU per corner: the toolbox takes an
+    FMU once), stepped in sequence (plant, then fl, fr, rl, rr), with the plant's and the
+    controllers' start values (:func:`car_container_description`). FMUFileError (one
+    line) if the toolbox refuses."""
+    from fuzzyride.fmus.vehicle import CORNERS
+
+    def lay_out(folder: Path) -> dict:
+        plant = Path(plant_fmu).name
+        shutil.copy(plant_fmu, folder / plant)
+        controllers = {}
+        for k in CORNERS:
+            controllers[k] = f"{Path(controller_fmu).stem}_{k}.fmu"
+            shutil.copy(controller_fmu, folder / controllers[k])
+        return car_container_description(plant, controllers, step, plant_values,
+                                          controller_values)
+
+    return _assemble(lay_out, CAR_CONTAINER_FILE, Path(out), step)
+
+
+def _assemble(lay_out, name: str, out: Path, step: float) -> Path:
+    """The toolbox's container ``name`` of the FMUs ``lay_out(folder)`` puts into a
+    temporary folder (returning the description) written to ``out``."""
     try:
         from fmu_manipulation_toolbox.assembly import Assembly
     except ImportError:  # pragma: no cover - a dependency
         raise FMUFileError("a single closed-loop FMU needs fmu-manipulation-toolbox "
                            "(pip install fmu-manipulation-toolbox)") from None
-    out = Path(out)
     with tempfile.TemporaryDirectory(prefix="fuzzyride-container-") as tmp:
         folder = Path(tmp)
-        names = []
-        for src in (plant_fmu, controller_fmu):
-            shutil.copy(src, folder / Path(src).name)
-            names.append(Path(src).name)
         description = folder / "closed_loop.json"
-        description.write_text(json.dumps(container_description(*names, step,
-                                                                bump_amplitude, z3_source)))
+        description.write_text(json.dumps(lay_out(folder)))
         # its warnings name every controller output left unconnected (the memberships,
         # by design) and the loop through the plant: expected here, so not shown
         log = logging.getLogger("fmu_manipulation_toolbox")
@@ -90,7 +160,7 @@ def write_container(plant_fmu: str | Path, controller_fmu: str | Path, out: str 
                                f"{exc}") from None
         finally:
             log.setLevel(level)
-        built = folder / CONTAINER_FILE
+        built = folder / name
         if not built.is_file():
             raise FMUFileError("fmu-manipulation-toolbox wrote no container FMU")
         atomic_write(out, built.read_bytes())

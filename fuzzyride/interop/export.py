@@ -99,8 +99,10 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
     with ``ssp``, closed_loop_car.ssp (:func:`fuzzyride.interop.ssp.write_car_ssp`: four
     controller instances, each bound to its axle's design; the plant's set has the bump
     of ``bump_amplitude`` [m] in ``bump_pattern`` at ``speed`` [m/s], default 20).
-    ``rear_design``, ``bump_pattern`` and ``speed`` are for the car only, and the car has
-    no ``single_fmu``: ValueError.
+    ``rear_design``, ``bump_pattern`` and ``speed`` are for the car only (ValueError); the
+    car's ``single_fmu`` is closed_loop_car.fmu (the vehicle plant and four controller
+    instances, the rear ones with the rear design's start values, the plant's those of
+    the SSP's parameter set).
 
     ``kind``: the FMUs exported, "python" (pythonfmu's) or "native" (the C ones: sources
     and a binary, the design's start values in the controller's modelDescription and its
@@ -118,22 +120,20 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
     if not car and (rear_design is not None or speed is not None or bump_pattern != "axle"):
         raise ValueError("a rear design, a bump pattern and a speed are for the full car "
                          "(vehicle)")
-    if car and single_fmu:
-        raise ValueError("closed_loop.fmu holds the quarter car only: no single FMU of the "
-                         "full car")
     d = resolve_export_design(design)
     rear = resolve_export_design(rear_design) if rear_design is not None else None
     plant_values = None
-    if car and ssp:  # checked before anything is written
+    if car and (ssp or single_fmu):  # checked before anything is written
         from fuzzyride.interop.ssp import car_plant_start_values
 
         plant_values = car_plant_start_values(vehicle, bump_amplitude, bump_pattern, speed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    from fuzzyride.interop.container import CONTAINER_FILE
+    from fuzzyride.interop.container import CAR_CONTAINER_FILE, CONTAINER_FILE
     from fuzzyride.interop.ssp import CAR_SSP_FILE, SSP_FILE
 
-    written = {SSP_FILE: ssp and not car, CAR_SSP_FILE: ssp and car, CONTAINER_FILE: single_fmu,
+    written = {SSP_FILE: ssp and not car, CAR_SSP_FILE: ssp and car,
+               CONTAINER_FILE: single_fmu and not car, CAR_CONTAINER_FILE: single_fmu and car,
                REAR_DESIGN_FILE: rear is not None}
     for name, wanted in written.items():
         if not wanted:  # an earlier export's: the folder holds one design (the plant FMUs
@@ -175,7 +175,15 @@ def export_design(design: str | Path | Design, out_dir: str | Path, *,
                              plant_start_values(bump_amplitude), design_name=d.name)
         validate_ssp(ssp_file)
     container = None
-    if single_fmu:
+    if single_fmu and car:
+        from fuzzyride.fmus.vehicle import CORNERS
+        from fuzzyride.interop.container import write_car_container
+
+        back = rear.controller_start_values() if rear is not None else {}
+        container = write_car_container(
+            plant, controller, out / CAR_CONTAINER_FILE, plant_values=plant_values,
+            controller_values={k: {} if k.startswith("f") else back for k in CORNERS})
+    elif single_fmu:
         from fuzzyride.interop.container import write_container
 
         container = write_container(plant, controller, out / CONTAINER_FILE,

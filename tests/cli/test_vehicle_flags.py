@@ -52,7 +52,7 @@ def test_refused_in_one_line_before_any_work(cli_env, tmp_path, args, says):
 def test_export_of_the_car_needs_the_ssp_for_its_vehicle_parameters(cli_env, tmp_path):
     out = tmp_path / "exp"
     _refused(run(["export", "paper-C2fs", "--vehicle", "full", "--vehicle-param",
-                  "mass=1500", "--out", str(out)], cli_env), "it needs --ssp")
+                  "mass=1500", "--out", str(out)], cli_env), "it needs --ssp or --single-fmu")
     assert not out.exists() or not any(out.iterdir())
 
 

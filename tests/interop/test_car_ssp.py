@@ -147,8 +147,9 @@ def test_cli_exports_the_car_with_a_rear_design(fmu_dir, tmp_path):
 
 @pytest.mark.parametrize("extra, message", [
     (["--rear-design", "tuned-m2"], "--rear-design is for the car: add --vehicle full"),
-    (["--vehicle", "full", "--single-fmu"],
-     "--single-fmu is for the quarter car: closed_loop.fmu holds one corner"),
+    (["--vehicle", "full", "--speed", "15"],
+     "--bump-pattern and --speed set the bump of closed_loop_car.ssp or closed_loop_car.fmu: "
+     "they need --ssp or --single-fmu"),
 ])
 def test_cli_refuses_car_options_in_one_line(fmu_dir, tmp_path, extra, message):
     out = tmp_path / "refused"
@@ -158,3 +159,42 @@ def test_cli_refuses_car_options_in_one_line(fmu_dir, tmp_path, extra, message):
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [f"fuzzyride: error: {message}"]
     assert not any(out.glob("*"))
+
+
+CAR_CONTAINER_RUN = """
+import json, sys
+import numpy as np
+from fmpy import simulate_fmu
+r = simulate_fmu(sys.argv[1], stop_time=1.5, step_size=5e-5, output_interval=5e-5,
+                 output=[f"{s}_{k}" for s in ("body_acc", "z1", "F") for k in sys.argv[2:]])
+print(json.dumps({n: float(np.max(np.abs(r[n]))) for n in r.dtype.names if n != "time"}))
+"""
+
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_the_single_car_fmu_runs_in_fmpy_as_our_master(fmus, native_fmus, tmp_path, kind):
+    """export --vehicle full --single-fmu: closed_loop_car.fmu (the vehicle plant and four
+    controller instances in fmu-manipulation-toolbox's sequential container, the rear
+    axle's with the rear design's start values, the body's mass from --vehicle-param) in
+    fmpy: each corner's peaks within 1.5 % of our master's on the same car (measured
+    paper-C2fs / paper-C3fs rear, diagonal 5 cm at 20 m/s, mass 1300 kg: the body
+    accelerations -0.32 to +0.65 %, travels and forces within 0.74 %, as the quarter car's
+    container: docs/elsewhere.md)."""
+    vehicle = VehicleParameters(mass=1300.0)
+    f = native_fmus if kind == "native" else fmus
+    ex = export_design("paper-C2fs", tmp_path / "car", fmus=f, vehicle=vehicle,
+                       rear_design="paper-C3fs", single_fmu=True, bump_pattern="diagonal",
+                       kind=kind)
+    assert ex.container.name == "closed_loop_car.fmu"
+    done = subprocess.run([sys.executable, "-c", CAR_CONTAINER_RUN, str(ex.container),
+                           *CORNERS], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    peaks = json.loads(done.stdout.strip().splitlines()[-1])
+    with CarRunner("paper-C2fs", rear_design="paper-C3fs", vehicle=vehicle, fmus=f,
+                   step=5e-5) as car:
+        ours = car.run(0.05, "diagonal")
+    for k in CORNERS:
+        c = ours.corners[k]
+        for key, value in (("body_acc", c.peak_body_acc), ("z1", c.peak_travel),
+                           ("F", c.peak_force)):
+            assert peaks[f"{key}_{k}"] == pytest.approx(value, rel=0.015), (k, key)
