@@ -212,6 +212,8 @@ def cmd_compare(args) -> int:
         raise CLIError("compare needs at least one design or --passive")
     if not args.road and not args.bumps:
         raise CLIError("compare needs --road SPEC (repeatable) or --bumps")
+    if args.lift_off and not args.road:
+        raise CLIError("--lift-off is for the rides: add --road SPEC")
     vehicle = vehicle_of(args)
     if vehicle is not None:
         return _car_compare(args, vehicle)

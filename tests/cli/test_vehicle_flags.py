@@ -40,6 +40,9 @@ def _refused(proc, says):
      "no such FMU file"),
     (["reproduce", "--plant-fmu", "missing.fmu"], "no such FMU file"),
     (["tune", "--rules", "2", "--plant", "Mb=350"], "unrecognized arguments: --plant"),
+    (["compare", "paper-C2fs", "--bumps", "--lift-off"], "--lift-off is for the rides"),
+    (["compare", "paper-C2fs", "--vehicle", "full", "--bumps", "--lift-off"],
+     "--lift-off is for the rides: add --road SPEC"),
     (["robust", "--design", "paper-C2fs", "--vary", "Mb=250:350", "--plant", "Mb=350"],
      "unrecognized arguments"),
 ])
