@@ -16,10 +16,12 @@
 
 With ``vehicle`` (the full car, VehicleParameters) a car section comes before the
 commands: the car's X(0,5) (the worst corner's, and per corner) and a* for the axle, left
-and diagonal bumps (car_sweep over CAR_AMPLITUDES), the car's ride on ISO 8608 C beside
-the passive car's (a_w at the seat, a_v, the worst corner's RMS tire load ratio and max
-travel), and the car's 5 cm axle and diagonal bump runs as figures (heave, pitch, roll,
-the seat and the four travels). Without it the page is the quarter car's alone.
+and diagonal bumps (car_sweep over CAR_AMPLITUDES), the car's rides on the quarter car's
+ISO 8608 classes beside the passive car's (a_w at the seat, a_v, the worst corner's RMS
+tire load ratio and max travel), its payload (the body's mass as the quarter car's
+payloads: X(0,5), max X, a*, the passive a*, stop contacts at 11 cm), and the car's 5 and
+11 cm axle and diagonal bump runs as figures (heave, pitch, roll, the seat and the four
+travels). Without it the page is the quarter car's alone.
 
 The page is made of blocks (headings, paragraphs, tables, figures, code), rendered once as
 Markdown and once as HTML (escaped, figures linked by relative paths), so both say the
@@ -271,7 +273,7 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
     if vehicle is not None:
         car_commands = _car_section(blocks, data, design, ref, out, fmus=fmus, step=step,
                                     quick=quick, vehicle=vehicle, rear_design=rear_design,
-                                    say=say)
+                                    say=say, classes=classes, payloads=payloads)
 
     # 7. commands
     q = f" --amplitudes {amplitudes}" if quick else ""
@@ -296,7 +298,7 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
 
 def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out: Path, *,
                  fmus: FMUPaths, step, quick: bool, vehicle: VehicleParameters,
-                 rear_design, say) -> list[str]:
+                 rear_design, say, classes=("C",), payloads=PAYLOADS) -> list[str]:
     """The car's blocks (module docstring) appended to ``blocks``, its numbers to
     ``data["car"]``; returns the commands that give them."""
     rear = resolve_design(rear_design) if rear_design is not None else None
@@ -327,23 +329,45 @@ def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out:
     blocks += [Block("p", f"Bumps over {amplitudes} m:"), Block("table", rows)]
 
     say("car ride")
-    road = car_road_from_spec("iso8608:C", vehicle=vehicle, speed=DEFAULT_SPEED,
-                              length=length, seed=1, step=step)
-    rows = [["design", "a_w seat [m/s²]", "a_v total [m/s²]", "worst RMS tire load ratio",
-             "worst max travel [cm]", "stop contacts"]]
+    rows = [["road", "design", "a_w seat [m/s²]", "a_v total [m/s²]",
+             "worst RMS tire load ratio", "worst max travel [cm]", "stop contacts"]]
     car["ride"] = []
-    for d in (None, design):
-        m = car_ride(d, road, rear_design=rear if d is not None else None, vehicle=vehicle,
-                     fmus=fmus, step=step)
-        car["ride"].append(m.as_dict())
-        tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
-        travel = max(CORNERS, key=lambda k: m.corners[k]["max_travel"])
-        rows.append([m.design if d is None else on, _fmt(m.aw_seat), _fmt(m.av_total),
-                     f"{_fmt(m.corners[tire]['rms_tire_load_ratio'])} ({tire})",
-                     f"{_fmt(100 * m.corners[travel]['max_travel'])} ({travel})",
-                     str(m.stop_contacts)])
-    blocks += [Block("p", f"ISO 8608 C on two tracks, {DEFAULT_SPEED:g} m/s, {length:g} m, "
-                     "seed 1, linear tire:"), Block("table", rows)]
+    for cls in classes:
+        road = car_road_from_spec(f"iso8608:{cls}", vehicle=vehicle, speed=DEFAULT_SPEED,
+                                  length=length, seed=1, step=step)
+        for d in (None, design):
+            m = car_ride(d, road, rear_design=rear if d is not None else None,
+                         vehicle=vehicle, fmus=fmus, step=step)
+            car["ride"].append(m.as_dict())
+            tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
+            travel = max(CORNERS, key=lambda k: m.corners[k]["max_travel"])
+            rows.append([f"ISO 8608 {cls}", m.design if d is None else on, _fmt(m.aw_seat),
+                         _fmt(m.av_total),
+                         f"{_fmt(m.corners[tire]['rms_tire_load_ratio'])} ({tire})",
+                         f"{_fmt(100 * m.corners[travel]['max_travel'])} ({travel})",
+                         str(m.stop_contacts)])
+    blocks += [Block("p", f"Random roads on two tracks, {DEFAULT_SPEED:g} m/s, "
+                     f"{length:g} m, seed 1, linear tire:"), Block("table", rows)]
+
+    say("car payload")
+    rows = [["a corner's share [kg]", "mass [kg]", "X(0,5) worst",
+             "max X, 5 cm..passive a*", "a* [cm]", "passive a* [cm]",
+             "stop contacts at 11 cm"]]
+    car["payload"] = []
+    body = {k: x for k, x in vehicle.as_dict().items() if x != VehicleParameters().as_dict()[k]}
+    masses = [vehicle.mass * mb / PlantParameters().Mb for mb in payloads]
+    settings = RobustSettings(design=ref, vary={"mass": (min(masses), max(masses))},
+                              grid=len(payloads), step=step, amplitudes=amplitudes,
+                              vehicle="full", body=body, speed=DEFAULT_SPEED)
+    for mb, mass in zip(payloads, masses, strict=True):
+        s = measure_variant(settings, fmus, {"mass": mass})
+        car["payload"].append(s)
+        rows.append([_fmt(mb), _fmt(mass), _fmt(s["X_0_5"]),
+                     _fmt(s["X_max_mid"]), _fmt(100 * s["a_star"]),
+                     _fmt(100 * s["passive_a_star"]), str(s["stop_contacts_11cm"])])
+    blocks += [Block("p", "Payload on the axle bump: the body's mass as the quarter car's "
+                     "payloads, four times a corner's share at 4 x 290 kg (the inertias as "
+                     "the car's; nominal gains):"), Block("table", rows)]
 
     say("car traces")
     z1_max = vehicle.corner.z1_max
@@ -351,11 +375,13 @@ def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out:
     with CarRunner(design, rear_design=rear, **opts) as closed, \
             CarRunner(None, **opts) as passive:
         for pattern in ("axle", "diagonal"):
-            name = f"car_{pattern}_5cm.png"
-            plot_car(closed.trace(0.05, pattern), passive.trace(0.05, pattern), out / name,
-                     title=f"{on} on the car, {pattern} bump a = 5 cm at "
-                     f"{DEFAULT_SPEED:g} m/s", z1_max=z1_max)
-            blocks.append(Block("img", (name, f"the car, 5 cm {pattern} bump")))
+            for a in (0.05, 0.11):
+                name = f"car_{pattern}_{round(100 * a)}cm.png"
+                plot_car(closed.trace(a, pattern), passive.trace(a, pattern), out / name,
+                         title=f"{on} on the car, {pattern} bump a = {100 * a:g} cm at "
+                         f"{DEFAULT_SPEED:g} m/s", z1_max=z1_max)
+                blocks.append(Block("img", (name, f"the car, {100 * a:g} cm {pattern} "
+                                            "bump")))
 
     r = f" --rear-design {rear_design}" if rear is not None else ""
     v = " --vehicle full" + "".join(
@@ -364,8 +390,11 @@ def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out:
     return [
         *(f"fuzzyride sweep{v} --design {ref}{r} --amplitudes {amplitudes} "
           f"--bump-pattern {p} --json" for p in CAR_PATTERNS),
-        f"fuzzyride ride{v} --design {ref}{r} --road iso8608:C --speed {DEFAULT_SPEED:g} "
-        f"--length {length:g} --seed 1",
-        *(f"fuzzyride simulate{v} --design {ref}{r} --amplitude 0.05 --bump-pattern {p} "
-          f"--plot car_{p}_5cm.png" for p in ("axle", "diagonal")),
+        *(f"fuzzyride ride{v} --design {ref}{r} --road iso8608:{c} --speed "
+          f"{DEFAULT_SPEED:g} --length {length:g} --seed 1" for c in classes),
+        f"fuzzyride robust{v} --design {ref} --vary mass={min(masses):g}:{max(masses):g} "
+        f"--grid {len(payloads)} --amplitudes {amplitudes} --out car-payload/",
+        *(f"fuzzyride simulate{v} --design {ref}{r} --amplitude {a:g} --bump-pattern {p} "
+          f"--plot car_{p}_{round(100 * a)}cm.png" for p in ("axle", "diagonal")
+          for a in (0.05, 0.11)),
     ]

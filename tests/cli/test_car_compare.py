@@ -99,8 +99,9 @@ def test_ride_plot_of_the_car_with_a_csv(cli_env, tmp_path):
 
 @pytest.mark.slow
 def test_report_of_the_car(cli_env, tmp_path):
-    """report --vehicle full --quick: the car's section, its figures present, and its
-    X(0,5) and a* per pattern those of ``sweep --vehicle full --json`` on the same grid."""
+    """report --vehicle full --quick: the car's section, its figures present (5 and 11 cm),
+    its X(0,5) and a* per pattern those of ``sweep --vehicle full --json`` on the same
+    grid, its payload rows those of ``robust --vehicle full`` at those masses."""
     from fuzzyride.report import CAR_AMPLITUDES_QUICK, CAR_PATTERNS
 
     out = tmp_path / "rep"
@@ -109,7 +110,8 @@ def test_report_of_the_car(cli_env, tmp_path):
     assert proc.returncode == 0, proc.stderr
     md = (out / "report.md").read_text()
     assert "## The full car" in md and "--vehicle full" in md
-    for name in ("car_axle_5cm.png", "car_diagonal_5cm.png"):
+    for name in ("car_axle_5cm.png", "car_diagonal_5cm.png", "car_axle_11cm.png",
+                 "car_diagonal_11cm.png"):
         assert f"]({name})" in md and (out / name).stat().st_size > 20_000
         assert name in (out / "report.html").read_text()
     car = json.loads((out / "report.json").read_text())["car"]
@@ -122,6 +124,13 @@ def test_report_of_the_car(cli_env, tmp_path):
     for k in CORNERS:
         assert mine["X_0_5"][k] == pytest.approx(sweep["X_0_5"][k], rel=REL)
     assert mine["a_star"] == pytest.approx(sweep["a_star"], rel=REL)
+    assert [p["plant"]["mass"] for p in car["payload"]] == [1000.0, 1400.0]
+    robust = _json(["robust", "--design", "tuned-m2", "--vehicle", "full", "--vary",
+                    "mass=1000:1400", "--grid", "2", "--amplitudes", CAR_AMPLITUDES_QUICK,
+                    "--out", str(tmp_path / "rob"), "--json"], cli_env)
+    for mine, theirs in zip(car["payload"], robust["samples"], strict=True):
+        assert {k: mine[k] for k in ("X_0_5", "a_star", "stop_contacts_11cm")} == {
+            k: theirs[k] for k in ("X_0_5", "a_star", "stop_contacts_11cm")}
 
 
 def test_the_quarter_report_takes_no_car_option(cli_env, tmp_path):
