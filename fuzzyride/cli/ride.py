@@ -382,8 +382,11 @@ def _car_compare(args, vehicle) -> int:
                  "plant": plant_changes(vehicle.corner)}
     try:
         if args.bumps:
-            out["bumps"] = _car_sweep_rows(args, designs, rear, vehicle, fmus,
-                                           lambda: bar.update(1))
+            from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
+
+            car = Vehicle.car(vehicle, vehicle.corner, args.speed or DEFAULT_SPEED)
+            out["bumps"] = _compare_bumps(args, designs, fmus, car, rear,
+                                          lambda: bar.update(1))[0]
         if args.bumps and args.amplitude:
             out["bump_runs"] = car_bump_rows(
                 designs, amplitudes, args.bump_pattern or "axle", rear_design=rear,
@@ -415,55 +418,39 @@ def _car_compare(args, vehicle) -> int:
     return 0
 
 
-def _car_sweep_rows(args, designs, rear, body, fmus, tick) -> list[dict]:
-    """``compare --vehicle full --bumps``: each design's sweep on the car over the default
-    grid in --bump-pattern, against one passive car: X(0,5) of the worst corner and of
-    each, a*, the largest X over 5-9 cm."""
+def _compare_bumps(args, designs, fmus, vehicle=None, rear=None, tick=None
+                   ) -> tuple[list[dict], list]:
+    """``compare --bumps``: each design's sweep over the default grid against one passive
+    vehicle, on the quarter car of --plant or on ``vehicle`` (the car: ``rear`` on its rear
+    axle, --bump-pattern; its rows add X(0,5) per corner); ``tick()`` after each run."""
     from fuzzyride.cosim.scenarios import (
         DEFAULT_AMPLITUDES,
         PassiveResults,
         parse_amplitudes,
         sweep,
     )
-    from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
+    from fuzzyride.cosim.vehicles import Vehicle
 
     grid = parse_amplitudes(DEFAULT_AMPLITUDES)
-    vehicle = Vehicle.car(body, body.corner, args.speed or DEFAULT_SPEED)
-    pattern = args.bump_pattern or "axle"
-    passive = PassiveResults(fmus=fmus, vehicle=vehicle, step=args.step, pattern=pattern)
-    rows = []
-    for d in designs:
-        if d is None:
-            continue  # X(a) of the passive car is 1 by definition
-        s = sweep(d, grid, vehicle=vehicle, rear_design=rear, pattern=pattern, fmus=fmus,
-                  step=args.step, open_loop=passive, progress=lambda *_: tick())
-        rows.append({"design": s.design, "rear_design": s.rear_design, "pattern": pattern,
-                     "speed": s.speed, "X_0_5": s.X_0_5,
-                     "X_0_5_corners": {k: s.X_0_5_of(k) for k in s.X_corners},
-                     "a_star": s.a_star, "a_star_found": s.a_star_found,
-                     "X_max_mid": None if s.X_max_mid != s.X_max_mid else s.X_max_mid})
-    return rows
-
-
-def _compare_bumps(args, designs, fmus) -> tuple[list[dict], list]:
-    from fuzzyride.cosim.scenarios import (
-        DEFAULT_AMPLITUDES,
-        PassiveResults,
-        parse_amplitudes,
-        sweep,
-    )
-
-    grid = parse_amplitudes(DEFAULT_AMPLITUDES)
-    plant = plant_of(args)
-    passive = PassiveResults(fmus=fmus, plant=plant, step=args.step)  # one open loop for all
+    vehicle = vehicle or Vehicle.quarter(plant_of(args))
+    pattern = (args.bump_pattern or "axle") if vehicle.is_car else None
+    passive = PassiveResults(fmus=fmus, vehicle=vehicle, step=args.step,
+                             pattern=pattern)  # one open loop for all
     rows, sweeps = [], []
     for d in designs:
         if d is None:
             continue  # X(a) of the passive car is 1 by definition
-        s = sweep(d, grid, fmus=fmus, plant=plant, step=args.step, open_loop=passive)
+        s = sweep(d, grid, fmus=fmus, vehicle=vehicle, rear_design=rear, pattern=pattern,
+                  step=args.step, open_loop=passive,
+                  progress=(lambda *_: tick()) if tick else None)
         sweeps.append(s)
-        rows.append({"design": d.name, "X_0_5": s.X_0_5, "a_star": s.a_star,
-                     "X_max_mid": s.X_max_mid})
+        row = {"design": d.name, "X_0_5": s.X_0_5, "a_star": s.a_star,
+               "X_max_mid": s.X_max_mid}
+        if vehicle.is_car:
+            row.update(rear_design=s.rear_design, pattern=pattern, speed=s.speed,
+                       X_0_5_corners={k: s.X_0_5_of(k) for k in s.X_corners},
+                       a_star_found=s.a_star_found)
+        rows.append(row)
     return rows, sweeps
 
 
