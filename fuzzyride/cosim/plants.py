@@ -39,10 +39,16 @@ def plant_value(name: str, text: str) -> float:
     nominal = PlantParameters().as_dict()
     if name not in nominal:
         plant_variant({name: 0.0})  # raises, naming the parameters there are
+    return setting_value(name, text, nominal[name], "plant setting")
+
+
+def setting_value(name: str, text: str, nominal: float, what: str) -> float:
+    """``text`` as a value: a number in SI units, or ``+P%`` / ``-P%`` of ``nominal``;
+    ValueError (one line, ``what`` naming the setting) otherwise."""
     try:
         if text.endswith("%"):
-            return nominal[name] * (1.0 + float(text[:-1]) / 100.0)
+            return nominal * (1.0 + float(text[:-1]) / 100.0)
         return float(text)
     except ValueError:
-        raise ValueError(f"plant setting {name}={text}: {text!r} is not a number or "
+        raise ValueError(f"{what} {name}={text}: {text!r} is not a number or "
                          "+P% / -P%") from None

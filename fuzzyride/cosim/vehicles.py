@@ -22,7 +22,7 @@ from fuzzyride.fmus.vehicle import (
 )
 
 from .master import EarlyStop
-from .plants import plant_value, plant_variant
+from .plants import plant_value, plant_variant, setting_value
 from .wiring import QUARTER_CAR, VEHICLE, Wiring
 
 #: The car's default forward speed [m/s] on a bump: 20 m/s = 72 km/h, the rear wheels
@@ -155,13 +155,7 @@ class Vehicle:
         """A parameter's value from text: in its SI unit, or ``+P%`` / ``-P%`` of this
         vehicle's value (the car's body parameters too); ValueError (one line)."""
         if self.is_car and name in VEHICLE_UNITS:
-            nominal = getattr(self.body, name)
-            try:
-                return (nominal * (1.0 + float(text[:-1]) / 100.0) if text.endswith("%")
-                        else float(text))
-            except ValueError:
-                raise ValueError(f"vehicle setting {name}={text}: {text!r} is not a number "
-                                 "or +P% / -P%") from None
+            return setting_value(name, text, getattr(self.body, name), "vehicle setting")
         if not self.is_car and name in VEHICLE_UNITS:
             raise ValueError(f"{name} is the car's body: add --vehicle full")
         if self.is_car and name == "Mb":
