@@ -48,8 +48,6 @@ class CarRunner(BumpRunner):
         speed: float = DEFAULT_SPEED,
         early_stop: bool = False,
     ):
-        if rear_design is not None and design is None:
-            raise ValueError("a rear design needs a design on the front axle (--design)")
         super().__init__(design, vehicle=Vehicle.car(vehicle, plant, speed),
                          rear_design=rear_design, fmus=fmus, step=step, stop_time=stop_time,
                          early_stop=early_stop)
