@@ -286,6 +286,22 @@ def vehicle_of(args):
     return nominal.replace(**changes, **({"corner": plant} if plant is not None else {}))
 
 
+def road_settings(args, defaults: dict, road: bool, used: tuple[str, ...] = ()) -> None:
+    """Settings of a random road (``defaults``: attribute -> its default; given as None
+    by the parser, so that a given one is told from the default): with no road
+    (``road`` false) a given one is refused in one line, unless it is in ``used`` (a
+    setting something else takes too, as the car's speed its bump); then the defaults
+    fill in."""
+    if not road:
+        for name, _ in defaults.items():
+            if getattr(args, name) is not None and name not in used:
+                flag = "--" + name.replace("_", "-")
+                raise CLIError(f"{flag} is a setting of the road: add --road SPEC")
+    for name, value in defaults.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+
+
 def add_executor_options(p: argparse.ArgumentParser, what: str, least: int = 0) -> None:
     """--workers N (local processes, at least ``least``; 0: this process) or --scheduler
     ADDRESS (a Dask cluster), exclusive; ``what`` is run there (for the help)."""

@@ -23,6 +23,7 @@ from .options import (
     plant_of,
     positive,
     progress_bar,
+    road_settings,
     vehicle_of,
 )
 
@@ -78,6 +79,7 @@ def cmd_ride(args) -> int:
     from fuzzyride.cosim.ride import ride
     from fuzzyride.files import atomic_open
 
+    road_settings(args, ROAD_DEFAULTS, road=True)
     vehicle = vehicle_of(args)
     if vehicle is not None:
         return _car_ride(args, vehicle)
@@ -214,6 +216,9 @@ def cmd_compare(args) -> int:
         raise CLIError("compare needs --road SPEC (repeatable) or --bumps")
     if args.lift_off and not args.road:
         raise CLIError("--lift-off is for the rides: add --road SPEC")
+    car = getattr(args, "vehicle", "quarter") == "full"
+    road_settings(args, ROAD_DEFAULTS, road=bool(args.road),
+                  used=("speed",) if car and args.bumps else ())
     vehicle = vehicle_of(args)
     if vehicle is not None:
         return _car_compare(args, vehicle)
@@ -481,14 +486,18 @@ def cmd_bode(args) -> int:
     return 0
 
 
+#: The random road's settings and their defaults (the parser gives None: road_settings).
+ROAD_DEFAULTS = {"speed": 20.0, "length": 200.0, "seed": 1, "lead_in": 1.0}
+
+
 def _add_road_options(p) -> None:
-    p.add_argument("--speed", type=positive("speed"), default=20.0,
+    p.add_argument("--speed", type=positive("speed"), default=None,
                    help="vehicle speed [m/s] (default 20)")
-    p.add_argument("--length", type=positive("length"), default=200.0,
+    p.add_argument("--length", type=positive("length"), default=None,
                    help="measured length of a random road [m] (default 200)")
-    p.add_argument("--seed", type=int_at_least("seed", 0), default=1,
+    p.add_argument("--seed", type=int_at_least("seed", 0), default=None,
                    help="seed of a random road: the same seed, the same road (default 1)")
-    p.add_argument("--lead-in", type=positive("lead-in"), default=1.0, metavar="S",
+    p.add_argument("--lead-in", type=positive("lead-in"), default=None, metavar="S",
                    help="a random road is faded in over S seconds, not measured (default 1)")
     p.add_argument("--lift-off", action="store_true",
                    help="a tire that can leave the ground (default: the paper's linear tire)")

@@ -25,6 +25,7 @@ from .options import (
     positive,
     progress_bar,
     progress_callback,
+    road_settings,
     step_setting,
     vehicle_of,
 )
@@ -43,6 +44,8 @@ def cmd_robust(args) -> int:
 
     parse_amplitudes(args.amplitudes)  # ValueError (one line) before any run
     design = resolve_design(args.design)  # refused here, before any run, if it is not one
+    road_settings(args, {"speed": 20.0, "length": 200.0, "road_seed": 1}, road=bool(args.road),
+                  used=("speed",) if args.vehicle == "full" else ())
     body = vehicle_of(args)
     car = body is not None
     if args.bump_pattern and not car:
@@ -132,10 +135,11 @@ def add_commands(sub) -> None:
                    help="seed of the random variants (default 1)")
     p.add_argument("--road", default=None, metavar="SPEC",
                    help="also the ride metrics on this road (docs/ride.md), e.g. iso8608:C")
-    p.add_argument("--speed", type=positive("speed"), default=20.0, help="[m/s] (default 20)")
-    p.add_argument("--length", type=positive("length"), default=200.0,
+    p.add_argument("--speed", type=positive("speed"), default=None,
+                   help="[m/s] of the road, and of the car's bump (default 20)")
+    p.add_argument("--length", type=positive("length"), default=None,
                    help="[m] of a random road (default 200)")
-    p.add_argument("--road-seed", type=int_at_least("road seed", 0), default=1,
+    p.add_argument("--road-seed", type=int_at_least("road seed", 0), default=None,
                    help="seed of a random road (default 1)")
     p.add_argument("--amplitudes", default=GRID, metavar="START:STOP:STEP",
                    help=f"each variant's bump grid in metres, a* then bisected (default "
