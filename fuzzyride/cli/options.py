@@ -286,6 +286,20 @@ def vehicle_of(args):
     return nominal.replace(**changes, **({"corner": plant} if plant is not None else {}))
 
 
+def add_csv_options(p: argparse.ArgumentParser, what: str) -> None:
+    """--csv FILE (``what`` it holds) and --csv-interval S (read by :func:`check_csv`)."""
+    p.add_argument("--csv", type=output_file, help=what)
+    p.add_argument("--csv-interval", type=positive("csv interval"), default=None, metavar="S",
+                   help="one CSV row every S seconds (default: every communication point); "
+                   "with --csv")
+
+
+def check_csv(args) -> None:
+    """--csv-interval without --csv refused in one line."""
+    if args.csv_interval is not None and not args.csv:
+        raise CLIError("--csv-interval is the CSV's: add --csv FILE")
+
+
 def road_settings(args, defaults: dict, road: bool, used: tuple[str, ...] = ()) -> None:
     """Settings of a random road (``defaults``: attribute -> its default; given as None
     by the parser, so that a given one is told from the default): with no road

@@ -12,10 +12,12 @@ from fuzzyride.fmus.vehicle import BUMP_PATTERNS
 from .options import (
     CLIError,
     add_controller_choice,
+    add_csv_options,
     add_plant_option,
     add_run_options,
     add_vehicle_options,
     amplitude,
+    check_csv,
     design_of,
     fmus_of,
     int_at_least,
@@ -80,6 +82,7 @@ def cmd_ride(args) -> int:
     from fuzzyride.files import atomic_open
 
     road_settings(args, ROAD_DEFAULTS, road=True)
+    check_csv(args)
     vehicle = vehicle_of(args)
     if vehicle is not None:
         return _car_ride(args, vehicle)
@@ -515,10 +518,8 @@ def add_commands(sub) -> None:
     p.add_argument("--road", default="iso8608:C", metavar="SPEC",
                    help=f"the road: {specs} (default iso8608:C)")
     _add_road_options(p)
-    p.add_argument("--csv", type=output_file, help="write time, road, body_acc, z1, "
-                   "tire_force, tire_load and F to this CSV file as the run goes")
-    p.add_argument("--csv-interval", type=positive("csv interval"), default=None, metavar="S",
-                   help="one CSV row every S seconds (default: every communication point)")
+    add_csv_options(p, "write time, road, body_acc, z1, tire_force, tire_load and F to this "
+                    "CSV file as the run goes")
     p.add_argument("--plot", type=output_file, help="write the road, body acc., tire load "
                    "and the body acc. PSD (with the passive car's) to this PNG; with "
                    "--vehicle full the roads, seat, pitch and roll acc., travels and tire "

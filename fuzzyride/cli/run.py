@@ -10,6 +10,7 @@ from fuzzyride.errors import Interrupted
 from .options import (
     CLIError,
     add_controller_choice,
+    add_csv_options,
     add_early_stop,
     add_executor_options,
     add_fmu_kind,
@@ -18,12 +19,12 @@ from .options import (
     add_run_options,
     add_vehicle_options,
     amplitude,
+    check_csv,
     design_of,
     fmus_of,
     output_dir,
     output_file,
     plant_of,
-    positive,
     progress_callback,
     run_bar,
     vehicle_of,
@@ -51,6 +52,7 @@ def cmd_simulate(args) -> int:
     from fuzzyride.cosim.scenarios import BumpRunner, bump_metrics, warn_coarse
     from fuzzyride.fmus.parameters import PlantParameters
 
+    check_csv(args)
     vehicle = vehicle_of(args)
     if vehicle is not None:
         return simulate_car(args, vehicle)
@@ -270,9 +272,7 @@ def add_commands(sub) -> None:
     add_run_options(p)
     add_plant_option(p)
     add_vehicle_options(p)
-    p.add_argument("--csv", type=output_file, help="write the time traces to this CSV file")
-    p.add_argument("--csv-interval", type=positive("csv interval"), default=None, metavar="S",
-                   help="one CSV row every S seconds (default: every communication point)")
+    add_csv_options(p, "write the time traces to this CSV file")
     p.add_argument("--plot", type=output_file,
                    help="write body acc., travel and force to this PNG")
     p.add_argument("--animate", type=output_file, metavar="FILE",
