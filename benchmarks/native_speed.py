@@ -18,7 +18,7 @@ the same number for both kinds), timed per call:
 1. the quarter car's 11 cm bump, paper-C2fs (``BumpRunner.run``), at the default step
    setting (step control) and at the fixed 5e-5 s step;
 2. the car's axle bump (``CarRunner.run``, 0.11 m, 20 m/s, paper-C2fs), at both steps;
-3. the car's ride over 200 m of an ISO 8608 class C road at 20 m/s (``car_ride``, its
+3. the car's ride over 200 m of an ISO 8608 class C road at 20 m/s (``ride`` on the car, its
    fixed 5e-5 s step, the runner and its five instances made in the call);
 4. one quarter-car GA evaluation and 5. one car GA evaluation: paper-C2fs's genes as the
    candidate, called as the GA calls it (``EvaluateCandidate(settings, fmus)(x)``, the
@@ -75,9 +75,10 @@ from fuzzyride.cosim.fmu import FMUInstance
 from fuzzyride.cosim.master import DEFAULT_STEP
 from fuzzyride.cosim.monolithic import simulate_monolithic
 from fuzzyride.cosim.monolithic_vehicle import simulate_vehicle_monolithic
-from fuzzyride.cosim.ride import car_ride
+from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.scenarios import BUMP_START, BumpRunner
 from fuzzyride.cosim.tracks import car_road_from_spec
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.cosim.wiring import QUARTER_CAR, VEHICLE, controller_calls
 from fuzzyride.errors import StepAccuracyWarning
 from fuzzyride.fmus import interface
@@ -459,7 +460,8 @@ def main(argv=None) -> int:
                                                    .run(AMPLITUDE)) for k in KINDS},
         "car axle bump 11 cm (5e-5 s)": {k: (lambda k=k: cars[("5e-5", k)].run(AMPLITUDE))
                                          for k in KINDS},
-        ride_label: {k: (lambda k=k: car_ride(design, road, fmus=fmus[k])) for k in KINDS},
+        ride_label: {k: (lambda k=k: ride(design, road, vehicle=Vehicle.car(speed=SPEED),
+                                          fmus=fmus[k])) for k in KINDS},
         "quarter GA evaluation (new candidate)": {k: fresh(("quarter", k)) for k in KINDS},
         "quarter GA evaluation (gains cached)": {k: (lambda k=k: tasks[("quarter", k)](x))
                                                  for k in KINDS},

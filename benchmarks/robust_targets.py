@@ -31,10 +31,11 @@ import numpy as np
 from fuzzyride.cosim.car import car_sweep
 from fuzzyride.cosim.master import FIXED_STEP
 from fuzzyride.cosim.plants import plant_variant
-from fuzzyride.cosim.ride import car_ride, ride
+from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES, MID_BAND, parse_amplitudes, sweep
 from fuzzyride.cosim.tracks import car_road_from_spec
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
 from fuzzyride.synthesis.design import resolve_design
@@ -80,7 +81,7 @@ def measure_car(name: str, fmus) -> dict:
                              "a_star": float(sw.a_star),
                              "X_0_5_corner": {k: float(sw.X_0_5_of(k)) for k in CORNERS}}
     road = car_road_from_spec("iso8608:C", speed=20.0, length=200.0, step=FIXED_STEP, seed=1)
-    m = car_ride(design, road, fmus=fmus)
+    m = ride(design, road, vehicle=Vehicle.car(), fmus=fmus)
     tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
     lift = max(CORNERS, key=lambda k: m.corners[k]["lift_off_fraction"])
     row["ride"] = {"aw": m.aw_seat, "tire_load": m.corners[tire]["rms_tire_load_ratio"],

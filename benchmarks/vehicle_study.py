@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from fuzzyride.cosim.car import CarRunner
-from fuzzyride.cosim.ride import car_ride, ride
+from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import (
     BUMP_START,
@@ -55,6 +55,7 @@ from fuzzyride.cosim.scenarios import (
     sweep,
 )
 from fuzzyride.cosim.tracks import car_road_from_spec
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
 
@@ -219,7 +220,7 @@ def quarter_bump_cell(design: str, grid, tol: float, fmus, cache: PassiveResults
 # -- rides ---------------------------------------------------------------------------------
 def car_ride_cell(design: str, cls: str, speed: float, length: float, fmus) -> dict:
     road = car_road_from_spec(f"iso8608:{cls}", speed=speed, length=length, seed=SEED)
-    m = car_ride(design_arg(design), road, fmus=fmus).as_dict()
+    m = ride(design_arg(design), road, vehicle=Vehicle.car(), fmus=fmus).as_dict()
     corners = m["corners"]
     tire = max(CORNERS, key=lambda k: corners[k]["rms_tire_load_ratio"])
     lift = max(CORNERS, key=lambda k: corners[k]["lift_off_fraction"])

@@ -41,7 +41,7 @@ from pathlib import Path
 from fuzzyride import __version__
 from fuzzyride.cosim.car import DEFAULT_SPEED, CarRunner, car_sweep
 from fuzzyride.cosim.master import DEFAULT_STEP
-from fuzzyride.cosim.ride import car_ride, ride
+from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import (
     DEFAULT_AMPLITUDES,
@@ -51,7 +51,8 @@ from fuzzyride.cosim.scenarios import (
     sweep,
 )
 from fuzzyride.cosim.stepping import describe_step
-from fuzzyride.cosim.tracks import car_road_from_spec
+from fuzzyride.cosim.tracks import road_for
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.interface import GAIN_UNITS
@@ -332,12 +333,13 @@ def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out:
     rows = [["road", "design", "a_w seat [m/s²]", "a_v total [m/s²]",
              "worst RMS tire load ratio", "worst max travel [cm]", "stop contacts"]]
     car["ride"] = []
+    the_car = Vehicle.car(vehicle, vehicle.corner, DEFAULT_SPEED)
     for cls in classes:
-        road = car_road_from_spec(f"iso8608:{cls}", vehicle=vehicle, speed=DEFAULT_SPEED,
-                                  length=length, seed=1, step=step)
+        road = road_for(the_car, f"iso8608:{cls}", speed=DEFAULT_SPEED, length=length,
+                        seed=1, step=step)
         for d in (None, design):
-            m = car_ride(d, road, rear_design=rear if d is not None else None,
-                         vehicle=vehicle, fmus=fmus, step=step)
+            m = ride(d, road, vehicle=the_car, rear_design=rear if d is not None else None,
+                     fmus=fmus, step=step)
             car["ride"].append(m.as_dict())
             tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
             travel = max(CORNERS, key=lambda k: m.corners[k]["max_travel"])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from .options import output_file
+from .options import add_quarter_only, output_file
 
 
 def cmd_synthesize(args) -> int:
@@ -58,4 +58,8 @@ def add_commands(sub) -> None:
     p.add_argument("--out", type=output_file,
                    help="write the design with its gains to this file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_quarter_only(
+        p, (
+            "the GH2 gains are synthesized on the quarter car, one corner; the "
+            "car runs a design's gains on every corner"))
     p.set_defaults(execute=cmd_synthesize)

@@ -21,7 +21,7 @@ from fuzzyride.cosim import interrupts
 from fuzzyride.errors import DesignError, FMUError, FMUFileError, FuzzyrideError, SynthesisError
 
 from . import design, interop, paper, report, ride, robust, run, tuning
-from .options import EXIT_BAD_INPUT, EXIT_FAILED, CLIError, Parser
+from .options import EXIT_BAD_INPUT, EXIT_FAILED, CLIError, Parser, check_quarter_only
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     interrupts.install()  # Ctrl-C stops at the next safe point, not inside an FMU
     warnings.showwarning = _warn_one_line
     try:
+        check_quarter_only(args)
         code = args.execute(args)
         interrupts.check()  # a Ctrl-C during the last writes: still an interrupted run
         return code

@@ -214,6 +214,21 @@ vehicle_setting = name_value("vehicle parameter", "NAME=VALUE, e.g. mass=1300")
 VEHICLES = ("quarter", "full")
 
 
+def add_quarter_only(p: argparse.ArgumentParser, why: str) -> None:
+    """--vehicle on a command that is the quarter car's: ``full`` refused in one line
+    saying ``why`` (:func:`check_quarter_only`, before any work)."""
+    p.add_argument("--vehicle", choices=VEHICLES, default="quarter",
+                   help=f"quarter (default; full is refused: {why})")
+    p.set_defaults(quarter_only=why)
+
+
+def check_quarter_only(args) -> None:
+    """CLIError (one line) for --vehicle full on a command that is the quarter car's."""
+    why = getattr(args, "quarter_only", None)
+    if why and getattr(args, "vehicle", "quarter") == "full":
+        raise CLIError(f"--vehicle full: {why}")
+
+
 def add_vehicle_options(p: argparse.ArgumentParser, rear_design: bool = True,
                         bumps: bool = True) -> None:
     """--vehicle, --vehicle-param, (``bumps``) --speed and --bump-pattern and
@@ -284,6 +299,18 @@ def vehicle_of(args):
         raise CLIError("--plant Mb: the car has no Mb; its sprung mass is --vehicle-param "
                        "mass=M (each corner carries its share)")
     return nominal.replace(**changes, **({"corner": plant} if plant is not None else {}))
+
+
+def vehicle_model(args):
+    """The vehicle a command runs (cosim.vehicles.Vehicle): the quarter car of --plant, or
+    with --vehicle full the car of the vehicle options (:func:`vehicle_of`) at --speed
+    (default 20 m/s); CLIError (one line) as vehicle_of."""
+    from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
+
+    body = vehicle_of(args)
+    if body is None:
+        return Vehicle.quarter(plant_of(args))
+    return Vehicle.car(body, body.corner, getattr(args, "speed", None) or DEFAULT_SPEED)
 
 
 def add_csv_options(p: argparse.ArgumentParser, what: str) -> None:

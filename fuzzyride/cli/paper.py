@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .options import add_run_options, fmus_of, output_dir, progress_bar
+from .options import add_quarter_only, add_run_options, fmus_of, output_dir, progress_bar
 
 
 def cmd_reproduce(args) -> int:
@@ -44,4 +44,8 @@ def add_commands(sub) -> None:
     p.add_argument("--no-common-q", action="store_true",
                    help="skip the common-Lyapunov-matrix variants")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_quarter_only(
+        p, (
+            "the paper's example is the quarter car's; the car's counterpart is "
+            "report DESIGN --vehicle full"))
     p.set_defaults(execute=cmd_reproduce)

@@ -14,6 +14,7 @@ from .options import (
     add_controller_choice,
     add_csv_options,
     add_plant_option,
+    add_quarter_only,
     add_run_options,
     add_vehicle_options,
     amplitude,
@@ -22,11 +23,10 @@ from .options import (
     fmus_of,
     int_at_least,
     output_file,
-    plant_of,
     positive,
     progress_bar,
     road_settings,
-    vehicle_of,
+    vehicle_model,
 )
 
 #: The metrics' rows of the text output and the Markdown table: key, header, scale, format.
@@ -43,21 +43,17 @@ TABLE = (("aw_body_acc", "a_w [m/s²]", 1.0, ".3f"),
          ("rms_force", "RMS force [N]", 1.0, ".0f"))
 
 
-def _road(args, spec: str):
-    from fuzzyride.cosim.roads import road_from_spec
+def _road(args, spec: str, vehicle=None):
+    """The road of ``spec`` for ``vehicle`` (the quarter car's one track, the car's two)."""
+    from fuzzyride.cosim.tracks import road_for
 
-    return road_from_spec(spec, speed=args.speed, length=args.length, step=args.step,
-                          seed=args.seed, lead_in=args.lead_in)
+    return road_for(vehicle, spec, speed=args.speed, length=args.length, step=args.step,
+                    seed=args.seed, lead_in=args.lead_in)
 
 
-def _plant_values(args) -> dict:
-    """Plant start values of a ride: the --plant variant's changes, the lift-off tire."""
-    from fuzzyride.cosim.plants import plant_changes
-
-    values: dict = dict(plant_changes(plant_of(args)))
-    if args.lift_off:
-        values["tire_lift_off"] = True
-    return values
+def _lift_off(args) -> dict:
+    """More plant start values of a ride: the lift-off tire (every corner's on the car)."""
+    return {"tire_lift_off": True} if args.lift_off else {}
 
 
 def _cell(row: dict, key: str, scale: float, fmt: str) -> str:
@@ -78,33 +74,39 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 def cmd_ride(args) -> int:
+    """``ride``: a design (or the passive suspension) on the quarter car or the car over
+    a road (the car's: two tracks, fuzzyride/cosim/tracks.py)."""
     from fuzzyride.cosim.ride import ride
     from fuzzyride.files import atomic_open
+    from fuzzyride.synthesis.design import resolve_design
 
     road_settings(args, ROAD_DEFAULTS, road=True)
     check_csv(args)
-    vehicle = vehicle_of(args)
-    if vehicle is not None:
-        return _car_ride(args, vehicle)
-    road = _road(args, args.road)  # a bad or too large road refused before any work
+    vehicle = vehicle_model(args)
+    road = _road(args, args.road, vehicle)  # a bad or too large road refused before work
     design = design_of(args)
-    fmus = fmus_of(args)
-    plant = _plant_values(args)
+    rear = resolve_design(args.rear_design) if getattr(args, "rear_design", None) else None
+    if rear is not None and design is None:
+        raise CLIError("--rear-design needs --design on the front axle")
+    kwargs = dict(vehicle=vehicle, rear_design=rear, fmus=fmus_of(args, car=vehicle.is_car),
+                  step=args.step, plant=_lift_off(args))
+    record = None
     if args.csv:
         with atomic_open(args.csv) as f:
-            result = ride(design, road, fmus=fmus, step=args.step, plant=plant, csv=f,
-                          csv_interval=args.csv_interval)
+            result = ride(design, road, csv=f, csv_interval=args.csv_interval, **kwargs)
+    elif args.plot and vehicle.is_car:  # the streamed record, one row a ms, for the figure
+        record = io.StringIO()
+        result = ride(design, road, csv=record, csv_interval=PLOT_INTERVAL, **kwargs)
     else:
-        result = ride(design, road, fmus=fmus, step=args.step, plant=plant)
+        result = ride(design, road, **kwargs)
     if args.plot:
-        from fuzzyride.plots import plot_ride
-
-        passive = (ride(None, road, fmus=fmus, step=args.step, plant=plant)
-                   if design is not None else None)
-        plot_ride(result, args.plot, passive=passive,
-                  title=f"{result.design} on {road.spec}" + _speed(road))
+        _plot_ride(args, result, road, vehicle, design, kwargs,
+                   record.getvalue() if record is not None else None)
     data = result.as_dict()
     if _printed_json(args, data):
+        return 0
+    if vehicle.is_car:
+        _print_car_ride(result, road, data)
         return 0
     print(f"design   {result.design}")
     print(f"road     {road.spec}{_speed(road)}, {_length(road)}measured "
@@ -116,51 +118,34 @@ def cmd_ride(args) -> int:
     return 0
 
 
+def _plot_ride(args, result, road, vehicle, design, kwargs, record: str | None) -> None:
+    """--plot: the quarter car's ride with the passive one's (its PSDs), the car's record
+    (``record``, or the --csv file's)."""
+    if vehicle.is_car:
+        from fuzzyride.plots import plot_car_ride
+
+        series = _read_series(record if record is not None else args.csv.read_text())
+        rear_name = f" / {result.rear_design}" if result.rear_design != result.design else ""
+        plot_car_ride(series, args.plot, measure_from=road.measure_from,
+                      z1_max=vehicle.corner.z1_max,
+                      title=f"{result.design}{rear_name} on the car, {road.spec}"
+                      + _speed(road))
+        return
+    from fuzzyride.cosim.ride import ride
+    from fuzzyride.plots import plot_ride
+
+    passive = ride(None, road, **kwargs) if design is not None else None
+    plot_ride(result, args.plot, passive=passive,
+              title=f"{result.design} on {road.spec}" + _speed(road))
+
+
 #: The car's text output per corner: key, header, scale, format (of TABLE's).
 CAR_CORNER_TABLE = tuple(row for row in TABLE if row[0] in (
     "aw_body_acc", "rms_body_acc", "rms_tire_load_ratio", "lift_off_fraction", "rms_travel",
     "max_travel", "stop_contacts"))
 
 
-def _car_ride(args, vehicle) -> int:
-    """``ride --vehicle full``: the car on a two-track road (fuzzyride/cosim/tracks.py)."""
-    from fuzzyride.cosim.ride import car_ride
-    from fuzzyride.cosim.tracks import car_road_from_spec
-    from fuzzyride.files import atomic_open
-    from fuzzyride.synthesis.design import resolve_design
-
-    road = car_road_from_spec(args.road, vehicle=vehicle, speed=args.speed,
-                              length=args.length, step=args.step, seed=args.seed,
-                              lead_in=args.lead_in)  # a bad road refused before any work
-    design = design_of(args)
-    rear = resolve_design(args.rear_design) if args.rear_design else None
-    if rear is not None and design is None:
-        raise CLIError("--rear-design needs --design on the front axle")
-    fmus = fmus_of(args, car=True)
-    plant = {"tire_lift_off": True} if args.lift_off else {}
-    kwargs = dict(rear_design=rear, vehicle=vehicle, fmus=fmus, step=args.step, plant=plant)
-    record = None
-    if args.csv:
-        with atomic_open(args.csv) as f:
-            result = car_ride(design, road, csv=f, csv_interval=args.csv_interval, **kwargs)
-    elif args.plot:  # the streamed record, one row a millisecond, for the figure
-        record = io.StringIO()
-        result = car_ride(design, road, csv=record, csv_interval=PLOT_INTERVAL, **kwargs)
-    else:
-        result = car_ride(design, road, **kwargs)
-    if args.plot:
-        from fuzzyride.plots import plot_car_ride
-
-        series = _read_series(record.getvalue() if record is not None
-                              else args.csv.read_text())
-        rear_name = f" / {result.rear_design}" if result.rear_design != result.design else ""
-        plot_car_ride(series, args.plot, measure_from=road.measure_from,
-                      z1_max=vehicle.corner.z1_max,
-                      title=f"{result.design}{rear_name} on the car, {road.spec}"
-                      + _speed(road))
-    data = result.as_dict()
-    if _printed_json(args, data):
-        return 0
+def _print_car_ride(result, road, data: dict) -> None:
     print(f"design   {result.design} (rear {result.rear_design}), the car")
     print(f"road     {road.spec}{_speed(road)}, rear wheels {road.delay:.3f} s later, "
           f"measured {result.measured_seconds:.2f} s" + _seed(road))
@@ -172,7 +157,6 @@ def _car_ride(args, vehicle) -> int:
                       ("aw_roll", "a_w roll [rad/s²]"), ("av_total", "a_v total [m/s²]")):
         print(f"  {head:24s} {data[key]:.3f}")
     print(f"  {'cosim seconds':24s} {result.cosim_seconds:.2f}")
-    return 0
 
 
 #: The interval of the record a car ride's figure is drawn from, without --csv [s].
@@ -209,8 +193,15 @@ def _length(road) -> str:
 
 
 def cmd_compare(args) -> int:
+    """``compare``: designs side by side on the quarter car or the car: their sweeps
+    (``--bumps``: X(0,5), a*; the car's per corner), the car's single bumps
+    (``--amplitude``) and rides on each ``--road`` (the car's on two tracks), against the
+    passive suspension (fuzzyride/cosim/compare.py)."""
+    from fuzzyride.cosim.compare import bump_rows, ride_row
     from fuzzyride.cosim.master import ClosedLoop
+    from fuzzyride.cosim.plants import plant_changes
     from fuzzyride.cosim.ride import ride
+    from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES, parse_amplitudes
     from fuzzyride.synthesis.design import resolve_design
 
     if not args.designs and not args.passive:
@@ -222,66 +213,99 @@ def cmd_compare(args) -> int:
     car = getattr(args, "vehicle", "quarter") == "full"
     road_settings(args, ROAD_DEFAULTS, road=bool(args.road),
                   used=("speed",) if car and args.bumps else ())
-    vehicle = vehicle_of(args)
-    if vehicle is not None:
-        return _car_compare(args, vehicle)
-    if args.amplitude:
+    vehicle = vehicle_model(args)
+    if args.amplitude and not car:
         raise CLIError("--amplitude is for the car's bumps: add --vehicle full (the quarter "
                        "car's --bumps is the sweep)")
-    roads = [_road(args, spec) for spec in args.road]  # bad specs refused before any work
+    for flag, used in (("--amplitude", args.amplitude), ("--bump-pattern", args.bump_pattern)):
+        if used and not args.bumps:
+            raise CLIError(f"{flag} is for the car's bumps: add --bumps")
+    roads = [_road(args, spec, vehicle) for spec in args.road]  # refused before any work
     designs = ([None] if args.passive else []) + [resolve_design(d) for d in args.designs]
-    fmus = fmus_of(args)
-    out: dict = {"designs": [d.name if d else "passive" for d in designs]}
-    sweeps = []
-    if args.bumps:
-        out["bumps"], sweeps = _compare_bumps(args, designs, fmus)
-    total = len(roads) * len(designs)
+    rear = resolve_design(args.rear_design) if getattr(args, "rear_design", None) else None
+    if rear is not None and not args.designs:
+        raise CLIError("--rear-design needs a design on the front axle, not --passive alone")
+    fmus = fmus_of(args, car=car)
+    sweep_runs = len(parse_amplitudes(DEFAULT_AMPLITUDES)) * (1 + len(args.designs))
+    total = ((sweep_runs if args.bumps else 0)
+             + (len(args.amplitude) * (1 + len(args.designs)) if args.amplitude else 0)
+             + len(roads) * len(designs))
     bar = progress_bar(total=total, unit="run", desc="compare", leave=False,
                        disable=args.json and not args.progress)
-    rides = []
-    plant = _plant_values(args)
+    out: dict = ({"vehicle": "full"} if car else {})
+    out["designs"] = [d.name if d else "passive" for d in designs]
+    if car:
+        out.update(rear_design=rear.name if rear else None,
+                   plant=plant_changes(vehicle.corner))
+    sweeps, rides = [], []
     try:
-        with ClosedLoop(fmus.plant) as passive_loop, \
-                ClosedLoop(fmus.plant, fmus.controller) as loop:
+        if args.bumps:
+            out["bumps"], sweeps = _compare_bumps(args, designs, fmus, vehicle, rear,
+                                                  lambda: bar.update(1))
+        if args.amplitude:
+            out["bump_runs"] = bump_rows(
+                designs, args.amplitude, vehicle, args.bump_pattern or "axle",
+                rear_design=rear, fmus=fmus, step=args.step,
+                progress=lambda done, _total: bar.update(1))
+        plant_fmu = vehicle.plant_fmu(fmus)
+        with ClosedLoop(plant_fmu, wiring=vehicle.wiring) as passive_loop, \
+                ClosedLoop(plant_fmu, fmus.controller, wiring=vehicle.wiring) as loop:
             for road in roads:
                 per_road = []
                 for d in designs:
-                    r = ride(d, road, step=args.step, plant=plant,
-                             loop=loop if d is not None else passive_loop)
-                    per_road.append(r)
+                    per_road.append(ride(d, road, vehicle=vehicle,
+                                         rear_design=rear if d is not None else None,
+                                         step=args.step, plant=_lift_off(args),
+                                         loop=loop if d is not None else passive_loop))
                     bar.update(1)
                 rides.append(per_road)
     finally:
         bar.close()
-    rows = [r.as_dict() for per_road in rides for r in per_road]
-    if rides:
+    rows = [ride_row(r) for per_road in rides for r in per_road]
+    if rows:
         out["rides"] = rows
+    if car:
+        out["markdown"] = car_markdown_tables(out.get("bump_runs", []), rows,
+                                              out.get("bumps", []))
+    elif rows:
         out["markdown"] = markdown_table(rows)
     if args.plot:
-        from fuzzyride.plots import plot_compare
-
-        base = Path(args.plot)
-        for i, (road, per_road) in enumerate(zip(roads, rides, strict=True)):
-            path = base if len(roads) == 1 else base.with_name(f"{base.stem}-{i + 1}{base.suffix}")
-            plot_compare(per_road, path, title=f"{road.spec}{_speed(road)}")
-        if sweeps:
-            from fuzzyride.plots import plot_sweeps
-
-            plot_sweeps(sweeps, base if not roads else
-                        base.with_name(f"{base.stem}-bumps{base.suffix}"),
-                        title="X(a): peak body acc. closed / open loop")
+        _plot_compare(args.plot, vehicle, roads, rides, sweeps, out, rear)
     if args.json:
         print(json.dumps(out))
         return 0
-    if "bumps" in out:
+    if "bumps" in out and not car:
         print("| design | X(0,5) | a* [cm] | X_max over 5-9 cm |\n|---|---|---|---|")
         for row in out["bumps"]:
             print(f"| {row['design']} | {row['X_0_5']:.3f} | {100 * row['a_star']:.2f} | "
                   f"{row['X_max_mid']:.3f} |")
         print()
-    if rides:
+    if "markdown" in out:
         print(out["markdown"])
     return 0
+
+
+def _plot_compare(path, vehicle, roads, rides, sweeps, out: dict, rear) -> None:
+    """--plot of compare: the car's bump and ride rows in one figure; the quarter car's
+    rides per road (PSDs and bars; -1, -2 ... for several roads) and its sweeps."""
+    if vehicle.is_car:
+        from fuzzyride.plots import plot_car_compare
+
+        plot_car_compare(out.get("bump_runs", []), out.get("rides", []), path,
+                         title="the car" + (f", rear axle {rear.name}" if rear else ""))
+        return
+    from fuzzyride.plots import plot_compare
+
+    base = Path(path)
+    for i, (road, per_road) in enumerate(zip(roads, rides, strict=True)):
+        one = base if len(roads) == 1 else base.with_name(f"{base.stem}-{i + 1}{base.suffix}")
+        plot_compare(per_road, one, title=f"{road.spec}{_speed(road)}")
+    if sweeps:
+        from fuzzyride.plots import plot_sweeps
+
+        plot_sweeps(sweeps, base if not roads else
+                    base.with_name(f"{base.stem}-bumps{base.suffix}"),
+                    title="X(a): peak body acc. closed / open loop")
 
 
 #: The car's bump table: key, header, scale, format (of compare --vehicle full's rows).
@@ -355,92 +379,18 @@ def car_markdown_tables(bumps: list[dict], rides: list[dict],
     return "\n\n".join(tables)
 
 
-def _car_compare(args, vehicle) -> int:
-    """``compare --vehicle full``: the designs on the car's bumps (the built-in bump at
-    each --amplitude, in --bump-pattern) and on two-track roads, against the passive
-    car (fuzzyride/cosim/car_compare.py)."""
-    from fuzzyride.cosim.car_compare import car_bump_rows, car_ride_row
-    from fuzzyride.cosim.plants import plant_changes
-    from fuzzyride.cosim.ride import car_ride
-    from fuzzyride.cosim.tracks import car_road_from_spec
-    from fuzzyride.synthesis.design import resolve_design
-
-    for flag, used in (("--amplitude", args.amplitude), ("--bump-pattern", args.bump_pattern)):
-        if used and not args.bumps:
-            raise CLIError(f"{flag} is for the car's bumps: add --bumps")
-    roads = [car_road_from_spec(spec, vehicle=vehicle, speed=args.speed, length=args.length,
-                                step=args.step, seed=args.seed, lead_in=args.lead_in)
-             for spec in args.road]  # bad specs refused before any work
-    designs = ([None] if args.passive else []) + [resolve_design(d) for d in args.designs]
-    rear = resolve_design(args.rear_design) if args.rear_design else None
-    if rear is not None and not args.designs:
-        raise CLIError("--rear-design needs a design on the front axle, not --passive alone")
-    amplitudes = args.amplitude or [0.05]
-    fmus = fmus_of(args, car=True)
-    from fuzzyride.cosim.scenarios import DEFAULT_AMPLITUDES, parse_amplitudes
-
-    sweep_runs = len(parse_amplitudes(DEFAULT_AMPLITUDES)) * (1 + len(args.designs))
-    total = ((sweep_runs if args.bumps else 0)
-             + (len(amplitudes) * (1 + len(args.designs)) if args.bumps and args.amplitude
-                else 0) + len(roads) * len(designs))
-    bar = progress_bar(total=total, unit="run", desc="compare", leave=False,
-                       disable=args.json and not args.progress)
-    out: dict = {"vehicle": "full", "designs": [d.name if d else "passive" for d in designs],
-                 "rear_design": rear.name if rear else None,
-                 "plant": plant_changes(vehicle.corner)}
-    try:
-        if args.bumps:
-            from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
-
-            car = Vehicle.car(vehicle, vehicle.corner, args.speed or DEFAULT_SPEED)
-            out["bumps"] = _compare_bumps(args, designs, fmus, car, rear,
-                                          lambda: bar.update(1))[0]
-        if args.bumps and args.amplitude:
-            out["bump_runs"] = car_bump_rows(
-                designs, amplitudes, args.bump_pattern or "axle", rear_design=rear,
-                vehicle=vehicle, fmus=fmus, step=args.step, speed=args.speed,
-                progress=lambda done, _total: bar.update(1))
-        plant = {"tire_lift_off": True} if args.lift_off else {}
-        rides = []
-        for road in roads:
-            for d in designs:
-                m = car_ride(d, road, rear_design=rear if d is not None else None,
-                             vehicle=vehicle, fmus=fmus, step=args.step, plant=plant)
-                rides.append(car_ride_row(m))
-                bar.update(1)
-    finally:
-        bar.close()
-    if rides:
-        out["rides"] = rides
-    out["markdown"] = car_markdown_tables(out.get("bump_runs", []), rides,
-                                          out.get("bumps", []))
-    if args.plot:
-        from fuzzyride.plots import plot_car_compare
-
-        plot_car_compare(out.get("bump_runs", []), rides, args.plot,
-                         title="the car" + (f", rear axle {rear.name}" if rear else ""))
-    if args.json:
-        print(json.dumps(out))
-        return 0
-    print(out["markdown"])
-    return 0
-
-
-def _compare_bumps(args, designs, fmus, vehicle=None, rear=None, tick=None
+def _compare_bumps(args, designs, fmus, vehicle, rear=None, tick=None
                    ) -> tuple[list[dict], list]:
     """``compare --bumps``: each design's sweep over the default grid against one passive
-    vehicle, on the quarter car of --plant or on ``vehicle`` (the car: ``rear`` on its rear
-    axle, --bump-pattern; its rows add X(0,5) per corner); ``tick()`` after each run."""
+    ``vehicle`` (the car: ``rear`` on its rear axle, --bump-pattern; its rows add X(0,5)
+    per corner); ``tick()`` after each run."""
     from fuzzyride.cosim.scenarios import (
         DEFAULT_AMPLITUDES,
         PassiveResults,
         parse_amplitudes,
         sweep,
     )
-    from fuzzyride.cosim.vehicles import Vehicle
-
     grid = parse_amplitudes(DEFAULT_AMPLITUDES)
-    vehicle = vehicle or Vehicle.quarter(plant_of(args))
     pattern = (args.bump_pattern or "axle") if vehicle.is_car else None
     passive = PassiveResults(fmus=fmus, vehicle=vehicle, step=args.step,
                              pattern=pattern)  # one open loop for all
@@ -559,4 +509,9 @@ def add_commands(sub) -> None:
     add_controller_choice(p)
     p.add_argument("--plot", type=output_file, help="write the Bode magnitudes to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_quarter_only(
+        p, (
+            "bode is the frequency response of one corner's linear loop, the "
+            "quarter car the GH2 synthesis designs on; the car has no linear "
+            "model here (its corners on roads: ride --vehicle full)"))
     p.set_defaults(execute=cmd_bode)

@@ -1,9 +1,11 @@
 """Ride over a road: comfort (ISO 2631-1), road holding and travel of one run, streamed.
 
 :class:`RideMeter` takes the record of a run chunk by chunk (the master's ``sink``), so a
-long road needs no full trace; :func:`ride` runs a design (or the passive car) over a
-:class:`~fuzzyride.cosim.roads.Road` and returns :class:`RideMetrics` with the Welch
-spectra of body acceleration and tire load.
+long road needs no full trace; :func:`ride` runs a design (or the passive suspension) on a
+vehicle (cosim/vehicles.py) over a road and returns the quarter car's :class:`RideMetrics`
+with the Welch spectra of body acceleration and tire load, or the car's
+:class:`CarRideMetrics`: per corner the same (a RideMeter on each corner's signals), and
+the body's and the seat's comfort.
 
 Definitions (docs/ride.md), over the measured part of the run (t >= ``measure_from``, after
 a random road's lead-in); SI units, the unit in each name's docs:
@@ -22,6 +24,7 @@ a random road's lead-in); SI units, the unit in each name's docs:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 from dataclasses import dataclass, field
@@ -33,11 +36,11 @@ from fuzzyride.fmus.build import ensure_fmus
 from fuzzyride.fmus.vehicle import CORNERS
 
 from . import comfort
-from .car import CarRunner
 from .master import FIXED_STEP, UNITS, ClosedLoop, csv_header, output_every, unit_of
-from .roads import Road, check_drive
+from .roads import check_drive
 from .scenarios import as_design
 from .stepping import fixed_step
+from .vehicles import Vehicle
 
 #: The signals a ride run records (plant outputs; u is read from the controller too).
 RIDE_SIGNALS = ("body_acc", "tire_force", "tire_load", "z1", "F", "road")
@@ -177,6 +180,10 @@ class RideMeter:
         f, p = signal.welch(data, fs=fs, nperseg=nper, axis=0)
         return Spectrum(f, p[:, 0]), Spectrum(f, p[:, 1])
 
+    def measure(self, trace) -> RideMetrics:
+        """The metrics of the run whose record this meter was fed (a master Trace)."""
+        return self.metrics(trace.stop_contacts, trace.cosim_seconds)
+
     def metrics(self, stop_contacts: int, cosim_seconds: float = math.nan) -> RideMetrics:
         if self.n == 0:
             raise ValueError(f"the run has no point at or after t = {self.measure_from} s "
@@ -204,44 +211,85 @@ class RideMeter:
         )
 
 
-def ride(design, road: Road, *, fmus=None, step: float | str = FIXED_STEP,
-         plant: dict | None = None, loop: ClosedLoop | None = None, csv=None,
-         csv_interval: float | None = None, spectra: bool = True) -> RideMetrics:
-    """Run ``design`` (a Design, a shipped name or a design file; None: the passive car)
-    over ``road`` and measure it. ``plant``: plant start values (e.g. ``tire_lift_off``);
-    ``csv``: an open text file the record is written to as it streams (every
-    communication point, or every ``csv_interval`` [s]). ``loop``: a ClosedLoop to reuse
-    (its controller FMU is used only when a design is given). ``step``: a number [s], or
-    ``"auto"`` for the default fixed step (a road run keeps a uniform grid: the Wk filter
-    and the road's sampling need one). RoadError before any run for a road whose drive
-    at ``step`` would take more than MAX_ROAD_BYTES (fuzzyride/cosim/roads.py)."""
+def ride(design, road, *, vehicle: Vehicle | None = None, rear_design=None, fmus=None,
+         step: float | str = FIXED_STEP, plant: dict | None = None,
+         loop: ClosedLoop | None = None, csv=None, csv_interval: float | None = None,
+         spectra: bool = True) -> RideMetrics | CarRideMetrics:
+    """Run ``design`` (a Design, a shipped name or a design file; None: the passive
+    suspension) on ``vehicle`` (default the quarter car; the car: ``Vehicle.car(...)``
+    with ``rear_design`` on its rear axle, default ``design``) over ``road`` (the car's: a
+    :class:`~fuzzyride.cosim.tracks.CarRoad`, see :func:`~fuzzyride.cosim.tracks.road_for`)
+    and measure it: the quarter car's RideMetrics, the car's CarRideMetrics (per corner
+    the quarter car's, and the body's and the seat's). ``plant``: more plant start values
+    (``tire_lift_off``, a variant's; on the car every corner's); ``csv``: an open text
+    file the record is written to as it streams (every communication point, or every
+    ``csv_interval`` [s]). ``loop``: a ClosedLoop of this vehicle to reuse (its controllers
+    are used only when a design is given). ``step``: a number [s], or ``"auto"`` for the
+    default fixed step (a road run keeps a uniform grid: the Wk filter and the road's
+    sampling need one). RoadError before any run for a road whose drive at ``step`` would
+    take more than MAX_ROAD_BYTES (fuzzyride/cosim/roads.py)."""
     step = fixed_step(step, FIXED_STEP)
     check_drive(road, step)
-    design = as_design(design)
-    values = dict(plant or {})
-    if design is None:
-        values["passive"] = True
-    meter = RideMeter(step, road.measure_from, spectra=spectra)
-    sink = meter if csv is None else _Tee(meter, csv, step, csv_interval)
+    design, rear = as_design(design), as_design(rear_design)
+    vehicle = vehicle or Vehicle.quarter()
+    if vehicle.is_car and road.speed and road.speed != vehicle.speed:
+        vehicle = dataclasses.replace(vehicle, speed=road.speed)
+    if rear is not None and (design is None or not vehicle.is_car):
+        raise ValueError("a rear design is the car's, beside a design on its front axle")
+    values = _ride_values(vehicle, design, plant)
+    meter = ride_meter(vehicle, step, road.measure_from, spectra)
+    columns = ride_csv_columns(vehicle)
+    units = {c: unit_of(c) for c in columns} if vehicle.is_car else UNITS
+    sink = meter if csv is None else _Tee(meter, csv, step, csv_interval, columns, units)
     own = loop is None
     if own:
         fmus = fmus or ensure_fmus()
-        loop = ClosedLoop(fmus.plant, fmus.controller if design is not None else None)
+        loop = ClosedLoop(vehicle.plant_fmu(fmus),
+                          fmus.controller if design is not None else None,
+                          wiring=vehicle.wiring)
     wall = _time.perf_counter()
     try:
-        trace = loop.run(values, design.controller_start_values() if design else None,
+        trace = loop.run(values, vehicle.controller_values(design, rear),
                          stop_time=road.duration, step=step, road=road, sink=sink,
                          record_controller=False)
     finally:
         if own:
             loop.close()
     wall = _time.perf_counter() - wall
-    out = meter.metrics(trace.stop_contacts, trace.cosim_seconds)
+    out = meter.measure(trace)
     out.road = road.describe()
     out.design = design.name if design is not None else "passive"
-    out.plant = dict(plant or {})
+    if vehicle.is_car:
+        out.vehicle = values
+        out.rear_design = (rear or design).name if design is not None else "passive"
+    else:
+        out.plant = {k: v for k, v in values.items() if k != "passive"}
     out.wall_seconds = wall
     return out
+
+
+def _ride_values(vehicle: Vehicle, design, plant: dict | None) -> dict:
+    """The plant's start values of a ride: the vehicle's (the quarter car's changes from
+    the nominal corner; the car's body, corners and speed) and ``passive``, then
+    ``plant``."""
+    return dict(vehicle.plant_values(passive=design is None), **(plant or {}))
+
+
+def ride_meter(vehicle: Vehicle, step: float, measure_from: float = 0.0,
+               spectra: bool = True) -> RideMeter | CarRideMeter:
+    """The meter of a ride of ``vehicle`` (a master ``sink``; ``measure(trace)`` gives
+    its metrics): the quarter car's RideMeter, the car's CarRideMeter."""
+    if vehicle.is_car:
+        return CarRideMeter(step, measure_from, spectra=spectra)
+    return RideMeter(step, measure_from, spectra=spectra)
+
+
+def ride_csv_columns(vehicle: Vehicle) -> tuple[str, ...]:
+    """The columns of a ride's CSV: the quarter car's _Tee.COLUMNS; the car's time, each
+    of CORNER_CSV per corner, the body's BODY_SIGNALS."""
+    if not vehicle.is_car:
+        return _Tee.COLUMNS
+    return ("time", *(f"{s}_{k}" for s in CORNER_CSV for k in CORNERS), *BODY_SIGNALS)
 
 
 class _Tee:
@@ -348,6 +396,10 @@ class CarRideMeter:
                 self.sum2[name] += float(x @ x)
                 self.peak[name] = max(self.peak[name], float(np.max(np.abs(x))))
 
+    def measure(self, trace) -> CarRideMetrics:
+        """The metrics of the run whose record this meter was fed (a master Trace)."""
+        return self.metrics(trace.corner_contacts, trace.cosim_seconds)
+
     def metrics(self, corner_contacts: dict, cosim_seconds: float = math.nan
                 ) -> CarRideMetrics:
         corners, spectra = {}, {}
@@ -370,35 +422,3 @@ class CarRideMeter:
             body=body, measured_seconds=n * self.h,
             stop_contacts=sum(corner_contacts.values()), cosim_seconds=cosim_seconds,
             spectra=spectra)
-
-
-def car_csv_columns() -> tuple[str, ...]:
-    """The columns of a car ride's CSV: time, each of CORNER_CSV per corner, the body."""
-    return ("time", *(f"{s}_{k}" for s in CORNER_CSV for k in CORNERS), *BODY_SIGNALS)
-
-
-def car_ride(design, road, *, rear_design=None, vehicle=None, fmus=None,
-             step: float | str = FIXED_STEP, plant: dict | None = None, csv=None,
-             csv_interval: float | None = None) -> CarRideMetrics:
-    """Run the car with ``design`` on every corner (``rear_design`` on the rear axle;
-    None: passive) over ``road`` (a :class:`~fuzzyride.cosim.tracks.CarRoad` made for the
-    same ``vehicle`` and speed) and measure it; ``plant``: start values on every corner
-    (``tire_lift_off``); ``csv``: an open text file the record streams to. RoadError
-    before any run for a road whose drive would take more than MAX_ROAD_BYTES."""
-    step = fixed_step(step, FIXED_STEP)
-    check_drive(road, step)
-    meter = CarRideMeter(step, road.measure_from)
-    columns = car_csv_columns()
-    sink = meter if csv is None else _Tee(meter, csv, step, csv_interval, columns,
-                                          {c: unit_of(c) for c in columns})
-    wall = _time.perf_counter()
-    with CarRunner(design, rear_design=rear_design, vehicle=vehicle, fmus=fmus, step=step,
-                   speed=road.speed or 20.0) as runner:
-        trace = runner.drive(road, sink, plant)
-        out = meter.metrics(trace.corner_contacts, trace.cosim_seconds)
-        out.vehicle = dict(runner.plant_values)
-        out.design = runner.design.name if runner.design else "passive"
-        out.rear_design = runner.rear_design.name if runner.rear_design else "passive"
-    out.wall_seconds = _time.perf_counter() - wall
-    out.road = road.describe()
-    return out

@@ -179,3 +179,16 @@ def car_road_from_spec(spec: str, *, vehicle: VehicleParameters | None = None,
                        measure_from=one.measure_from, **common)
     check_drive(road, step)
     return road
+
+
+def road_for(vehicle, spec: str, *, speed: float = 20.0, length: float = 200.0,
+             step: float | str = DEFAULT_STEP, seed: int = 1, duration: float = 1.5,
+             lead_in: float = DEFAULT_LEAD_IN) -> Road | CarRoad:
+    """The road of ``spec`` for ``vehicle`` (a cosim.vehicles.Vehicle; None: the quarter
+    car): the quarter car's one track (roads.road_from_spec), the car's two tracks for its
+    body (:func:`car_road_from_spec`). RoadError (one line) before any of it is made."""
+    size = dict(speed=speed, length=length, step=step, seed=seed, duration=duration,
+                lead_in=lead_in)
+    if vehicle is None or not vehicle.is_car:
+        return road_from_spec(spec, **size)
+    return car_road_from_spec(spec, vehicle=vehicle.body, **size)

@@ -176,17 +176,8 @@ def measure_variant(settings: RobustSettings, fmus: FMUPaths,
     }
     if car:
         out["X_0_5_corners"] = {k: _finite(closed.X_0_5_of(k)) for k in closed.X_corners}
-    if settings.road and car:
-        out.update(_car_ride(settings, vehicle, design, fmus))
-    elif settings.road:
-        from fuzzyride.cosim.ride import METRICS, ride
-        from fuzzyride.cosim.roads import road_from_spec
-
-        road = road_from_spec(settings.road, speed=settings.speed, length=settings.length,
-                              seed=settings.road_seed, step=settings.step)
-        metrics = ride(design, road, fmus=fmus, step=settings.step, plant=changes,
-                       spectra=False).as_dict()
-        out.update({f"ride_{k}": metrics[k] for k in METRICS})
+    if settings.road:
+        out.update(_ride(settings, vehicle, design, fmus))
     return out
 
 
@@ -194,16 +185,19 @@ def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _car_ride(settings: RobustSettings, vehicle: Vehicle, design, fmus: FMUPaths) -> dict:
-    """The car's ride metrics on the study's road (two tracks): the seat's a_w, a_v, and
-    the worst corner's RMS tire load ratio, lift-off fraction and travel."""
-    from fuzzyride.cosim.ride import car_ride
-    from fuzzyride.cosim.tracks import car_road_from_spec
+def _ride(settings: RobustSettings, vehicle: Vehicle, design, fmus: FMUPaths) -> dict:
+    """The ride metrics on the study's road (the car's on two tracks): the quarter car's
+    METRICS; the car's seat a_w, a_v and the worst corner's RMS tire load ratio, lift-off
+    fraction and travel."""
+    from fuzzyride.cosim.ride import METRICS, ride
+    from fuzzyride.cosim.tracks import road_for
 
-    road = car_road_from_spec(settings.road, vehicle=vehicle.body, speed=settings.speed,
-                              length=settings.length, seed=settings.road_seed,
-                              step=settings.step)
-    m = car_ride(design, road, vehicle=vehicle.body, fmus=fmus, step=settings.step)
+    road = road_for(vehicle, settings.road, speed=settings.speed, length=settings.length,
+                    seed=settings.road_seed, step=settings.step)
+    m = ride(design, road, vehicle=vehicle, fmus=fmus, step=settings.step, spectra=False)
+    if not vehicle.is_car:
+        metrics = m.as_dict()
+        return {f"ride_{k}": metrics[k] for k in METRICS}
     c = m.corners
     return {"ride_aw_seat": m.aw_seat, "ride_av_total": m.av_total,
             **{f"ride_{key}": max(c[k][key] for k in c)

@@ -1,4 +1,4 @@
-"""The car on two-track roads (cosim/ride.py car_ride, cosim/tracks.py): the decoupled
+"""The car on two-track roads (cosim/ride.py ride on the car, cosim/tracks.py): the decoupled
 car of SPEC §12 is four quarter cars; the default car rolls on two tracks."""
 
 from __future__ import annotations
@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from fuzzyride.cosim import comfort
-from fuzzyride.cosim.ride import CORNER_METRICS, car_ride, ride
+from fuzzyride.cosim.ride import CORNER_METRICS, ride
 from fuzzyride.cosim.roads import Road
 from fuzzyride.cosim.tracks import car_road_from_spec
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
 
 DESIGN = "paper-C2fs"
@@ -28,7 +29,7 @@ def decoupled(fmus):
     vp = _decoupled()
     road = car_road_from_spec("iso8608:C@axle", vehicle=vp, speed=SPEED, length=LENGTH,
                               seed=2)
-    return vp, road, car_ride(DESIGN, road, vehicle=vp, fmus=fmus)
+    return vp, road, ride(DESIGN, road, vehicle=Vehicle.car(vp), fmus=fmus)
 
 
 def test_decoupled_car_is_four_quarter_cars(decoupled, fmus):
@@ -51,7 +52,7 @@ def test_decoupled_car_is_four_quarter_cars(decoupled, fmus):
 
 def test_default_car_on_two_tracks_is_consistent(fmus):
     road = car_road_from_spec("iso8608:C", speed=SPEED, length=LENGTH, seed=2)
-    car = car_ride(DESIGN, road, fmus=fmus)
+    car = ride(DESIGN, road, vehicle=Vehicle.car(), fmus=fmus)
     assert set(car.corners) == set(CORNERS)
     for k, metrics in car.corners.items():
         assert set(metrics) == set(CORNER_METRICS)

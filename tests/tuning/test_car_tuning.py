@@ -1,7 +1,7 @@
 """Tuning on the full car (``tune --vehicle full``, issue 24) with real FMUs: the worst
 corner's J against the quarter car's on the decoupled car (SPEC §12), one design against
 the same design per axle, the front and rear designs where they belong, the car's ride
-objectives against ``car_ride``, a tiny GA run that resumes to the uninterrupted result,
+objectives against ``ride`` on the car, a tiny GA run that resumes to the uninterrupted result,
 the checkpoint's guard on the vehicle settings, and the executors (local processes, a
 Dask LocalCluster on loopback) giving the in-process numbers.
 
@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 
 from fuzzyride.cosim.car import CarRunner
-from fuzzyride.cosim.ride import car_ride
 from fuzzyride.cosim.scenarios import bump_scenario
 from fuzzyride.cosim.tracks import car_road_from_spec
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.errors import TuningError
 from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
 from fuzzyride.synthesis.design import Design, load_design, resolve_design
@@ -211,8 +211,8 @@ def test_the_cars_robust_objectives_are_its_seat_comfort_and_worst_tire(fmus, de
     assert ev.ok, ev.message
     road = car_road_from_spec("iso8608:C", vehicle=DECOUPLED, speed=20.0, length=10.0,
                               step=SHORT["step"], seed=1)
-    m = car_ride(s.design(ev.x, gains=ev.gains), road, vehicle=DECOUPLED, fmus=fmus,
-                 step=SHORT["step"])
+    m = ride(s.design(ev.x, gains=ev.gains), road, vehicle=Vehicle.car(DECOUPLED),
+             fmus=fmus, step=SHORT["step"])
     tire = max(m.corners[k]["rms_tire_load_ratio"] for k in CORNERS)
     aw_seat, av_total, tire_load = ev.objectives
     assert aw_seat == pytest.approx(m.aw_seat, rel=1e-12)

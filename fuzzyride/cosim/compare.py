@@ -1,17 +1,17 @@
-"""Several designs on the full car, side by side: one row of numbers per bump run or ride.
+"""Several designs side by side, on either vehicle: one row of numbers per bump run or
+ride, what ``compare`` prints: a flat dict (SI units: m, m/s^2, rad/s^2, N).
 
-A row is what ``compare --vehicle full`` prints, a flat dict (SI units: m, m/s^2,
-rad/s^2, N):
-
-* a bump (:func:`car_bump_rows`, the plant's built-in bump of
-  :class:`~fuzzyride.cosim.car.CarRunner`, the same run as ``simulate --vehicle full``):
+* a ride (:func:`ride_row`): the quarter car's is its RideMetrics' ``as_dict()``; the
+  car's (a :class:`~fuzzyride.cosim.ride.CarRideMetrics`) ``aw_seat``, ``aw_pitch``,
+  ``aw_roll``, ``av_total``, the worst corner's ``rms_tire_load_ratio`` and ``max_travel``
+  (with the corners), stop contacts;
+* a single bump of the car (:func:`bump_rows`, the plant's built-in bump of a
+  :class:`~fuzzyride.cosim.runner.BumpRunner` on the car, the run of ``simulate``):
   ``peak_body_acc``, ``peak_travel``, ``peak_force`` of the worst corner (each the
   largest over the four corners, with the corner it is at), ``peak_seat_acc``,
   ``peak_pitch_acc``, ``peak_roll_acc``, X of each corner against the passive car's
-  same corner on the same bump (``X``, and ``X_worst`` the largest), stop contacts;
-* a ride (:func:`car_ride_row`, a :class:`~fuzzyride.cosim.ride.CarRideMetrics`):
-  ``aw_seat``, ``aw_pitch``, ``aw_roll``, ``av_total``, the worst corner's
-  ``rms_tire_load_ratio`` and ``max_travel`` (with the corners), stop contacts.
+  same corner on the same bump (``X``, and ``X_worst`` the largest), stop contacts.
+  The quarter car's bumps are its sweeps (``compare --bumps``: X(0,5), a*).
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ import math
 
 from fuzzyride.fmus.vehicle import CORNERS
 
-from .car import DEFAULT_SPEED, CarResult, CarRunner, car_metrics
+from .bumps import BumpResult
 from .master import DEFAULT_STEP
+from .runner import BumpRunner
+from .vehicles import Vehicle
 
 #: The worst-corner keys of a bump row: the row's key, the corner metric's.
 BUMP_WORST = (("peak_body_acc", "peak_body_acc"), ("peak_travel", "peak_travel"),
@@ -36,7 +38,7 @@ def _worst(values: dict[str, float]) -> tuple[str, float]:
     return corner, values[corner]
 
 
-def car_bump_row(result: CarResult, passive: CarResult, design: str,
+def bump_row(result: BumpResult, passive: BumpResult, design: str,
                  rear_design: str) -> dict:
     """The row of one car bump run (``result``) against the passive car's same bump."""
     row: dict = {"design": design, "rear_design": rear_design,
@@ -55,21 +57,24 @@ def car_bump_row(result: CarResult, passive: CarResult, design: str,
     return row
 
 
-def car_bump_rows(designs, amplitudes, pattern: str = "axle", *, rear_design=None,
-                  vehicle=None, fmus=None, step: float | str = DEFAULT_STEP,
-                  speed: float = DEFAULT_SPEED, progress=None) -> list[dict]:
+def bump_rows(designs, amplitudes, vehicle: Vehicle, pattern: str | None = None, *,
+              rear_design=None, fmus=None, step: float | str = DEFAULT_STEP,
+              progress=None) -> list[dict]:
     """The bump rows of ``designs`` (Designs, None the passive car) at each of
-    ``amplitudes`` [m] in ``pattern``, ``rear_design`` on the rear axle of every design
-    (None: each design on all four corners). Each run is ``simulate --vehicle full``'s
-    (from t = 0, the default stop time); the passive car runs once per amplitude.
-    ``progress(done, total)`` after each run."""
-    opts = dict(vehicle=vehicle, fmus=fmus, step=step, speed=speed)
+    ``amplitudes`` [m] on the car ``vehicle`` in ``pattern`` (default axle),
+    ``rear_design`` on the rear axle of every design (None: each design on all four
+    corners). Each run is ``simulate``'s (from t = 0, the default stop time); the passive
+    car runs once per amplitude. ``progress(done, total)`` after each run."""
+    if not vehicle.is_car:
+        raise ValueError("single bump rows are the car's: the quarter car's bumps are its "
+                         "sweeps")
+    opts = dict(vehicle=vehicle, fmus=fmus, step=step)
     controlled = [d for d in designs if d is not None]
     total = len(amplitudes) * (1 + len(controlled))
     done = 0
     rows = []
-    with CarRunner(None, **opts) as open_loop:
-        runners = {id(d): CarRunner(d, rear_design=rear_design, **opts) for d in controlled}
+    with BumpRunner(None, **opts) as open_loop:
+        runners = {id(d): BumpRunner(d, rear_design=rear_design, **opts) for d in controlled}
         try:
             for a in amplitudes:
                 passive = _run(open_loop, a, pattern)
@@ -78,11 +83,11 @@ def car_bump_rows(designs, amplitudes, pattern: str = "axle", *, rear_design=Non
                     progress(done, total)
                 for d in designs:
                     if d is None:
-                        rows.append(car_bump_row(passive, passive, "passive", "passive"))
+                        rows.append(bump_row(passive, passive, "passive", "passive"))
                         continue
                     runner = runners[id(d)]
-                    rows.append(car_bump_row(_run(runner, a, pattern), passive, d.name,
-                                             runner.rear_design.name))
+                    rows.append(bump_row(_run(runner, a, pattern), passive, d.name,
+                                         runner.rear_design.name))
                     done += 1
                     if progress is not None:
                         progress(done, total)
@@ -92,13 +97,16 @@ def car_bump_rows(designs, amplitudes, pattern: str = "axle", *, rear_design=Non
     return rows
 
 
-def _run(runner: CarRunner, amplitude: float, pattern: str) -> CarResult:
-    trace = runner.trace(amplitude, pattern, record_controller=("F_cmd",))
-    return car_metrics(trace, amplitude, pattern, runner.speed, runner.plant.z1_max)
+def _run(runner: BumpRunner, amplitude: float, pattern: str | None) -> BumpResult:
+    trace = runner.trace(amplitude, record_controller=("F_cmd",), pattern=pattern)
+    return runner.metrics(trace, amplitude, pattern)
 
 
-def car_ride_row(metrics) -> dict:
-    """The row of one car ride (a CarRideMetrics)."""
+def ride_row(metrics) -> dict:
+    """The row of one ride: the quarter car's RideMetrics as_dict(), the car's (a
+    CarRideMetrics) its body's and seat's comfort and its worst corners."""
+    if not hasattr(metrics, "corners"):
+        return metrics.as_dict()
     row: dict = {"design": metrics.design, "rear_design": metrics.rear_design,
                  "road": metrics.road}
     for key in ("aw_seat", "aw_pitch", "aw_roll", "av_total", "vdv_seat"):
