@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from .options import (
     STEP_HELP,
-    CLIError,
     add_fmu_options,
     add_vehicle_options,
     built_fmus,
@@ -16,6 +15,7 @@ from .options import (
 
 
 def cmd_report(args) -> int:
+    import dataclasses
     import sys
 
     from fuzzyride.files import folder_lock
@@ -26,14 +26,11 @@ def cmd_report(args) -> int:
     vehicle = vehicle_of(args)
     if args.rear_design:
         resolve_design(args.rear_design)
-    if vehicle is not None and (args.plant_fmu or args.controller_fmu):
-        raise CLIError("--plant-fmu and --controller-fmu are for the quarter car's report: "
-                       "the car's section runs the built FMUs of --fmu-dir")
+    fmus = fmus_of(args, car=vehicle is not None)  # each file checked before any run
     if vehicle is not None:
-
-        fmus = built_fmus(args)  # the vehicle plant's too
-    else:
-        fmus = fmus_of(args)
+        # --plant-fmu is the car's vehicle plant; the quarter car's sections run the
+        # built quarter-car plant beside it
+        fmus = dataclasses.replace(fmus, plant=built_fmus(args).plant)
 
     def say(part: str) -> None:
         if not args.quiet:

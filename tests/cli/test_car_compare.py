@@ -98,15 +98,19 @@ def test_ride_plot_of_the_car_with_a_csv(cli_env, tmp_path):
 
 
 @pytest.mark.slow
-def test_report_of_the_car(cli_env, tmp_path):
-    """report --vehicle full --quick: the car's section, its figures present (5 and 11 cm),
-    its X(0,5) and a* per pattern those of ``sweep --vehicle full --json`` on the same
-    grid, its payload rows those of ``robust --vehicle full`` at those masses."""
+def test_report_of_the_car(cli_env, fmus, tmp_path):
+    """report --vehicle full --quick with --plant-fmu (a copy of the vehicle plant FMU):
+    the car's section, its figures present (5 and 11 cm), its X(0,5) and a* per pattern
+    those of ``sweep --vehicle full --json`` on the same grid, its payload rows those of
+    ``robust --vehicle full`` at those masses."""
+    import shutil
+
     from fuzzyride.report import CAR_AMPLITUDES_QUICK, CAR_PATTERNS
 
     out = tmp_path / "rep"
+    plant = shutil.copy(fmus.vehicle, tmp_path / "car_plant.fmu")
     proc = run(["report", "tuned-m2", "--quick", "--vehicle", "full", "--out", str(out),
-                "--quiet"], cli_env)
+                "--plant-fmu", str(plant), "--quiet"], cli_env)
     assert proc.returncode == 0, proc.stderr
     md = (out / "report.md").read_text()
     assert "## The full car" in md and "--vehicle full" in md

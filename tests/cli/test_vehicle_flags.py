@@ -58,9 +58,17 @@ def _refused(proc, says):
      "--lift-off is for the rides: add --road SPEC"),
     (["robust", "--design", "paper-C2fs", "--vary", "Mb=250:350", "--plant", "Mb=350"],
      "unrecognized arguments"),
+    (["report", "paper-C2fs", "--vehicle", "full", "--plant-fmu", "missing.fmu"],
+     "missing.fmu: no such FMU file"),
+    (["bode", "--design", "paper-C2fs", "--vehicle", "full"],
+     "--vehicle full: bode is the frequency response of one corner's linear loop"),
+    (["synthesize", "paper-C2fs", "--vehicle", "full"],
+     "--vehicle full: the GH2 gains are synthesized on the quarter car"),
+    (["reproduce", "--vehicle", "full"], "--vehicle full: the paper's example is the quarter"),
 ])
 def test_refused_in_one_line_before_any_work(cli_env, tmp_path, args, says):
-    out = ["--out", str(tmp_path / "out")] if args[0] in ("tune", "reproduce", "robust") else []
+    out = (["--out", str(tmp_path / "out")]
+           if args[0] in ("tune", "reproduce", "robust", "report") else [])
     _refused(run([*args, *out], cli_env), says)
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
