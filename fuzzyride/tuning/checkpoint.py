@@ -4,7 +4,9 @@ atomically after every generation, read back to resume the run to the same resul
 Format ``fuzzyride-tuning-checkpoint``, version :data:`CHECKPOINT_VERSION`:
 
 * 1: evaluations with fields per bump (X5, X11, ...), modules under ``fuzzyride.cosim``;
-* 2: evaluations keyed by named scenario, modules under ``fuzzyride.tuning``.
+* 2: evaluations keyed by named scenario, modules under ``fuzzyride.tuning``;
+* 3: one bump score and one ride score for both vehicles (``fuzzyride.tuning.scores``;
+  the car's CarBumpScore and CarRideScore are gone).
 
 A checkpoint of another version is refused with a one-line message naming both versions
 (its classes may no longer exist: the version is read without them).
@@ -19,7 +21,7 @@ from fuzzyride.errors import TuningError
 from fuzzyride.files import atomic_write
 
 CHECKPOINT_FORMAT = "fuzzyride-tuning-checkpoint"
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:

@@ -106,13 +106,13 @@ class TuningResult:
             "peak_body_acc_5cm": get(five, "peak_body_acc"),
             "peak_body_acc_11cm": get(eleven, "peak_body_acc"),
             "peak_travel_5cm": get(five, "peak_travel"),
-            "scenarios": {n: dataclasses.asdict(s) for n, s in sc.items()},
+            "scenarios": {n: s.as_dict() for n, s in sc.items()},
             **({"objectives": dict(zip(self.settings.fitness.objectives, b.objectives,
                                        strict=True)),
                 "constraints": list(b.constraints), "front_size": len(self.front)}
                if b.objectives is not None else {}),
             **({"worst_corner": {n: s.worst_corner for n, s in sc.items()
-                                 if hasattr(s, "worst_corner")}}
+                                 if getattr(s, "worst_corner", "")}}
                if self.settings.car is not None else {}),
             **({"designs": {"front": self.design.name, "rear": self.rear_design.name}}
                if self.rear_design is not None else {}),

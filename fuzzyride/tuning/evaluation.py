@@ -5,9 +5,11 @@
       -> GH2 gains of the m rules                          (GH2Synthesizer, one per process,
                                                             in the base design's formulation)
       -> start values of the controller FMU                (Design.controller_start_values)
-      -> co-simulation of each scenario of the fitness     (BumpRunner, one per process;
-                                                            the full car: car.CarRuns)
-      -> metrics per scenario -> J                         (the settings' fitness)
+      -> co-simulation of each scenario of the fitness     (BumpRunner and the ride's
+                                                            ClosedLoop, one per process and
+                                                            plant variant, either vehicle)
+      -> metrics per scenario -> J                         (scores.py; the settings'
+                                                            fitness)
 
 Candidates whose abscissas break the ordering, whose LMI is infeasible or whose
 simulation fails get the cost :data:`PENALTY_COST`; nothing of that stops a run.
@@ -25,24 +27,25 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from fuzzyride.cosim.master import DEFAULT_STEP, DEFAULT_STOP_TIME, FIXED_STEP, ClosedLoop
-from fuzzyride.cosim.plants import plant_changes
 from fuzzyride.cosim.ride import ride
-from fuzzyride.cosim.roads import road_from_spec
-from fuzzyride.cosim.scenarios import BumpResult, BumpRunner, PassiveResults, check_step
+from fuzzyride.cosim.scenarios import BumpRunner, PassiveResults, check_step
 from fuzzyride.cosim.stepping import fixed_step, step_control
+from fuzzyride.cosim.tracks import road_for
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.errors import FMUError, FMUFileError, StepAccuracyWarning, SynthesisError
 from fuzzyride.fmus.build import FMUPaths
 from fuzzyride.fmus.membership import check_abscissas
 from fuzzyride.fmus.parameters import InnerLoopParameters, PlantParameters
-from fuzzyride.fmus.vehicle import VEHICLE_UNITS
+from fuzzyride.fmus.vehicle import CORNERS, VEHICLE_UNITS
 from fuzzyride.synthesis.design import Design
 from fuzzyride.synthesis.disturbance import Formulation
 
-from .car import CarBumpScore, CarRideScore, CarRuns, CarTuning, car_on, car_open_loop_peaks
+from .car import CarTuning, car_on
 from .executors import ShipsFMUs
 from .family import base_formulation, check_family
 from .fitness import Fitness, PaperFitness
 from .scenario_set import Scenario, parse_scenario
+from .scores import BumpScore, RideScore
 from .space import AxleSpace, SearchSpace
 
 #: Cost (J1 + J2 + J3, minimised) of a candidate that could not be evaluated: above any
@@ -156,21 +159,24 @@ class TuningSettings:
             sc = parse_scenario(n)
             by_variant.setdefault(sc.variant, []).append((n, sc.amplitude))
         peaks = {}
+        pattern = self.car.pattern if self.car is not None else None
         for variant, items in by_variant.items():
-            amplitudes = [a for _, a in items]
-            if self.car is not None:
-                car, plant = car_on(self.car, self.plant, variant)
-                values = car_open_loop_peaks(car, plant, fmus, step=self.step,
-                                             stop_time=self.stop_time,
-                                             amplitudes=amplitudes,
-                                             early_stop=self.early_stop)
-            else:
-                plant = parse_scenario(items[0][0]).plant(self.plant)
-                values = open_loop_peaks(fmus, step=self.step, stop_time=self.stop_time,
-                                         plant=plant, amplitudes=amplitudes)
+            values = open_loop_peaks(fmus, step=self.step, stop_time=self.stop_time,
+                                     vehicle=self.vehicle(variant),
+                                     amplitudes=[a for _, a in items], pattern=pattern,
+                                     early_stop=self.early_stop)
             peaks.update(zip((n for n, _ in items), values, strict=True))
         return dataclasses.replace(self, open_loop=tuple((n, peaks[n])
                                                          for n in self.bump_scenarios))
+
+    def vehicle(self, variant=(), speed: float | None = None) -> Vehicle:
+        """The vehicle of a plant ``variant`` (name-value pairs): the quarter car of the
+        settings' plant with its changes, or the car (its body and corners changed) at the
+        car's speed (``speed``: another, a ride's)."""
+        if self.car is None:
+            return Vehicle.quarter(self.plant.replace(**dict(variant)))
+        car, plant = car_on(self.car, self.plant, variant)
+        return Vehicle.car(car.vehicle, plant, speed or car.speed)
 
     def designs(self, x: Sequence[float], gains=None) -> tuple[Design, ...]:
         """The candidate designs of x (no gains unless given: the rules' gains, the front
@@ -245,51 +251,30 @@ def open_loop_peaks(
     stop_time: float = DEFAULT_STOP_TIME,
     plant: PlantParameters | None = None,
     amplitudes: Sequence[float] = (0.05, 0.11),
-) -> tuple[float, ...]:
-    """Passive peak |x_b''| [m/s^2] at the bumps [m] (default 5 cm and 11 cm), one passive
-    runner for all."""
-    passive = PassiveResults(fmus=fmus, plant=plant, step=step, stop_time=stop_time)
+    vehicle: Vehicle | None = None,
+    pattern: str | None = None,
+    early_stop: bool = False,
+) -> tuple[float | tuple[float, ...], ...]:
+    """The passive vehicle's peak |x_b''| [m/s^2] at the bumps [m] (default 5 cm and
+    11 cm; the car's in ``pattern``), one passive runner for all: on the quarter car (of
+    ``plant``) one number per bump, on the car (``vehicle``) one per corner (CORNERS
+    order); ValueError where a corner of the car does not move."""
+    passive = PassiveResults(fmus=fmus, plant=plant, vehicle=vehicle, step=step,
+                             stop_time=stop_time, early_stop=early_stop, pattern=pattern)
     passive.fill(amplitudes)
-    return tuple(passive.peak(a) for a in amplitudes)
+    if vehicle is None or not vehicle.is_car:
+        return tuple(passive.peak(a) for a in amplitudes)
+    out = []
+    for a in amplitudes:
+        peaks = tuple(passive[a].corners[k].peak_body_acc for k in CORNERS)
+        if not all(p > 0 and math.isfinite(p) for p in peaks):
+            raise ValueError(f"the passive car's corners do not all move on the {a!r} m "
+                             f"{pattern or 'axle'} bump: peaks {peaks}")
+        out.append(peaks)
+    return tuple(out)
 
 
 # ------------------------------------------------------------------------- evaluation
-@dataclass(frozen=True)
-class BumpScore:
-    """Metrics of a candidate on one bump scenario: X = closed/open-loop peak |x_b''| (1),
-    peaks in m/s^2, m and N."""
-
-    X: float
-    peak_body_acc: float
-    peak_travel: float
-    peak_force: float
-    limit_hit: bool
-
-    @classmethod
-    def of(cls, result: BumpResult, open_loop_peak: float) -> BumpScore:
-        return cls(X=result.peak_body_acc / open_loop_peak,
-                   peak_body_acc=result.peak_body_acc, peak_travel=result.peak_travel,
-                   peak_force=result.peak_force, limit_hit=result.limit_hit)
-
-
-@dataclass(frozen=True)
-class RideScore:
-    """Metrics of a candidate on one ride scenario (docs/ride.md): a_w [m/s^2], RMS
-    dynamic tire load ratio [1], lift-off fraction [1], largest travel [m], stop contacts."""
-
-    aw_body_acc: float
-    rms_tire_load_ratio: float
-    lift_off_fraction: float
-    max_travel: float
-    stop_contacts: int
-
-    @classmethod
-    def of(cls, m) -> RideScore:
-        return cls(aw_body_acc=m.aw_body_acc, rms_tire_load_ratio=m.rms_tire_load_ratio,
-                   lift_off_fraction=m.lift_off_fraction, max_travel=m.max_travel,
-                   stop_contacts=int(m.stop_contacts))
-
-
 @dataclass(frozen=True)
 class Evaluation:
     """Result of one candidate. ``cost`` = J1 + J2 + J3 (minimised; PENALTY_COST when the
@@ -316,7 +301,7 @@ class Evaluation:
     def to_dict(self) -> dict:
         return {
             "x": list(self.x), "status": self.status, "cost": self.cost, "J": self.J,
-            "scenarios": {k: dataclasses.asdict(v) for k, v in self.scenarios.items()},
+            "scenarios": {k: v.as_dict() for k, v in self.scenarios.items()},
             "terms": list(self.terms) if self.terms else None,
             **({"objectives": list(self.objectives), "constraints": list(self.constraints)}
                if self.objectives is not None else {}),
@@ -347,7 +332,6 @@ class CandidateEvaluator:
         self._runners: dict = {}  # plant variant -> BumpRunner
         self._ride_loops: dict = {}  # plant variant -> ClosedLoop of the rides
         self._roads: dict = {}
-        self._car: CarRuns | None = None  # the full car's runs
         self._gain_cache: dict[tuple[float, float, float], tuple[float, ...]] = {}
         self.lock = threading.Lock()
 
@@ -373,59 +357,50 @@ class CandidateEvaluator:
             out.append(self._gain_cache[key])
         return out
 
-    def _bump_runner(self, design: Design, scenario: Scenario) -> BumpRunner:
+    def _bump_runner(self, designs: tuple[Design, ...], scenario: Scenario) -> BumpRunner:
+        """The bump runner of the scenario's plant variant (made on first use), running
+        ``designs`` (one, or the car's front and rear)."""
         s = self.settings
+        front, rear = designs[0], (designs[1] if len(designs) > 1 else None)
         runner = self._runners.get(scenario.variant)
         if runner is None:
             with warnings.catch_warnings():  # the settings have warned once already
                 warnings.simplefilter("ignore", StepAccuracyWarning)
                 runner = self._runners[scenario.variant] = BumpRunner(
-                    design, fmus=self.fmus, plant=scenario.plant(s.plant), step=s.step,
-                    stop_time=s.stop_time, early_stop=s.early_stop)
-        elif runner.design is not design:  # same FMU instances, the candidate's values
-            runner.design = design
-            runner.controller_values = design.controller_start_values()
+                    front, vehicle=s.vehicle(scenario.variant), rear_design=rear,
+                    fmus=self.fmus, step=s.step, stop_time=s.stop_time,
+                    early_stop=s.early_stop)
+        elif runner.design is not front or runner.rear_design is not _rear_of(runner, front,
+                                                                             rear):
+            runner.use(front, rear)  # the same FMU instances, the candidate's values
         return runner
 
-    def _ride(self, design: Design, scenario: Scenario) -> RideScore:
+    def _bump_score(self, designs: tuple[Design, ...], name: str) -> BumpScore:
+        sc = parse_scenario(name)
+        car = self.settings.car
+        result = self._bump_runner(designs, sc).run(sc.amplitude,
+                                                    car.pattern if car else None)
+        return BumpScore.of(result, dict(self.settings.open_loop)[name])
+
+    def _ride_score(self, designs: tuple[Design, ...], name: str) -> RideScore:
+        """The ride scenario (ISO 8608 class, speed, length, road seed) at a fixed step
+        (the settings' or the default), on a ClosedLoop of its plant variant."""
         s = self.settings
+        sc = parse_scenario(name)
+        vehicle = s.vehicle(sc.variant, speed=sc.speed)
         step = fixed_step(s.step, FIXED_STEP)  # a road run keeps its uniform grid
-        road = self._roads.get(scenario.name)
+        road = self._roads.get(sc.name)
         if road is None:
-            road = self._roads[scenario.name] = road_from_spec(
-                f"iso8608:{scenario.road_class}", speed=scenario.speed,
-                length=scenario.length, step=step, seed=scenario.road_seed)
-        loop = self._ride_loops.get(scenario.variant)
+            road = self._roads[sc.name] = road_for(
+                vehicle, f"iso8608:{sc.road_class}", speed=sc.speed, length=sc.length,
+                step=step, seed=sc.road_seed)
+        loop = self._ride_loops.get(sc.variant)
         if loop is None:
-            loop = self._ride_loops[scenario.variant] = ClosedLoop(self.fmus.plant,
-                                                                   self.fmus.controller)
-        changes = plant_changes(scenario.plant(s.plant))
-        return RideScore.of(ride(design, road, step=step, plant=changes, loop=loop,
-                                 spectra=False))
-
-    def _car_runs(self) -> CarRuns:
-        s = self.settings
-        if self._car is None:
-            self._car = CarRuns(s.car, s.plant, self.fmus, step=s.step,
-                                stop_time=s.stop_time, early_stop=s.early_stop)
-        return self._car
-
-    def _bump_score(self, designs: tuple[Design, ...], name: str
-                    ) -> BumpScore | CarBumpScore:
-        sc = parse_scenario(name)
-        peak = dict(self.settings.open_loop)[name]
-        if self.settings.car is not None:
-            rear = designs[1] if len(designs) > 1 else None
-            return CarBumpScore.of(self._car_runs().bump(designs[0], rear, sc), peak)
-        return BumpScore.of(self._bump_runner(designs[0], sc).run(sc.amplitude), peak)
-
-    def _ride_score(self, designs: tuple[Design, ...], name: str
-                    ) -> RideScore | CarRideScore:
-        sc = parse_scenario(name)
-        if self.settings.car is not None:
-            rear = designs[1] if len(designs) > 1 else None
-            return self._car_runs().ride(designs[0], rear, sc)
-        return self._ride(designs[0], sc)
+            loop = self._ride_loops[sc.variant] = ClosedLoop(
+                vehicle.plant_fmu(self.fmus), self.fmus.controller, wiring=vehicle.wiring)
+        rear = designs[1] if len(designs) > 1 else None
+        return RideScore.of(ride(designs[0], road, vehicle=vehicle, rear_design=rear,
+                                 step=step, loop=loop, spectra=False))
 
     def evaluate(self, x: Sequence[float]) -> Evaluation:
         """Evaluate one candidate; never raises for a bad candidate (penalty instead)."""
@@ -479,9 +454,6 @@ class CandidateEvaluator:
         """Free the FMU instances (new ones are made on the next evaluation)."""
         loops = [*self._runners.values(), *self._ride_loops.values()]
         self._runners, self._ride_loops = {}, {}
-        if self._car is not None:
-            self._car.close()
-            self._car = None
         for loop in loops:
             try:
                 loop.close()
@@ -491,6 +463,12 @@ class CandidateEvaluator:
 
 _evaluators: dict[tuple[TuningSettings, FMUPaths], CandidateEvaluator] = {}
 _evaluators_lock = threading.Lock()
+
+
+def _rear_of(runner: BumpRunner, front: Design, rear: Design | None) -> Design | None:
+    """The rear axle's design a runner runs for ``front`` and ``rear`` (the car's: rear,
+    default front; the quarter car has none)."""
+    return (rear or front) if runner.vehicle.is_car else None
 
 
 def process_evaluator(settings: TuningSettings, fmus: FMUPaths) -> CandidateEvaluator:

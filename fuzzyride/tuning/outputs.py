@@ -68,7 +68,7 @@ def front_members(result: TuningResult) -> list[dict]:
                     "constraints": list(ev.constraints), "J": ev.J, "cost": ev.cost,
                     "x": list(ev.x), "design": designs[0].to_dict(),
                     **({"rear_design": designs[1].to_dict()} if len(designs) > 1 else {}),
-                    "scenarios": {k: dataclasses.asdict(v) for k, v in ev.scenarios.items()}})
+                    "scenarios": {k: v.as_dict() for k, v in ev.scenarios.items()}})
     return out
 
 
