@@ -24,10 +24,9 @@ from .options import (
     fmus_of,
     output_dir,
     output_file,
-    plant_of,
     progress_callback,
     run_bar,
-    vehicle_of,
+    vehicle_model,
 )
 
 
@@ -49,46 +48,62 @@ def cmd_build(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from fuzzyride.cosim.scenarios import BumpRunner, bump_metrics, warn_coarse
-    from fuzzyride.fmus.parameters import PlantParameters
+    """``simulate``: one bump on the quarter car or the car (per corner and for the
+    body), its peaks, and its trace as CSV, figure or (the car) animation."""
+    from fuzzyride.cosim.plants import plant_changes
+    from fuzzyride.cosim.scenarios import BumpRunner, warn_coarse
+    from fuzzyride.cosim.vehicles import vehicle_values
+    from fuzzyride.synthesis.design import resolve_design
 
     check_csv(args)
-    vehicle = vehicle_of(args)
-    if vehicle is not None:
-        return simulate_car(args, vehicle)
-    if args.animate:
+    vehicle = vehicle_model(args)
+    car = vehicle.is_car
+    if args.animate and not car:
         raise CLIError("--animate is for the car: add --vehicle full")
     design = design_of(args)
-    plant = plant_of(args) or PlantParameters()
-    fmus = fmus_of(args)
-    z1_max = plant.z1_max
-    eta = design.rules if design else 0
-    with BumpRunner(design, fmus=fmus, plant=plant, step=args.step,
-                    stop_time=args.stop_time) as runner:
-        trace = runner.trace(args.amplitude, eta_signals=eta)
-    result = bump_metrics(trace, args.amplitude, z1_max)
-    if runner.coarse(result):
+    rear = resolve_design(args.rear_design) if getattr(args, "rear_design", None) else None
+    if rear is not None and design is None:
+        raise CLIError("--rear-design needs --design on the front axle, not --passive")
+    pattern = (args.bump_pattern or "axle") if car else None
+    fmus = fmus_of(args, car=car)
+    opts = dict(vehicle=vehicle, fmus=fmus, step=args.step, stop_time=args.stop_time)
+    with BumpRunner(design, rear_design=rear, **opts) as runner:
+        trace = runner.trace(args.amplitude, eta_signals=design.rules if design else 0,
+                             pattern=pattern)
+        result = runner.metrics(trace, args.amplitude, pattern)
+        coarse = runner.coarse(result)
+    if coarse:
         warn_coarse([args.amplitude], [result], design, args.step)
     if args.csv:
         trace.to_csv(args.csv, interval=args.csv_interval)
+    name = design.name if design else "passive"
+    bump = f"bump a = {100 * args.amplitude:.2f} cm"
+    if car:
+        bump = f"{pattern} {bump} at {vehicle.speed:g} m/s"
+    if args.animate:
+        from fuzzyride.plots import animate_car
+
+        animate_car(trace, vehicle.body, args.animate, title=f"{name} on the car, {bump}")
     if args.plot:
-        from fuzzyride.plots import plot_bump
-
-        open_trace = None
+        passive = None
         if design is not None:
-            with BumpRunner(None, fmus=fmus, plant=plant, step=args.step,
-                            stop_time=args.stop_time) as r:
-                open_trace = r.trace(args.amplitude)
-        name = design.name if design else "passive"
-        plot_bump(trace if design else None, open_trace if design else trace, args.plot,
-                  title=f"{name}, bump a = {100 * args.amplitude:.2f} cm", z1_max=z1_max)
-    from fuzzyride.cosim.plants import plant_changes
-
-    out = {"design": design.name if design else "passive", "plant": plant_changes(plant),
-           **result.to_dict()}
+            with BumpRunner(None, **opts) as r:
+                passive = r.trace(args.amplitude, pattern=pattern)
+        _plot_bump(args.plot, vehicle, trace if design else None,
+                   passive if design else trace, name + (f" / {rear.name}" if rear else "")
+                   + (" on the car" if car else "") + f", {bump}")
+    if car:
+        out = {"design": name, "rear_design": rear.name if rear else name,
+               "vehicle": vehicle_values(vehicle.body, vehicle.corner)}
+    else:
+        out = {"design": name, "plant": plant_changes(vehicle.corner)}
+    out.update(result.to_dict())
     if args.json:
         print(json.dumps(out))
+    elif car:
+        _print_car_bump(out, result, args.amplitude, pattern, vehicle.speed)
     else:
+        z1_max = vehicle.corner.z1_max
         print(f"design          {out['design']}")
         print(f"bump amplitude  {args.amplitude:.4f} m")
         print(f"peak |body_acc| {result.peak_body_acc:.4f} m/s^2")
@@ -100,49 +115,23 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-def simulate_car(args, vehicle) -> int:
-    """``simulate --vehicle full``: the car over one bump, per corner and for the body."""
-    from fuzzyride.cosim.car import DEFAULT_SPEED, CarRunner, car_metrics, vehicle_values
-    from fuzzyride.synthesis.design import resolve_design
-
-    design = design_of(args)
-    rear = resolve_design(args.rear_design) if args.rear_design else None
-    if rear is not None and design is None:
-        raise CLIError("--rear-design needs --design on the front axle, not --passive")
-    pattern = args.bump_pattern or "axle"
-    speed = args.speed or DEFAULT_SPEED
-    fmus = fmus_of(args, car=True)
-    with CarRunner(design, rear_design=rear, vehicle=vehicle, fmus=fmus, step=args.step,
-                   stop_time=args.stop_time, speed=speed) as car:
-        trace = car.trace(args.amplitude, pattern)
-        result = car_metrics(trace, args.amplitude, pattern, speed, vehicle.corner.z1_max)
-        passive = None
-        if args.plot and design is not None:
-            with CarRunner(None, vehicle=vehicle, fmus=fmus, step=args.step,
-                           stop_time=args.stop_time, speed=speed) as p:
-                passive = p.trace(args.amplitude, pattern)
-    if args.csv:
-        trace.to_csv(args.csv, interval=args.csv_interval)
-    name = design.name if design else "passive"
-    if args.animate:
-        from fuzzyride.plots import animate_car
-
-        animate_car(trace, vehicle, args.animate, title=f"{name} on the car, {pattern} bump "
-                    f"a = {100 * args.amplitude:.2f} cm at {speed:g} m/s")
-    if args.plot:
+def _plot_bump(path, vehicle, closed, passive, title: str) -> None:
+    """--plot of simulate: the closed loop (None: passive only) over the passive one, the
+    car's per corner and for the body."""
+    z1_max = vehicle.corner.z1_max
+    if vehicle.is_car:
         from fuzzyride.plots import plot_car
 
-        plot_car(trace if design else None, passive if design else trace, args.plot,
-                 title=f"{name}{' / ' + rear.name if rear else ''} on the car, {pattern} "
-                 f"bump a = {100 * args.amplitude:.2f} cm at {speed:g} m/s",
-                 z1_max=vehicle.corner.z1_max)
-    out = {"design": name, "rear_design": rear.name if rear else name,
-           "vehicle": vehicle_values(vehicle, vehicle.corner), **result.to_dict()}
-    if args.json:
-        print(json.dumps(out))
-        return 0
+        plot_car(closed, passive, path, title=title, z1_max=z1_max)
+    else:
+        from fuzzyride.plots import plot_bump
+
+        plot_bump(closed, passive, path, title=title, z1_max=z1_max)
+
+
+def _print_car_bump(out: dict, result, amplitude: float, pattern: str, speed: float) -> None:
     print(f"design          {out['design']} (rear {out['rear_design']})")
-    print(f"bump            {args.amplitude:.4f} m, {pattern}, {speed:g} m/s")
+    print(f"bump            {amplitude:.4f} m, {pattern}, {speed:g} m/s")
     print("corner  peak |body_acc| m/s^2  peak |z1| m  peak |F| N  stop contacts")
     for k, r in result.corners.items():
         print(f"{k:6s}  {r.peak_body_acc:20.4f}  {r.peak_travel:11.5f}  {r.peak_force:10.1f}"
@@ -153,14 +142,12 @@ def simulate_car(args, vehicle) -> int:
     print(f"peak seat acc.  {body['seat_acc']:.4f} m/s^2")
     print(f"limit hit       {'yes' if result.limit_hit else 'no'}")
     print(f"cosim seconds   {result.cosim_seconds:.3f}")
-    return 0
 
 
 def cmd_sweep(args) -> int:
     """``sweep``: X(a), a* and X(0,5) of a design on the quarter car or the car (X per
     corner, a* on any corner's stop), in this process or on the executors."""
     from fuzzyride.cosim.scenarios import parse_amplitudes, sweep
-    from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
     from fuzzyride.synthesis.design import resolve_design
 
     try:
@@ -169,14 +156,12 @@ def cmd_sweep(args) -> int:
         raise CLIError(str(exc)) from None
     if grid.size == 0:
         raise CLIError(f"amplitudes {args.amplitudes!r} give no amplitude > 0")
-    body = vehicle_of(args)
-    car = body is not None
+    vehicle = vehicle_model(args)
+    car = vehicle.is_car
     design = design_of(args)
     rear = resolve_design(args.rear_design) if car and args.rear_design else None
     if rear is not None and design is None:
         raise CLIError("--rear-design needs --design on the front axle, not --passive")
-    vehicle = (Vehicle.car(body, body.corner, args.speed or DEFAULT_SPEED) if car
-               else Vehicle.quarter(plant_of(args)))
     pattern = (args.bump_pattern or "axle") if car else None
     fmus = fmus_of(args, car=car)
     bar = run_bar(args, "car sweep" if car else "sweep")
