@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 
 from .options import (
@@ -59,10 +60,21 @@ def cmd_export(args) -> int:
     return 0
 
 
+#: The car's options that set what the FMUs are started with: a reference runs every
+#: start value at its default, so refs refuses them.
+REFS_REFUSED = ("--vehicle-param", "--rear-design", "--speed", "--bump-pattern")
+
+
 def cmd_refs(args) -> int:
     from fuzzyride.interop.refs import generate_refs
 
-    for path in generate_refs(args.out, fmus=built_fmus(args)):
+    for flag in REFS_REFUSED:
+        if getattr(args, flag[2:].replace("-", "_")) is not None:
+            raise CLIError(f"{flag} has no meaning for refs: the references run the FMUs "
+                           "with every start value at its default (--vehicle full: the "
+                           "nominal car)")
+    vehicle = vehicle_of(args) is not None
+    for path in generate_refs(args.out, fmus=built_fmus(args), vehicle=vehicle):
         print(path)
     return 0
 
@@ -70,12 +82,21 @@ def cmd_refs(args) -> int:
 def add_commands(sub) -> None:
     """Register ``export`` and ``refs``."""
     p = sub.add_parser("refs", help="reference runs of both FMUs in the FMI cross-check "
-                       "layout (<model>_in.csv, _ref.csv, _ref.opt)")
+                       "layout (<model>_in.csv, _ref.csv, _ref.opt); --vehicle full also "
+                       "the vehicle plant's")
     p.add_argument("--out", type=output_dir, default="refs",
                    help="output folder, one subfolder per FMU (default ./refs)")
     p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the library's FMUs, built there when missing or stale")
     add_fmu_kind(p)
+    add_vehicle_options(p)  # --vehicle full: also VehiclePlant/
+    for action in p._actions:  # the car's settings: refused (cmd_refs), not offered
+        if set(action.option_strings) & set(REFS_REFUSED):
+            action.help = argparse.SUPPRESS
+        elif "--vehicle" in action.option_strings:
+            action.help = ("quarter: the quarter car's two FMUs (default); full: also the "
+                           "vehicle plant's reference (VehiclePlant/: valve pulses on two "
+                           "corners, a dip on the left track)")
     p.set_defaults(execute=cmd_refs)
 
     p = sub.add_parser("export", help="controller FMU with a design's start values, plus the "
