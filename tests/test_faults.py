@@ -135,24 +135,36 @@ def test_truncated_and_foreign_checkpoints_are_refused(tmp_path, fmus):
         tune(s2, checkpoint=foreign, resume=True, **run)
 
 
-def test_checkpoint_of_an_older_version_is_refused_naming_the_version(tmp_path):
+@pytest.mark.parametrize("version, module, name", [
+    (1, "fuzzyride.cosim.tuning", "Evaluation"),
+    (2, "fuzzyride.tuning.car", "CarBumpScore"),
+])
+def test_checkpoint_of_an_older_version_is_refused_naming_the_version(tmp_path, version,
+                                                                      module, name):
     """A version-1 checkpoint names classes of modules that are gone (fuzzyride.cosim.
-    tuning): the refusal still reads and names its version, in one line."""
+    tuning), a version-2 one of the car's scores (the one scoring path replaced them):
+    the refusal still reads and names its version, in one line."""
     from fuzzyride.errors import TuningError
-    from fuzzyride.tuning.checkpoint import CHECKPOINT_FORMAT, load_checkpoint
+    from fuzzyride.tuning.checkpoint import (
+        CHECKPOINT_FORMAT,
+        CHECKPOINT_VERSION,
+        load_checkpoint,
+    )
 
-    # the opcodes of a pickled {"format": ..., "version": 1, "best": <old class>}
-    old = pickle.dumps({"format": CHECKPOINT_FORMAT, "version": 1, "best": None}, protocol=2)
-    gone = pickle.GLOBAL + b"fuzzyride.cosim.tuning\nEvaluation\n" + pickle.EMPTY_TUPLE \
+    # the opcodes of a pickled {"format": ..., "version": V, "best": <old class>}
+    old = pickle.dumps({"format": CHECKPOINT_FORMAT, "version": version, "best": None},
+                       protocol=2)
+    gone = pickle.GLOBAL + f"{module}\n{name}\n".encode() + pickle.EMPTY_TUPLE \
         + pickle.REDUCE
-    path = tmp_path / "v1.pkl"
+    path = tmp_path / f"v{version}.pkl"
     path.write_bytes(old.replace(pickle.NONE, gone, 1))
-    with pytest.raises(ImportError):
+    with pytest.raises((ImportError, AttributeError)):
         pickle.loads(path.read_bytes())  # the old classes are gone
     with pytest.raises(TuningError) as info:
         load_checkpoint(path)
     message = str(info.value)
-    assert "checkpoint version 1, this fuzzyride reads version 2" in message
+    assert (f"checkpoint version {version}, this fuzzyride reads version "
+            f"{CHECKPOINT_VERSION}") in message and CHECKPOINT_VERSION == 3
     assert "\n" not in message
 
 

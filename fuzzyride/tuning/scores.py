@@ -17,14 +17,14 @@ worst corner alike:
   [m/s^2], the body's pitch and roll a_w [rad/s^2] and the corner of the largest tire load
   ratio.
 
-``as_dict()`` gives the JSON of a score: the car's fields only on the car (the quarter
-car's keys are those it always had).
+The car's fields are None on the quarter car (not NaN: scores compare equal run to run,
+the executors' tests rely on it); ``as_dict()`` gives the JSON of a score, the car's
+fields only on the car (the quarter car's keys are those it always had).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -50,10 +50,10 @@ class BumpScore:
     worst_corner: str = ""
     X_corners: dict[str, float] = field(default_factory=dict)
     peak_travel_corners: dict[str, float] = field(default_factory=dict)
-    peak_heave_acc: float = math.nan
-    peak_pitch_acc: float = math.nan
-    peak_roll_acc: float = math.nan
-    peak_seat_acc: float = math.nan
+    peak_heave_acc: float | None = None
+    peak_pitch_acc: float | None = None
+    peak_roll_acc: float | None = None
+    peak_seat_acc: float | None = None
 
     @classmethod
     def of(cls, result: BumpResult, open_loop: float | Sequence[float]) -> BumpScore:
@@ -88,10 +88,10 @@ class RideScore:
     lift_off_fraction: float
     max_travel: float
     stop_contacts: int
-    aw_seat: float = math.nan
-    av_total: float = math.nan
-    aw_pitch: float = math.nan
-    aw_roll: float = math.nan
+    aw_seat: float | None = None
+    av_total: float | None = None
+    aw_pitch: float | None = None
+    aw_roll: float | None = None
     tire_load_corner: str = ""
 
     @classmethod

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from fuzzyride.cosim.car import CarRunner
+from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.scenarios import bump_scenario
 from fuzzyride.cosim.tracks import car_road_from_spec
 from fuzzyride.cosim.vehicles import Vehicle
@@ -200,8 +201,8 @@ def test_the_cars_robust_objectives_are_its_seat_comfort_and_worst_tire(fmus, de
     not on the default car's rear corners) car: aw_seat and av_total are car_ride's on
     the same 10 m road, tire_load the largest of the four corners' RMS tire load ratios,
     J5 the seat's a_w. Its grid is cut to the 5 cm bump (small and mid) and 11 cm."""
-    ride = ("C", 20.0, 10.0, 1)
-    fit = RobustFitness(small=(0.05,), mid=(0.05,), variants=((),), ride=ride,
+    on_road = ("C", 20.0, 10.0, 1)
+    fit = RobustFitness(small=(0.05,), mid=(0.05,), variants=((),), ride=on_road,
                         vehicle="full", objectives=("aw_seat", "av_total", "tire_load"))
     s = car_settings(fitness=fit, vehicle=DECOUPLED, run=ORACLE,
                      open_loop=decoupled[1].open_loop)  # the same two bumps
