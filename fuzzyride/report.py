@@ -14,14 +14,15 @@
    contacts at 11 cm for Mb = 250, 290 and 350 kg (nominal gains);
 7. the commands that give every number.
 
-With ``vehicle`` (the full car, VehicleParameters) a car section comes before the
+Sections 3-6 are one code for both vehicles (``_vehicle_sections``). With ``vehicle`` (the
+full car, VehicleParameters) they run again on the car, after a heading, before the
 commands: the car's X(0,5) (the worst corner's, and per corner) and a* for the axle, left
-and diagonal bumps (car_sweep over CAR_AMPLITUDES), the car's rides on the quarter car's
-ISO 8608 classes beside the passive car's (a_w at the seat, a_v, the worst corner's RMS
-tire load ratio and max travel), its payload (the body's mass as the quarter car's
-payloads: X(0,5), max X, a*, the passive a*, stop contacts at 11 cm), and the car's 5 and
+and diagonal bumps (over CAR_AMPLITUDES; the X(a) figure of the worst corner), its 5 and
 11 cm axle and diagonal bump runs as figures (heave, pitch, roll, the seat and the four
-travels). Without it the page is the quarter car's alone.
+travels), its rides on the quarter car's ISO 8608 classes beside the passive car's (a_w
+at the seat, a_v, the worst corner's RMS tire load ratio and max travel), and its payload
+(the body's mass as the quarter car's payloads: X(0,5), max X, a*, the passive a*, stop
+contacts at 11 cm). Without it the page is the quarter car's alone.
 
 The page is made of blocks (headings, paragraphs, tables, figures, code), rendered once as
 Markdown and once as HTML (escaped, figures linked by relative paths), so both say the
@@ -39,10 +40,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fuzzyride import __version__
-from fuzzyride.cosim.car import DEFAULT_SPEED, CarRunner, car_sweep
 from fuzzyride.cosim.master import DEFAULT_STEP
 from fuzzyride.cosim.ride import ride
-from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import (
     DEFAULT_AMPLITUDES,
     BumpRunner,
@@ -52,7 +51,7 @@ from fuzzyride.cosim.scenarios import (
 )
 from fuzzyride.cosim.stepping import describe_step
 from fuzzyride.cosim.tracks import road_for
-from fuzzyride.cosim.vehicles import Vehicle
+from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
 from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.interface import GAIN_UNITS
@@ -205,89 +204,18 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
     plot_memberships([design], out / "memberships.png", z1_max)
     blocks += [Block("h2", "Memberships"), Block("img", ("memberships.png", "memberships"))]
 
-    # 3. X(a) beside paper-C2fs
-    say("X(a)")
-    grid = parse_amplitudes(amplitudes)
-    passive = PassiveResults(fmus=fmus, step=step)  # the open loop of both sweeps, once
-    mine = sweep(design, grid, fmus=fmus, step=step, open_loop=passive)
-    sweeps = [mine]
-    if design.name != REFERENCE:
-        sweeps.append(sweep(REFERENCE, grid, fmus=fmus, step=step, open_loop=passive))
-    plot_sweeps(sweeps, out / "x_of_a.png", title="X(a): closed / open loop (passive = 1)")
-    data["sweeps"] = {s.design: {"X_0_5": s.X_0_5, "X_max_mid": s.X_max_mid,
-                                 "a_star": s.a_star, "step_too_coarse_at": list(s.coarse)}
-                      for s in sweeps}
-    rows = [["design", "X(0,5)", "max X, 5-9 cm", "a* [cm]"]]
-    rows += [[s.design, _fmt(s.X_0_5), _fmt(s.X_max_mid), _fmt(100 * s.a_star)]
-             for s in sweeps]
-    blocks += [Block("h2", "Bumps: X(a)"), Block("table", rows),
-               Block("img", ("x_of_a.png", "X(a)"))]
-    if mine.coarse:
-        blocks.append(Block("p", f"Not step-converged at {len(mine.coarse)} amplitudes "
-                            "(the force command jumps by more than 0.5 F1 in one step): "
-                            "run with a smaller step for those."))
-
-    # 4. time traces
-    say("traces")
-    blocks.append(Block("h2", "Time traces"))
-    with BumpRunner(design, fmus=fmus, step=step) as closed, \
-            BumpRunner(None, fmus=fmus, step=step) as passive:
-        for a in (0.05, 0.11):
-            name = f"bump_{round(100 * a)}cm.png"
-            plot_bump(closed.trace(a), passive.trace(a), out / name, z1_max=z1_max,
-                      title=f"{design.name}, bump a = {100 * a:g} cm")
-            blocks.append(Block("img", (name, f"{100 * a:g} cm bump")))
-
-    # 5. ride
-    say("ride")
-    rows = [["road", "design", "a_w [m/s²]", "RMS tire load ratio", "lift-off [%]",
-             "max travel [cm]", "stop contacts"]]
-    data["ride"] = []
-    for cls in classes:
-        road = road_from_spec(f"iso8608:{cls}", speed=20.0, length=length, seed=1,
-                              step=step)
-        for d in (None, design):
-            m = ride(d, road, fmus=fmus, step=step, spectra=False)
-            data["ride"].append(m.as_dict())
-            rows.append([f"ISO 8608 {cls}", m.design, _fmt(m.aw_body_acc),
-                         _fmt(m.rms_tire_load_ratio), _fmt(100 * m.lift_off_fraction, 3),
-                         _fmt(100 * m.max_travel), str(m.stop_contacts)])
-    blocks += [Block("h2", f"Random roads (20 m/s, {length:g} m, seed 1, linear tire)"),
-               Block("table", rows)]
-
-    # 6. payload
-    say("payload")
-    rows = [["Mb [kg]", "X(0,5)", "max X, 5 cm..passive a*", "a* [cm]", "passive a* [cm]",
-             "stop contacts at 11 cm"]]
-    settings = RobustSettings(design=ref, vary={"Mb": (payloads[0], payloads[-1])},
-                              grid=len(payloads), step=step, amplitudes=amplitudes)
-    data["payload"] = []
-    for mb in payloads:
-        s = measure_variant(settings, fmus, {"Mb": mb})
-        data["payload"].append(s)
-        rows.append([_fmt(mb), _fmt(s["X_0_5"]), _fmt(s["X_max_mid"]),
-                     _fmt(100 * s["a_star"]), _fmt(100 * s["passive_a_star"]),
-                     str(s["stop_contacts_11cm"])])
-    blocks += [Block("h2", "Payload (nominal gains)"), Block("table", rows)]
-
+    rep = _Run(design=design, ref=ref, out=out, fmus=fmus, step=step, quick=quick,
+               say=say, blocks=blocks, rear_ref=None if rear_design is None
+               else str(rear_design), classes=classes, length=length, payloads=payloads)
+    commands = _vehicle_sections(rep, Vehicle.quarter(), None, data, amplitudes)
     car_commands: list[str] = []
     if vehicle is not None:
-        car_commands = _car_section(blocks, data, design, ref, out, fmus=fmus, step=step,
-                                    quick=quick, vehicle=vehicle, rear_design=rear_design,
-                                    say=say, classes=classes, payloads=payloads)
+        car_commands = _car_section(rep, data, vehicle, rear_design)
 
     # 7. commands
-    q = f" --amplitudes {amplitudes}" if quick else ""
     blocks += [Block("h2", "Commands that give these numbers"), Block("code", "\n".join([
         f"fuzzyride synthesize {ref}",
-        f"fuzzyride sweep --design {ref}{q} --json",
-        f"fuzzyride sweep --design {REFERENCE}{q} --json",
-        f"fuzzyride simulate --design {ref} --amplitude 0.05 --plot bump_5cm.png",
-        f"fuzzyride simulate --design {ref} --amplitude 0.11 --plot bump_11cm.png",
-        *(f"fuzzyride ride --design {ref} --road iso8608:{c} --speed 20 --length {length:g}"
-          " --seed 1" for c in classes),
-        f"fuzzyride robust --design {ref} --vary Mb={payloads[0]:g}:{payloads[-1]:g} "
-        f"--grid {len(payloads)}{q} --out payload/",
+        *commands,
         *car_commands,
         f"fuzzyride report {ref}" + (" --quick" if quick else "")
         + (" --vehicle full" if vehicle is not None else "") + f" --out {out.name}",
@@ -297,106 +225,236 @@ def build_report(design_ref: str | Path | Design, out: str | Path, *,
     return atomic_write(out / "report.md", render_markdown(blocks))
 
 
-def _car_section(blocks: list[Block], data: dict, design: Design, ref: str, out: Path, *,
-                 fmus: FMUPaths, step, quick: bool, vehicle: VehicleParameters,
-                 rear_design, say, classes=("C",), payloads=PAYLOADS) -> list[str]:
-    """The car's blocks (module docstring) appended to ``blocks``, its numbers to
-    ``data["car"]``; returns the commands that give them."""
+@dataclass
+class _Run:
+    """What every section of one report shares."""
+
+    design: Design
+    ref: str
+    out: Path
+    fmus: FMUPaths
+    step: object
+    quick: bool
+    say: Callable[[str], None]
+    blocks: list
+    #: the car's rear design as given (a name or a file), for the commands
+    rear_ref: str | None
+    classes: tuple[str, ...]
+    length: float
+    payloads: tuple[float, ...]
+
+
+def _car_section(rep: _Run, data: dict, vehicle: VehicleParameters, rear_design
+                 ) -> list[str]:
+    """The car's heading and the vehicle sections on the car (module docstring), its
+    numbers in ``data["car"]``; returns the commands that give them."""
+    design = rep.design
     rear = resolve_design(rear_design) if rear_design is not None else None
     rear_name = rear.name if rear is not None else design.name
-    on = design.name + (f" front, {rear_name} rear" if rear_name != design.name else "")
-    amplitudes = CAR_AMPLITUDES_QUICK if quick else CAR_AMPLITUDES
-    grid = parse_amplitudes(amplitudes)
-    length = 40.0 if quick else 200.0
+    amplitudes = CAR_AMPLITUDES_QUICK if rep.quick else CAR_AMPLITUDES
     car: dict = {"vehicle": {**vehicle.as_dict(), "corner": vehicle.corner.as_dict()},
                  "rear_design": rear_name, "speed": DEFAULT_SPEED, "amplitudes": amplitudes,
                  "sweeps": {}}
     data["car"] = car
-    blocks += [Block("h2", "The full car"),
-               Block("p", f"{on} on all four corners of the car (docs/vehicle.md: "
-                     f"{vehicle.mass:g} kg, a = {vehicle.a:g} m, b = {vehicle.b:g} m) at "
-                     f"{DEFAULT_SPEED:g} m/s. X of a corner is its peak body acceleration "
-                     "over the passive car's same corner on the same bump; a* is the "
-                     "largest bump no corner hits its stop on.")]
+    rep.blocks += [
+        Block("h2", "The full car"),
+        Block("p", f"{_on(design, rear)} on all four corners of the car (docs/vehicle.md: "
+              f"{vehicle.mass:g} kg, a = {vehicle.a:g} m, b = {vehicle.b:g} m) at "
+              f"{DEFAULT_SPEED:g} m/s. X of a corner is its peak body acceleration "
+              "over the passive car's same corner on the same bump; a* is the "
+              "largest bump no corner hits its stop on.")]
+    return _vehicle_sections(rep, Vehicle.car(vehicle, vehicle.corner, DEFAULT_SPEED), rear,
+                             car, amplitudes)
 
-    say("car bumps")
-    rows = [["bump", "X(0,5) worst", *(f"X(0,5) {k}" for k in CORNERS), "a* [cm]"]]
-    for pattern in CAR_PATTERNS:
-        s = car_sweep(design, grid, pattern, rear_design=rear, vehicle=vehicle,
-                      plant=vehicle.corner, fmus=fmus, step=step, speed=DEFAULT_SPEED)
-        car["sweeps"][pattern] = s.to_dict()
-        a_star = _fmt(100 * s.a_star) + ("" if s.a_star_found else " (lower bound)")
-        rows.append([pattern, _fmt(s.X_0_5), *(_fmt(s.X_0_5_of(k)) for k in CORNERS), a_star])
-    blocks += [Block("p", f"Bumps over {amplitudes} m:"), Block("table", rows)]
 
-    say("car ride")
-    rows = [["road", "design", "a_w seat [m/s²]", "a_v total [m/s²]",
-             "worst RMS tire load ratio", "worst max travel [cm]", "stop contacts"]]
-    car["ride"] = []
-    the_car = Vehicle.car(vehicle, vehicle.corner, DEFAULT_SPEED)
-    for cls in classes:
-        road = road_for(the_car, f"iso8608:{cls}", speed=DEFAULT_SPEED, length=length,
-                        seed=1, step=step)
-        for d in (None, design):
-            m = ride(d, road, vehicle=the_car, rear_design=rear if d is not None else None,
-                     fmus=fmus, step=step)
-            car["ride"].append(m.as_dict())
-            tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
-            travel = max(CORNERS, key=lambda k: m.corners[k]["max_travel"])
-            rows.append([f"ISO 8608 {cls}", m.design if d is None else on, _fmt(m.aw_seat),
-                         _fmt(m.av_total),
-                         f"{_fmt(m.corners[tire]['rms_tire_load_ratio'])} ({tire})",
-                         f"{_fmt(100 * m.corners[travel]['max_travel'])} ({travel})",
-                         str(m.stop_contacts)])
-    blocks += [Block("p", f"Random roads on two tracks, {DEFAULT_SPEED:g} m/s, "
-                     f"{length:g} m, seed 1, linear tire:"), Block("table", rows)]
+def _on(design: Design, rear: Design | None) -> str:
+    """The design(s) a car runs: "D", or "D front, R rear"."""
+    rear_name = rear.name if rear is not None else design.name
+    return design.name + (f" front, {rear_name} rear" if rear_name != design.name else "")
 
-    say("car payload")
-    rows = [["a corner's share [kg]", "mass [kg]", "X(0,5) worst",
+
+def _vehicle_sections(rep: _Run, vehicle: Vehicle, rear: Design | None, data: dict,
+                      amplitudes: str) -> list[str]:
+    """The sections every vehicle has, in order: bumps (X(a), a*), time traces, rides,
+    payload; their numbers into ``data``. Returns the commands that give them."""
+    return [*_bumps(rep, vehicle, rear, data, amplitudes), *_traces(rep, vehicle, rear),
+            *_rides(rep, vehicle, rear, data), *_payload(rep, vehicle, data, amplitudes)]
+
+
+def _flags(rep: _Run, vehicle: Vehicle, rear: Design | None) -> str:
+    """The command-line flags of ``vehicle`` (the car's, its body's changes, the rear)."""
+    if not vehicle.is_car:
+        return ""
+    nominal = VehicleParameters().as_dict()
+    return " --vehicle full" + "".join(
+        f" --vehicle-param {k}={x:g}" for k, x in vehicle.body.as_dict().items()
+        if x != nominal[k]) + (f" --rear-design {rep.rear_ref}" if rear is not None else "")
+
+
+def _bumps(rep: _Run, vehicle: Vehicle, rear, data: dict, amplitudes: str) -> list[str]:
+    """X(a), X(0,5) and a*: the quarter car's beside paper-C2fs (one figure), the car's
+    per bump pattern (per corner and the worst)."""
+    rep.say("car bumps" if vehicle.is_car else "X(a)")
+    grid = parse_amplitudes(amplitudes)
+    v, ref = _flags(rep, vehicle, rear), rep.ref
+    if vehicle.is_car:
+        rows = [["bump", "X(0,5) worst", *(f"X(0,5) {k}" for k in CORNERS), "a* [cm]"]]
+        sweeps = []
+        for pattern in CAR_PATTERNS:
+            s = sweep(rep.design, grid, vehicle=vehicle, rear_design=rear, pattern=pattern,
+                      fmus=rep.fmus, step=rep.step)
+            sweeps.append(s)
+            data["sweeps"][pattern] = s.to_dict()
+            a_star = _fmt(100 * s.a_star) + ("" if s.a_star_found else " (lower bound)")
+            rows.append([pattern, _fmt(s.X_0_5), *(_fmt(s.X_0_5_of(k)) for k in CORNERS),
+                         a_star])
+        plot_sweeps(sweeps, rep.out / "car_x_of_a.png",
+                    title="The car: X(a) of the worst corner per bump pattern (passive = 1)")
+        rep.blocks += [Block("p", f"Bumps over {amplitudes} m:"), Block("table", rows),
+                       Block("img", ("car_x_of_a.png", "the car's X(a)"))]
+        return [f"fuzzyride sweep{v} --design {ref} --amplitudes {amplitudes} "
+                f"--bump-pattern {p} --json" for p in CAR_PATTERNS]
+    passive = PassiveResults(fmus=rep.fmus, step=rep.step)  # the open loop of both sweeps
+    mine = sweep(rep.design, grid, fmus=rep.fmus, step=rep.step, open_loop=passive)
+    sweeps = [mine]
+    if rep.design.name != REFERENCE:
+        sweeps.append(sweep(REFERENCE, grid, fmus=rep.fmus, step=rep.step,
+                            open_loop=passive))
+    plot_sweeps(sweeps, rep.out / "x_of_a.png",
+                title="X(a): closed / open loop (passive = 1)")
+    data["sweeps"] = {s.design: {"X_0_5": s.X_0_5, "X_max_mid": s.X_max_mid,
+                                 "a_star": s.a_star, "step_too_coarse_at": list(s.coarse)}
+                      for s in sweeps}
+    rows = [["design", "X(0,5)", "max X, 5-9 cm", "a* [cm]"]]
+    rows += [[s.design, _fmt(s.X_0_5), _fmt(s.X_max_mid), _fmt(100 * s.a_star)]
+             for s in sweeps]
+    rep.blocks += [Block("h2", "Bumps: X(a)"), Block("table", rows),
+                   Block("img", ("x_of_a.png", "X(a)"))]
+    if mine.coarse:
+        rep.blocks.append(Block("p", f"Not step-converged at {len(mine.coarse)} amplitudes "
+                                "(the force command jumps by more than 0.5 F1 in one step): "
+                                "run with a smaller step for those."))
+    q = f" --amplitudes {amplitudes}" if rep.quick else ""
+    return [f"fuzzyride sweep --design {ref}{q} --json",
+            f"fuzzyride sweep --design {REFERENCE}{q} --json"]
+
+
+def _traces(rep: _Run, vehicle: Vehicle, rear) -> list[str]:
+    """The 5 and 11 cm bumps against the passive suspension's (the car's: its axle and
+    diagonal bumps: heave, pitch, roll, the seat, the four travels)."""
+    car = vehicle.is_car
+    rep.say("car traces" if car else "traces")
+    if not car:
+        rep.blocks.append(Block("h2", "Time traces"))
+    design, z1_max = rep.design, vehicle.corner.z1_max
+    patterns = ("axle", "diagonal") if car else (None,)
+    plot = plot_car if car else plot_bump
+    opts = dict(vehicle=vehicle, fmus=rep.fmus, step=rep.step)
+    commands = []
+    with BumpRunner(design, rear_design=rear, **opts) as closed, \
+            BumpRunner(None, **opts) as passive:
+        for pattern in patterns:
+            for a in (0.05, 0.11):
+                cm = f"{100 * a:g} cm"
+                if car:
+                    name = f"car_{pattern}_{round(100 * a)}cm.png"
+                    title = (f"{_on(design, rear)} on the car, {pattern} bump a = {cm} at "
+                             f"{vehicle.speed:g} m/s")
+                    caption = f"the car, {cm} {pattern} bump"
+                else:
+                    name = f"bump_{round(100 * a)}cm.png"
+                    title, caption = f"{design.name}, bump a = {cm}", f"{cm} bump"
+                plot(closed.trace(a, pattern), passive.trace(a, pattern), rep.out / name,
+                     title=title, z1_max=z1_max)
+                rep.blocks.append(Block("img", (name, caption)))
+                commands.append(f"fuzzyride simulate{_flags(rep, vehicle, rear)} --design "
+                                f"{rep.ref} --amplitude {a:g}"
+                                + (f" --bump-pattern {pattern}" if car else "")
+                                + f" --plot {name}")
+    return commands
+
+
+def _rides(rep: _Run, vehicle: Vehicle, rear, data: dict) -> list[str]:
+    """The design and the passive suspension on ISO 8608 roads at 20 m/s, seed 1 (the
+    car's on two tracks: the seat's comfort, the worst corners' road holding)."""
+    car = vehicle.is_car
+    rep.say("car ride" if car else "ride")
+    if car:
+        rows = [["road", "design", "a_w seat [m/s²]", "a_v total [m/s²]",
+                 "worst RMS tire load ratio", "worst max travel [cm]", "stop contacts"]]
+    else:
+        rows = [["road", "design", "a_w [m/s²]", "RMS tire load ratio", "lift-off [%]",
+                 "max travel [cm]", "stop contacts"]]
+    data["ride"] = []
+    for cls in rep.classes:
+        road = road_for(vehicle, f"iso8608:{cls}", speed=DEFAULT_SPEED, length=rep.length,
+                        seed=1, step=rep.step)
+        for d in (None, rep.design):
+            m = ride(d, road, vehicle=vehicle, rear_design=rear if d is not None else None,
+                     fmus=rep.fmus, step=rep.step, spectra=False)
+            data["ride"].append(m.as_dict())
+            rows.append([f"ISO 8608 {cls}", *_ride_cells(m, vehicle, d, rear)])
+    if car:
+        rep.blocks += [Block("p", f"Random roads on two tracks, {DEFAULT_SPEED:g} m/s, "
+                             f"{rep.length:g} m, seed 1, linear tire:"), Block("table", rows)]
+    else:
+        rep.blocks += [Block("h2", f"Random roads (20 m/s, {rep.length:g} m, seed 1, linear "
+                             "tire)"), Block("table", rows)]
+    return [f"fuzzyride ride{_flags(rep, vehicle, rear)} --design {rep.ref} --road "
+            f"iso8608:{c} --speed {DEFAULT_SPEED:g} --length {rep.length:g} --seed 1"
+            for c in rep.classes]
+
+
+def _ride_cells(m, vehicle: Vehicle, d, rear) -> list[str]:
+    """A ride's table cells after the road: the quarter car's a_w and road holding, the
+    car's seat and the worst corners (with the corner)."""
+    if not vehicle.is_car:
+        return [m.design, _fmt(m.aw_body_acc), _fmt(m.rms_tire_load_ratio),
+                _fmt(100 * m.lift_off_fraction, 3), _fmt(100 * m.max_travel),
+                str(m.stop_contacts)]
+    tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
+    travel = max(CORNERS, key=lambda k: m.corners[k]["max_travel"])
+    return [m.design if d is None else _on(d, rear), _fmt(m.aw_seat), _fmt(m.av_total),
+            f"{_fmt(m.corners[tire]['rms_tire_load_ratio'])} ({tire})",
+            f"{_fmt(100 * m.corners[travel]['max_travel'])} ({travel})",
+            str(m.stop_contacts)]
+
+
+def _payload(rep: _Run, vehicle: Vehicle, data: dict, amplitudes: str) -> list[str]:
+    """X(0,5), max X, a*, the passive a* and the stop contacts at 11 cm over the payload
+    (nominal gains): the quarter car's Mb, the car's body mass at four times a corner's
+    share (robust's measure_variant, the same numbers as its command)."""
+    car = vehicle.is_car
+    rep.say("car payload" if car else "payload")
+    data["payload"] = []
+    rows = [[*(("a corner's share [kg]", "mass [kg]") if car else ("Mb [kg]",)),
+             "X(0,5) worst" if car else "X(0,5)",
              "max X, 5 cm..passive a*", "a* [cm]", "passive a* [cm]",
              "stop contacts at 11 cm"]]
-    car["payload"] = []
-    body = {k: x for k, x in vehicle.as_dict().items() if x != VehicleParameters().as_dict()[k]}
-    masses = [vehicle.mass * mb / PlantParameters().Mb for mb in payloads]
-    settings = RobustSettings(design=ref, vary={"mass": (min(masses), max(masses))},
-                              grid=len(payloads), step=step, amplitudes=amplitudes,
-                              vehicle="full", body=body, speed=DEFAULT_SPEED)
-    for mb, mass in zip(payloads, masses, strict=True):
-        s = measure_variant(settings, fmus, {"mass": mass})
-        car["payload"].append(s)
-        rows.append([_fmt(mb), _fmt(mass), _fmt(s["X_0_5"]),
+    if car:
+        name = "mass"
+        values = [vehicle.body.mass * mb / PlantParameters().Mb for mb in rep.payloads]
+        nominal = VehicleParameters().as_dict()
+        extra = dict(vehicle="full", speed=vehicle.speed, body={
+            k: x for k, x in vehicle.body.as_dict().items() if x != nominal[k]})
+    else:
+        name, values, extra = "Mb", list(rep.payloads), {}
+    settings = RobustSettings(design=rep.ref, vary={name: (min(values), max(values))},
+                              grid=len(values), step=rep.step, amplitudes=amplitudes,
+                              **extra)
+    for mb, value in zip(rep.payloads, values, strict=True):
+        s = measure_variant(settings, rep.fmus, {name: value})
+        data["payload"].append(s)
+        rows.append([*((_fmt(mb), _fmt(value)) if car else (_fmt(mb),)), _fmt(s["X_0_5"]),
                      _fmt(s["X_max_mid"]), _fmt(100 * s["a_star"]),
                      _fmt(100 * s["passive_a_star"]), str(s["stop_contacts_11cm"])])
-    blocks += [Block("p", "Payload on the axle bump: the body's mass as the quarter car's "
-                     "payloads, four times a corner's share at 4 x 290 kg (the inertias as "
-                     "the car's; nominal gains):"), Block("table", rows)]
-
-    say("car traces")
-    z1_max = vehicle.corner.z1_max
-    opts = dict(vehicle=vehicle, fmus=fmus, step=step, speed=DEFAULT_SPEED)
-    with CarRunner(design, rear_design=rear, **opts) as closed, \
-            CarRunner(None, **opts) as passive:
-        for pattern in ("axle", "diagonal"):
-            for a in (0.05, 0.11):
-                name = f"car_{pattern}_{round(100 * a)}cm.png"
-                plot_car(closed.trace(a, pattern), passive.trace(a, pattern), out / name,
-                         title=f"{on} on the car, {pattern} bump a = {100 * a:g} cm at "
-                         f"{DEFAULT_SPEED:g} m/s", z1_max=z1_max)
-                blocks.append(Block("img", (name, f"the car, {100 * a:g} cm {pattern} "
-                                            "bump")))
-
-    r = f" --rear-design {rear_design}" if rear is not None else ""
-    v = " --vehicle full" + "".join(
-        f" --vehicle-param {k}={x:g}" for k, x in vehicle.as_dict().items()
-        if x != VehicleParameters().as_dict()[k])
-    return [
-        *(f"fuzzyride sweep{v} --design {ref}{r} --amplitudes {amplitudes} "
-          f"--bump-pattern {p} --json" for p in CAR_PATTERNS),
-        *(f"fuzzyride ride{v} --design {ref}{r} --road iso8608:{c} --speed "
-          f"{DEFAULT_SPEED:g} --length {length:g} --seed 1" for c in classes),
-        f"fuzzyride robust{v} --design {ref} --vary mass={min(masses):g}:{max(masses):g} "
-        f"--grid {len(payloads)} --amplitudes {amplitudes} --out car-payload/",
-        *(f"fuzzyride simulate{v} --design {ref}{r} --amplitude {a:g} --bump-pattern {p} "
-          f"--plot car_{p}_{round(100 * a)}cm.png" for p in ("axle", "diagonal")
-          for a in (0.05, 0.11)),
-    ]
+    if car:
+        rep.blocks += [Block("p", "Payload on the axle bump: the body's mass as the quarter "
+                             "car's payloads, four times a corner's share at 4 x 290 kg (the "
+                             "inertias as the car's; nominal gains):"), Block("table", rows)]
+        span = f"--amplitudes {amplitudes} --out car-payload/"
+    else:
+        rep.blocks += [Block("h2", "Payload (nominal gains)"), Block("table", rows)]
+        span = (f"--amplitudes {amplitudes} " if rep.quick else "") + "--out payload/"
+    return [f"fuzzyride robust{_flags(rep, vehicle, None)} --design {rep.ref} --vary "
+            f"{name}={min(values):g}:{max(values):g} --grid {len(values)} {span}"]

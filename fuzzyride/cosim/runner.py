@@ -86,12 +86,13 @@ class BumpRunner:
         self.rear_design = (rear_design or design) if self.vehicle.is_car else None
         self.controller_values = self.vehicle.controller_values(design, rear_design)
 
-    def trace(self, amplitude: float, eta_signals: int = 0, start_time: float = 0.0,
-              record_controller: bool | tuple[str, ...] = True,
-              pattern: str | None = None) -> Trace:
+    def trace(self, amplitude: float, pattern: str | None = None, *, eta_signals: int = 0,
+              start_time: float = 0.0,
+              record_controller: bool | tuple[str, ...] = True) -> Trace:
         """Co-simulate one bump of ``amplitude`` [m] (on the car in ``pattern``, default
-        axle) from ``start_time`` [s]; the full trace (of the controller only u unless
-        ``record_controller``)."""
+        axle; the quarter car has none) from ``start_time`` [s]; the full trace (of the
+        controller only u unless ``record_controller``; ``eta_signals`` memberships of
+        each controller)."""
         values = dict(self.plant_values, bump_amplitude=check_amplitude(amplitude),
                       **self.vehicle.bump_values(pattern))
         return self.loop.run(values, self.controller_values, stop_time=self.stop_time,
@@ -105,13 +106,12 @@ class BumpRunner:
         plant and controller are exactly at rest and the peaks are those of the full
         horizon (tests/cosim/test_closed_loop.py)."""
         start = BUMP_START if self.start_at_bump and self.stop_time > BUMP_START else 0.0
-        trace = self.trace(amplitude, start_time=start, record_controller=("F_cmd",),
-                           pattern=pattern)
+        trace = self.trace(amplitude, pattern, start_time=start, record_controller=("F_cmd",))
         return self.metrics(trace, amplitude, pattern)
 
     def metrics(self, trace: Trace, amplitude: float, pattern: str | None = None):
         """The metrics of a trace of this runner: the quarter car's BumpResult, the car's
-        CarResult (per corner and for the body)."""
+        BumpResult with corners and a body."""
         if not self.vehicle.is_car:
             return bump_metrics(trace, amplitude, self.plant.z1_max)
         return car_metrics(trace, amplitude, pattern or "axle", self.speed,

@@ -115,7 +115,7 @@ def test_report_of_the_car(cli_env, fmus, tmp_path):
     md = (out / "report.md").read_text()
     assert "## The full car" in md and "--vehicle full" in md
     for name in ("car_axle_5cm.png", "car_diagonal_5cm.png", "car_axle_11cm.png",
-                 "car_diagonal_11cm.png"):
+                 "car_diagonal_11cm.png", "car_x_of_a.png"):
         assert f"]({name})" in md and (out / name).stat().st_size > 20_000
         assert name in (out / "report.html").read_text()
     car = json.loads((out / "report.json").read_text())["car"]
