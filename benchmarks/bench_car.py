@@ -9,9 +9,9 @@ Prints a table and writes benchmarks/results/bench_car.json:
    of N): each replays the inputs u of a closed-loop paper-C2fs run at the fixed 5e-5 s
    step over the 5 cm bump (0.5-1.0 s), open loop, so that the states and the valve
    inputs are those the FMU sees;
-2. the closed-loop 1.5 s axle bump of paper-C2fs (``CarRunner.run`` against
-   ``BumpRunner.run``, cosim_seconds, best of N) at the default step (step control) and
-   at the fixed 5e-5 s step, and their ratio;
+2. the closed-loop 1.5 s axle bump of paper-C2fs (``BumpRunner.run`` on ``Vehicle.car``
+   against ``BumpRunner.run`` on the quarter car, cosim_seconds, best of N) at the default
+   step (step control) and at the fixed 5e-5 s step, and their ratio;
 3. the monolithic full-car reference (simulate_vehicle_monolithic, LSODA) and the car
    co-simulation's ratio to it;
 4. FMI calls per communication step and the communication steps taken, and where the
@@ -33,10 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.cosim.car import CarRunner
 from fuzzyride.cosim.master import DEFAULT_STEP
 from fuzzyride.cosim.monolithic_vehicle import simulate_vehicle_monolithic
 from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.fmus import quarter_car as qc
 from fuzzyride.fmus import vehicle as vh
 from fuzzyride.fmus.parameters import PlantParameters, RoadBump
@@ -60,7 +60,7 @@ def best(fn, repeat: int) -> float:
 
 def _replay_inputs(design):
     """u per step (fixed 5e-5 s) of the closed-loop car and quarter car over 0.5-1.0 s."""
-    with CarRunner(design, step=FIXED_STEP, speed=SPEED) as car:
+    with BumpRunner(design, vehicle=Vehicle.car(speed=SPEED), step=FIXED_STEP) as car:
         tr = car.trace(AMPLITUDE, start_time=0.5, record_controller=("u",))
     car_u = np.column_stack([tr[f"u_{k}"] for k in vh.CORNERS])
     with BumpRunner(design, step=FIXED_STEP) as quarter:
@@ -103,8 +103,8 @@ def plant_step_us(design, repeat: int) -> dict:
 
 
 def closed_loop(design, step, repeat: int) -> dict:
-    with CarRunner(design, step=step, speed=SPEED) as car, BumpRunner(design,
-                                                                      step=step) as q:
+    with BumpRunner(design, vehicle=Vehicle.car(speed=SPEED), step=step) as car, \
+            BumpRunner(design, step=step) as q:
         car_steps = len(car.trace(AMPLITUDE, start_time=0.5,
                                   record_controller=("F_cmd",))["time"]) - 1
         q_steps = len(q.trace(AMPLITUDE, start_time=0.5)["time"]) - 1

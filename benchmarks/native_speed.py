@@ -17,7 +17,8 @@ the same number for both kinds), timed per call:
 
 1. the quarter car's 11 cm bump, paper-C2fs (``BumpRunner.run``), at the default step
    setting (step control) and at the fixed 5e-5 s step;
-2. the car's axle bump (``CarRunner.run``, 0.11 m, 20 m/s, paper-C2fs), at both steps;
+2. the car's axle bump (``BumpRunner.run`` on ``Vehicle.car``, 0.11 m, 20 m/s, paper-C2fs),
+   at both steps;
 3. the car's ride over 200 m of an ISO 8608 class C road at 20 m/s (``ride`` on the car, its
    fixed 5e-5 s step, the runner and its five instances made in the call);
 4. one quarter-car GA evaluation and 5. one car GA evaluation: paper-C2fs's genes as the
@@ -70,7 +71,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.cosim.car import CarRunner
 from fuzzyride.cosim.fmu import FMUInstance
 from fuzzyride.cosim.master import DEFAULT_STEP
 from fuzzyride.cosim.monolithic import simulate_monolithic
@@ -330,7 +330,7 @@ def call_floor(fmus, calls: int = 20000, repeats: int = 3) -> float:
 def split(kind: str, fmus, car: bool, runner, repeats: int, floor: float) -> dict:
     """Where one bump run's time goes (default step): the runner's call, its loop, the
     replayed calls with and without the recording, µs per communication step."""
-    trace = runner.trace(AMPLITUDE, *(("axle",) if car else ()), start_time=BUMP_START,
+    trace = runner.trace(AMPLITUDE, "axle" if car else None, start_time=BUMP_START,
                          record_controller=("F_cmd",))
     runs, loops = [], []
     for _ in range(repeats):
@@ -424,7 +424,7 @@ def main(argv=None) -> int:
     steps = {"default": DEFAULT_STEP, "5e-5": FIXED}
     quarter = {(s, k): BumpRunner(design, fmus=fmus[k], step=h)
                for s, h in steps.items() for k in KINDS}
-    cars = {(s, k): CarRunner(design, fmus=fmus[k], step=h, speed=SPEED)
+    cars = {(s, k): BumpRunner(design, vehicle=Vehicle.car(speed=SPEED), fmus=fmus[k], step=h)
             for s, h in steps.items() for k in KINDS}
     for r in (*quarter.values(), *cars.values()):
         r.run(AMPLITUDE)
@@ -476,7 +476,7 @@ def main(argv=None) -> int:
     traces = {}
     for label, runners, car in (("quarter", quarter, False), ("car", cars, True)):
         for s in steps:
-            tr = {k: runners[(s, k)].trace(AMPLITUDE, *(("axle",) if car else ()),
+            tr = {k: runners[(s, k)].trace(AMPLITUDE, "axle" if car else None,
                                            start_time=BUMP_START, record_controller=("F_cmd",))
                   for k in KINDS}
             traces[(label, s)] = {"same": same_trace(tr["python"], tr["native"]),
@@ -610,7 +610,7 @@ def main(argv=None) -> int:
             res["split"][label] = s
             u = s["us_per_step"]
             print(f"  {label:<16} {s['steps']:>6} " + " ".join(f"{u[h]:>14.2f}" for h in head))
-    print("  (run: BumpRunner/CarRunner.run; outside loop: the runner around the stepping "
+    print("  (run: BumpRunner.run; outside loop: the runner around the stepping "
           "loop (initialize, terminate, metrics); step control: the loop's own logic (the "
           "watched signals, the hints, the next step); recording: copying each row into the "
           "record; FMI calls: the same calls replayed alone; of which floor: calls per step "

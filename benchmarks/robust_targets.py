@@ -28,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.cosim.car import car_sweep
 from fuzzyride.cosim.master import FIXED_STEP
 from fuzzyride.cosim.plants import plant_variant
 from fuzzyride.cosim.ride import ride
@@ -72,7 +71,7 @@ def measure_car(name: str, fmus) -> dict:
     grid = parse_amplitudes(DEFAULT_AMPLITUDES)
     lo, hi = MID_BAND
     for mb in MASSES:
-        sw = car_sweep(design, grid, "axle", vehicle=payload(mb), fmus=fmus)
+        sw = sweep(design, grid, vehicle=Vehicle.car(payload(mb)), pattern="axle", fmus=fmus)
         a = sw.amplitudes
         mid = [x for k in CORNERS for x in sw.X_corners[k][(a > lo + 1e-12) & (a <= hi + 1e-12)]
                if np.isfinite(x)]

@@ -44,12 +44,12 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyride.cosim.car import CarRunner
 from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import (
     BUMP_START,
     SMALL_BUMP_LIMIT,
+    BumpRunner,
     PassiveResults,
     bracket_a_star,
     sweep,
@@ -119,8 +119,9 @@ class PassiveCar:
         key = (variant, pattern, float(a))
         if key not in self.results:
             if variant not in self.runners:
-                self.runners[variant] = CarRunner(None, vehicle=variants()[variant],
-                                                  fmus=self.fmus, speed=SPEED)
+                self.runners[variant] = BumpRunner(
+                    None, vehicle=Vehicle.car(variants()[variant], speed=SPEED),
+                    fmus=self.fmus)
             self.results[key] = self.runners[variant].run(a, pattern)
         return self.results[key]
 
@@ -142,13 +143,13 @@ def body_summary(r) -> dict:
 
 def car_bump_cell(design: str, pattern: str, grid, tol: float, fmus, passive: PassiveCar,
                   variant: str = "default") -> dict:
-    """The car's sweep of ``design`` in ``pattern`` (cosim.car.car_sweep's definitions,
-    with the passive car's runs shared between designs)."""
+    """The car's sweep of ``design`` in ``pattern`` (the definitions of scenarios.sweep on
+    Vehicle.car, with the passive car's runs shared between designs)."""
     grid = sorted(float(a) for a in grid)
     t0 = time.perf_counter()
     runs = 0
-    with CarRunner(design_arg(design), vehicle=variants()[variant], fmus=fmus,
-                   speed=SPEED) as car:
+    with BumpRunner(design_arg(design), vehicle=Vehicle.car(variants()[variant], speed=SPEED),
+                    fmus=fmus) as car:
         tried = {}
 
         def run(a):
@@ -253,8 +254,8 @@ def evidence_cell(design: str, pattern: str, amplitude: float, fmus) -> dict:
     car = VehicleParameters()
     out = {"design": design, "pattern": pattern, "amplitude": amplitude}
     for name, d in (("closed", design), ("passive", None)):
-        with CarRunner(design_arg(d) if d else None, vehicle=car, fmus=fmus,
-                       speed=SPEED) as runner:
+        with BumpRunner(design_arg(d) if d else None, vehicle=Vehicle.car(car, speed=SPEED),
+                        fmus=fmus) as runner:
             tr = runner.trace(amplitude, pattern, start_time=BUMP_START,
                               record_controller=False)
         t = tr["time"]

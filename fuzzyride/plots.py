@@ -471,7 +471,7 @@ def plot_car_ride(series: dict, path: str | Path, measure_from: float = 0.0,
 
 def plot_car_compare(bumps: Sequence[dict], rides: Sequence[dict], path: str | Path,
                      title: str = "") -> Path:
-    """Designs on the car side by side (the rows of cosim.car_compare): per bump row the
+    """Designs on the car side by side (the rows of cosim.compare): per bump row the
     four corners' X against the passive car, and per ride row a_w at the seat, the
     vibration total value a_v and the worst corner's RMS tire load ratio."""
     import numpy as np

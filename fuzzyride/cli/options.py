@@ -252,7 +252,7 @@ def add_vehicle_options(p: argparse.ArgumentParser, rear_design: bool = True,
 
 
 def _add_bump_options(p: argparse.ArgumentParser) -> None:
-    from fuzzyride.cosim.car import DEFAULT_SPEED
+    from fuzzyride.cosim.vehicles import DEFAULT_SPEED
     from fuzzyride.fmus.vehicle import BUMP_PATTERNS
 
     p.add_argument("--speed", type=positive("speed"), default=None, metavar="V",

@@ -68,8 +68,8 @@ def cmd_simulate(args) -> int:
     fmus = fmus_of(args, car=car)
     opts = dict(vehicle=vehicle, fmus=fmus, step=args.step, stop_time=args.stop_time)
     with BumpRunner(design, rear_design=rear, **opts) as runner:
-        trace = runner.trace(args.amplitude, eta_signals=design.rules if design else 0,
-                             pattern=pattern)
+        trace = runner.trace(args.amplitude, pattern,
+                             eta_signals=design.rules if design else 0)
         result = runner.metrics(trace, args.amplitude, pattern)
         coarse = runner.coarse(result)
     if coarse:
@@ -88,7 +88,7 @@ def cmd_simulate(args) -> int:
         passive = None
         if design is not None:
             with BumpRunner(None, **opts) as r:
-                passive = r.trace(args.amplitude, pattern=pattern)
+                passive = r.trace(args.amplitude, pattern)
         _plot_bump(args.plot, vehicle, trace if design else None,
                    passive if design else trace, name + (f" / {rear.name}" if rear else "")
                    + (" on the car" if car else "") + f", {bump}")

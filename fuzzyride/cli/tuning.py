@@ -231,7 +231,7 @@ def car_of(args):
         if args.per_axle:
             raise CLIError("--per-axle is for the car: add --vehicle full")
         return None
-    from fuzzyride.cosim.car import DEFAULT_SPEED
+    from fuzzyride.cosim.vehicles import DEFAULT_SPEED
     from fuzzyride.tuning.car import PATTERN, CarTuning
 
     try:

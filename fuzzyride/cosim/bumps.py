@@ -221,11 +221,6 @@ class BumpResult:
         }
 
 
-#: The car's results are BumpResults (with corners and a body): the name the car's code
-#: used for them.
-CarResult = BumpResult
-
-
 def _finite(x: float) -> float | None:
     """x, or None (JSON null) for NaN."""
     return None if math.isnan(x) else x

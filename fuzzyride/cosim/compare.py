@@ -98,7 +98,7 @@ def bump_rows(designs, amplitudes, vehicle: Vehicle, pattern: str | None = None,
 
 
 def _run(runner: BumpRunner, amplitude: float, pattern: str | None) -> BumpResult:
-    trace = runner.trace(amplitude, record_controller=("F_cmd",), pattern=pattern)
+    trace = runner.trace(amplitude, pattern, record_controller=("F_cmd",))
     return runner.metrics(trace, amplitude, pattern)
 
 

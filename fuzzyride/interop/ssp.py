@@ -354,7 +354,7 @@ def car_plant_start_values(vehicle=None, bump_amplitude: float = 0.05,
     wheels), the built-in bump of ``bump_amplitude`` [m] in ``bump_pattern`` (its Integer
     code) and the car's ``speed`` [m/s] (default the car runs' 20 m/s). No Boolean: the
     plant's ``passive`` keeps its default, false (see :func:`fmpy_parameter_set`)."""
-    from fuzzyride.cosim.car import DEFAULT_SPEED, check_pattern, check_vehicle, vehicle_values
+    from fuzzyride.cosim.vehicles import DEFAULT_SPEED, check_pattern, check_vehicle, vehicle_values
     from fuzzyride.fmus.parameters import RoadBump
     from fuzzyride.fmus.vehicle import VehicleParameters
 

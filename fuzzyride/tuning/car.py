@@ -19,12 +19,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from fuzzyride.checks import check_positive
-from fuzzyride.cosim.car import (
-    DEFAULT_SPEED,
-    check_pattern,
-    check_vehicle,
-)
-from fuzzyride.cosim.vehicles import Vehicle
+from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle, check_pattern, check_vehicle
 from fuzzyride.fmus.parameters import PlantParameters
 from fuzzyride.fmus.vehicle import VehicleParameters
 

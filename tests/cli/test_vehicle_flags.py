@@ -9,8 +9,9 @@ import json
 import numpy as np
 import pytest
 
-from fuzzyride.cosim.car import CarRunner, car_sweep
 from fuzzyride.cosim.plants import plant_value
+from fuzzyride.cosim.scenarios import BumpRunner, sweep
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.fmus.parameters import PlantParameters
 
 from .test_cli import run
@@ -99,9 +100,9 @@ def test_the_car_sweep_takes_its_stop_time_and_records_the_plant(cli_env, native
     the rear corners' X is that of the pitch the front bump sets off (not the whole
     horizon's), the front's as over the whole horizon; the command line's sweep is the library's."""
     kt = PlantParameters(Kt=plant_value("Kt", "+10%"))
-    opts = dict(fmus=native_fmus, a_star_tol=0.02, speed=5.0, plant=kt)
-    whole = car_sweep("paper-C2fs", [0.03, 0.12], **opts)
-    short = car_sweep("paper-C2fs", [0.03, 0.12], stop_time=1.0, **opts)
+    opts = dict(vehicle=Vehicle.car(plant=kt, speed=5.0), fmus=native_fmus, a_star_tol=0.02)
+    whole = sweep("paper-C2fs", [0.03, 0.12], **opts)
+    short = sweep("paper-C2fs", [0.03, 0.12], stop_time=1.0, **opts)
     assert np.array_equal(whole.X_corners["fl"], short.X_corners["fl"])
     assert not np.array_equal(short.X_corners["rl"], whole.X_corners["rl"])
     proc = run(["sweep", *CAR, "--amplitudes", "0.03:0.12:0.09", "--plant", "Kt=+10%",
@@ -114,7 +115,7 @@ def test_the_car_sweep_takes_its_stop_time_and_records_the_plant(cli_env, native
 
 def test_a_car_runner_refuses_a_quarter_car_body_mass():
     with pytest.raises(ValueError, match="the car has no Mb"):
-        CarRunner("paper-C2fs", plant=PlantParameters(Mb=350.0))
+        BumpRunner("paper-C2fs", vehicle=Vehicle.car(plant=PlantParameters(Mb=350.0)))
 
 
 def test_the_car_sweep_on_two_workers_is_the_serial_sweep_bit_for_bit(cli_env, tmp_path):
@@ -136,8 +137,6 @@ def test_the_car_sweep_records_a_refused_run_and_goes_on(native_fmus):
     every corner, JSON null), the 5 cm one kept."""
     import dataclasses
 
-    from fuzzyride.cosim.scenarios import sweep
-    from fuzzyride.cosim.vehicles import Vehicle
     from fuzzyride.synthesis.design import load_design
 
     base = load_design("tuned-m2")
@@ -158,8 +157,6 @@ def test_ctrl_c_stops_the_car_sweep_and_keeps_the_finished_points(native_fmus):
     import signal
 
     from fuzzyride.cosim import interrupts
-    from fuzzyride.cosim.scenarios import sweep
-    from fuzzyride.cosim.vehicles import Vehicle
     from fuzzyride.errors import Interrupted
 
     grid = [0.01, 0.02, 0.03, 0.04]
@@ -188,12 +185,9 @@ def test_the_car_sweep_with_early_stop_keeps_every_x_and_a_star(cli_env, native_
     rear wheels' bump: the runs end before the horizon, and the sweep's X of every
     corner and a* are those of the whole horizon (benchmarks/car_early_stop.py: every
     pattern, three designs)."""
-    from fuzzyride.cosim.scenarios import BumpRunner
-    from fuzzyride.cosim.vehicles import Vehicle
-
     with BumpRunner("paper-C2fs", vehicle=Vehicle.car(), fmus=native_fmus,
                     early_stop=True) as runner:
-        trace = runner.trace(0.05, pattern="diagonal", start_time=0.5)
+        trace = runner.trace(0.05, "diagonal", start_time=0.5)
     assert trace.stopped_early and trace["time"][-1] < 1.4
     args = ["sweep", *CAR, "--amplitudes", "0.02:0.12:0.02", "--bump-pattern", "diagonal",
             "--fmus", "native", "--json"]
@@ -219,9 +213,10 @@ def test_robust_over_the_cars_body_and_corners_is_the_cars_sweep(cli_env, tmp_pa
     from fuzzyride.cosim.scenarios import parse_amplitudes
     from fuzzyride.fmus.vehicle import VehicleParameters
 
-    one = car_sweep("paper-C2fs", parse_amplitudes(grid), "diagonal",
-                    vehicle=VehicleParameters(mass=1400.0),
-                    plant=PlantParameters(Kt=sample["plant"]["Kt"]), fmus=native_fmus)
+    one = sweep("paper-C2fs", parse_amplitudes(grid), pattern="diagonal",
+                vehicle=Vehicle.car(VehicleParameters(mass=1400.0),
+                                    PlantParameters(Kt=sample["plant"]["Kt"])),
+                fmus=native_fmus)
     assert (sample["X_0_5"], sample["a_star"]) == (one.X_0_5, one.a_star)
     assert sample["X_0_5_corners"] == {k: one.X_0_5_of(k) for k in one.X_corners}
     for args, says in ((["--vehicle", "full", "--vary", "Mb=250:350"], "the car has no Mb"),

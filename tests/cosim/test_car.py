@@ -1,7 +1,7 @@
 """The full car co-simulated: the vehicle plant FMU and four controller instances in our
-master (fuzzyride/cosim/car.py), against the quarter car (the exact decoupling of SPEC
-§12), against the monolithic reference of the same equations, and for the coupling the
-decoupled case cannot show (pitch and roll)."""
+master (BumpRunner on Vehicle.car, fuzzyride/cosim/runner.py), against the quarter car
+(the exact decoupling of SPEC §12), against the monolithic reference of the same
+equations, and for the coupling the decoupled case cannot show (pitch and roll)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from fuzzyride.cosim.car import CarRunner
 from fuzzyride.cosim.monolithic_vehicle import simulate_vehicle_monolithic
 from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.cosim.wiring import VEHICLE
 from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters, corner_bumps
 from fuzzyride.synthesis.design import resolve_design
@@ -37,7 +37,7 @@ def test_the_decoupled_car_is_four_quarter_cars(fmus, designs, name):
     car follow all four corners: the difference is the step control's, measured below
     0.1 %)."""
     design = designs[name]
-    with CarRunner(design, vehicle=DECOUPLED, fmus=fmus, speed=SPEED) as car, \
+    with BumpRunner(design, vehicle=Vehicle.car(DECOUPLED, speed=SPEED), fmus=fmus) as car, \
             BumpRunner(design, fmus=fmus) as quarter:
         for amplitude in (0.05, 0.11):
             got = car.run(amplitude, "axle")
@@ -56,8 +56,8 @@ def test_the_rear_corners_follow_the_front_ones_a_wheelbase_later(fmus, designs)
     the front ones' shifted by 2800 steps, to 1e-6 of their peaks."""
     h = 5e-5
     shift = int(round((2 * A / SPEED) / h))
-    with CarRunner(designs["paper-C2fs"], vehicle=DECOUPLED, fmus=fmus, speed=SPEED,
-                   step=h) as car:
+    with BumpRunner(designs["paper-C2fs"], vehicle=Vehicle.car(DECOUPLED, speed=SPEED),
+                    fmus=fmus, step=h) as car:
         trace = car.trace(0.11, "axle")
     for front, rear in (("fl", "rl"), ("fr", "rr")):
         for signal in ("z1", "body_acc", "F", "u"):
@@ -75,7 +75,7 @@ def test_the_car_on_a_diagonal_bump_matches_the_monolithic_reference(fmus, desig
     rtol 1e-9)."""
     design = designs[name] if name else None
     vp = VehicleParameters()
-    with CarRunner(design, fmus=fmus, speed=SPEED) as car:
+    with BumpRunner(design, vehicle=Vehicle.car(speed=SPEED), fmus=fmus) as car:
         got = car.run(0.05, "diagonal")
     ref = simulate_vehicle_monolithic(
         design, corner_bumps(0.05, "diagonal", SPEED, vp), vehicle=vp).peaks()
@@ -96,7 +96,7 @@ def test_pitch_and_roll_are_excited_where_they_should_be(fmus, designs):
     """Default car, paper-C2fs: an axle bump pitches the body and leaves its roll at zero
     to rounding; a diagonal bump rolls and pitches it; a left-track bump loads the left
     corners more than the right ones."""
-    with CarRunner(designs["paper-C2fs"], fmus=fmus, speed=SPEED) as car:
+    with BumpRunner(designs["paper-C2fs"], vehicle=Vehicle.car(speed=SPEED), fmus=fmus) as car:
         axle = car.run(0.05, "axle")
         diagonal = car.run(0.05, "diagonal")
         left = car.run(0.05, "left")
@@ -108,7 +108,9 @@ def test_pitch_and_roll_are_excited_where_they_should_be(fmus, designs):
 
 
 def test_x_of_a_corner_is_against_the_passive_cars_same_corner(fmus, designs):
-    with CarRunner(designs["paper-C2fs"], fmus=fmus) as car, CarRunner(None, fmus=fmus) as p:
+    vehicle = Vehicle.car()
+    with BumpRunner(designs["paper-C2fs"], vehicle=vehicle, fmus=fmus) as car, \
+            BumpRunner(None, vehicle=vehicle, fmus=fmus) as p:
         closed, passive = car.run(0.05, "diagonal"), p.run(0.05, "diagonal")
     x = closed.ratios(passive)
     assert set(x) == set(CORNERS)
@@ -130,13 +132,13 @@ def test_the_wiring_connects_each_corner_to_its_own_controller():
 def test_the_car_sweep_brackets_a_star_and_gives_x_per_corner(fmus, designs):
     """paper-C2fs, diagonal bump: X of each corner is its peak over the passive car's; a*
     is bracketed to 1 mm with no corner on its stop below and one on it above."""
-    from fuzzyride.cosim.car import car_sweep
+    from fuzzyride.cosim.scenarios import sweep
 
-    result = car_sweep(designs["paper-C2fs"], [0.05, 0.12], "diagonal", fmus=fmus,
-                       a_star_tol=1e-3)
+    result = sweep(designs["paper-C2fs"], [0.05, 0.12], vehicle=Vehicle.car(),
+                   pattern="diagonal", fmus=fmus, a_star_tol=1e-3)
     below, above = result.a_star_bracket
     assert result.a_star_found and 0.05 < below < above <= 0.12 and above - below <= 1e-3
-    with CarRunner(designs["paper-C2fs"], fmus=fmus) as car:
+    with BumpRunner(designs["paper-C2fs"], vehicle=Vehicle.car(), fmus=fmus) as car:
         assert not car.run(below, "diagonal").limit_hit
         assert car.run(above, "diagonal").limit_hit
     for i, (closed, passive) in enumerate(zip(result.closed, result.open_loop, strict=True)):

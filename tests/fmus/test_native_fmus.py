@@ -172,13 +172,13 @@ def test_reset_several_instances_and_state_rollback_give_the_same_trace(native):
     ("tuned-m2", "axle", "auto", False), (None, "left", 5e-5, True)])
 def test_car_bump_traces_bit_for_bit(fmus, native, design, pattern, step, bars):
     """The car's 11 cm bump (stop contact, saturated valves), with anti-roll bars."""
-    from fuzzyride.cosim.car import CarRunner
+    from fuzzyride.cosim.vehicles import Vehicle
     from fuzzyride.fmus.vehicle import VehicleParameters
 
     vehicle = VehicleParameters(anti_roll_front=2e4, anti_roll_rear=1e4) if bars else None
     traces = []
     for f in (fmus, native):
-        with CarRunner(design, fmus=f, step=step, vehicle=vehicle) as runner:
+        with BumpRunner(design, vehicle=Vehicle.car(vehicle), fmus=f, step=step) as runner:
             traces.append(runner.trace(0.11, pattern))
     same, n, worst = _same(*traces)
     assert (same, worst) == (n, 0.0)

@@ -6,11 +6,11 @@ as in our master.
 
 paper-C2fs on all four corners, a 5 cm diagonal bump at 20 m/s. Both foreign masters are
 Jacobi masters and agree with each other to ecos's CSV digits (measured: every peak equal
-to 7 digits). Against our master (CarRunner, Gauss-Seidel, 5e-5 s) they differ by at most
-0.22 % (body acceleration; travel and force 0.01 %; docs/elsewhere.md), the controller
-answering a Jacobi master's read for z1..z4 extrapolated to the output time (held_inputs
-0; with the inputs as held body acceleration was up to 6.1 % low): held to the issue's
-1.5 % on every peak.
+to 7 digits). Against our master (BumpRunner on Vehicle.car, Gauss-Seidel, 5e-5 s) they
+differ by at most 0.22 % (body acceleration; travel and force 0.01 %; docs/elsewhere.md),
+the controller answering a Jacobi master's read for z1..z4 extrapolated to the output
+time (held_inputs 0; with the inputs as held body acceleration was up to 6.1 % low): held
+to the issue's 1.5 % on every peak.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ import zipfile
 import pytest
 from lxml import etree
 
-from fuzzyride.cosim.car import CarRunner
+from fuzzyride.cosim.runner import BumpRunner
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.fmus.interface import VEHICLE_CONNECTIONS
 from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
 from fuzzyride.interop.export import export_design
@@ -55,7 +56,8 @@ def car_export(fmus, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def ours(fmus):
-    with CarRunner("paper-C2fs", fmus=fmus, step=STEP, speed=SPEED) as runner:
+    with BumpRunner("paper-C2fs", vehicle=Vehicle.car(speed=SPEED), fmus=fmus,
+                    step=STEP) as runner:
         result = runner.run(AMPLITUDE, PATTERN)
     return {f"{s}_{k}": getattr(r, name) for k, r in result.corners.items()
             for s, name in (("body_acc", "peak_body_acc"), ("z1", "peak_travel"),
@@ -190,8 +192,8 @@ def test_the_single_car_fmu_runs_in_fmpy_as_our_master(fmus, native_fmus, tmp_pa
                            *CORNERS], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     peaks = json.loads(done.stdout.strip().splitlines()[-1])
-    with CarRunner("paper-C2fs", rear_design="paper-C3fs", vehicle=vehicle, fmus=f,
-                   step=5e-5) as car:
+    with BumpRunner("paper-C2fs", vehicle=Vehicle.car(vehicle), rear_design="paper-C3fs",
+                    fmus=f, step=5e-5) as car:
         ours = car.run(0.05, "diagonal")
     for k in CORNERS:
         c = ours.corners[k]

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fuzzyride.cosim.car import CarRunner
 from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.fmus.binaries import c_compiler
 from fuzzyride.interop.ssp import CAR_PARAMETER_SET
 from fuzzyride.interop.ssp_run import CAR_PEAK_SIGNALS, PEAK_SIGNALS
@@ -88,7 +88,8 @@ def ours(native) -> dict[str, dict[str, float]]:
     with BumpRunner("paper-C2fs", fmus=native, step=STEP) as runner:
         r = runner.run(AMPLITUDE)
     quarter = {"body_acc": r.peak_body_acc, "z1": r.peak_travel, "F": r.peak_force}
-    with CarRunner("paper-C2fs", fmus=native, step=STEP, speed=SPEED) as runner:
+    with BumpRunner("paper-C2fs", vehicle=Vehicle.car(speed=SPEED), fmus=native,
+                    step=STEP) as runner:
         result = runner.run(AMPLITUDE, "axle")
     car = {f"{s}_{k}": getattr(c, name) for k, c in result.corners.items()
            for s, name in (("body_acc", "peak_body_acc"), ("z1", "peak_travel"),

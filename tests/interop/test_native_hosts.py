@@ -579,11 +579,11 @@ import sys
 
 from fmpy.fmi1 import FMICallException
 
-from fuzzyride.cosim.car import CarRunner
 from fuzzyride.cosim.fmu import FMUInstance
 from fuzzyride.cosim.ride import ride
 from fuzzyride.cosim.roads import road_from_spec
 from fuzzyride.cosim.scenarios import BumpRunner
+from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.errors import FMUError
 from fuzzyride.fmus.layout import FMUPaths
 from fuzzyride.synthesis.design import resolve_design
@@ -607,7 +607,7 @@ with BumpRunner(design, fmus=fmus) as runner:
 with BumpRunner(None, fmus=fmus) as runner:  # passive: the bump stop is hit
     assert runner.run(0.11).stop_contacts > 0
 done.append("bumps 5, 11 cm")
-with CarRunner(design, fmus=fmus) as car:
+with BumpRunner(design, vehicle=Vehicle.car(), fmus=fmus) as car:
     assert car.run(0.11, "diagonal").stop_contacts > 0
 done.append("car bump")
 road = road_from_spec("iso8608:C", speed=20.0, length=20.0, seed=1)

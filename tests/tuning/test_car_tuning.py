@@ -21,9 +21,8 @@ import math
 import numpy as np
 import pytest
 
-from fuzzyride.cosim.car import CarRunner
 from fuzzyride.cosim.ride import ride
-from fuzzyride.cosim.scenarios import bump_scenario
+from fuzzyride.cosim.scenarios import BumpRunner, bump_scenario
 from fuzzyride.cosim.tracks import car_road_from_spec
 from fuzzyride.cosim.vehicles import Vehicle
 from fuzzyride.errors import TuningError
@@ -136,8 +135,8 @@ def test_the_same_design_per_axle_gives_the_one_designs_J(fmus, designs, default
 
 def test_per_axle_runs_the_front_design_in_front_and_the_rear_design_behind(
         fmus, designs, default_car):
-    """Genes of paper-C2fs then of tuned-m2: each corner's X is that of a CarRunner with
-    the front design (paper-C2fs's) on the front axle and the rear one (tuned-m2's) on
+    """Genes of paper-C2fs then of tuned-m2: each corner's X is that of a BumpRunner on the
+    car with the front design (paper-C2fs's) on the front axle and the rear one (tuned-m2's) on
     the rear, against the passive car, bit for bit."""
     _, two = default_car
     f, r = (embed_design(designs[n], two.space) for n in ("paper-C2fs", "tuned-m2"))
@@ -147,8 +146,9 @@ def test_per_axle_runs_the_front_design_in_front_and_the_rear_design_behind(
     for d, n in ((front, "paper-C2fs"), (rear, "tuned-m2")):
         np.testing.assert_allclose(d.c + d.d + d.rho, designs[n].c + designs[n].d
                                    + designs[n].rho, rtol=1e-9)
-    opts = dict(fmus=fmus, **SHORT)
-    with CarRunner(front, rear_design=rear, **opts) as car, CarRunner(None, **opts) as passive:
+    opts = dict(vehicle=Vehicle.car(), fmus=fmus, **SHORT)
+    with BumpRunner(front, rear_design=rear, **opts) as car, \
+            BumpRunner(None, **opts) as passive:
         for n, a in ((B5, 0.05), (B11, 0.11)):
             want = car.run(a).ratios(passive.run(a))
             got = ev.scenarios[n].X_corners
@@ -158,9 +158,9 @@ def test_per_axle_runs_the_front_design_in_front_and_the_rear_design_behind(
 
 def test_a_road_velocity_candidate_on_the_car_reads_each_corners_tire_deflection(fmus):
     """The road-velocity family tuned on the car (SPEC §13, issue 26): a candidate's
-    corners' X are those of a CarRunner with the candidate's design, whose controllers
-    read their corner's tire deflection, bit for bit; the same gains reading x_w give
-    another X (the wiring is the candidate's, not the paper's)."""
+    corners' X are those of a BumpRunner on the car with the candidate's design, whose
+    controllers read their corner's tire deflection, bit for bit; the same gains reading
+    x_w give another X (the wiring is the candidate's, not the paper's)."""
     space = SearchSpace(2, rho_min=ROAD_VELOCITY_RHO_RANGE[0],
                         rho_max=ROAD_VELOCITY_RHO_RANGE[1], mu_range=MU_RANGE)
     s = TuningSettings(space=space, base=family_base(None, "road-velocity"),
@@ -174,9 +174,9 @@ def test_a_road_velocity_candidate_on_the_car_reads_each_corners_tire_deflection
     assert design.controller_z3 == "tire_deflection" and design.mu == pytest.approx(start.mu)
     on_x_w = dataclasses.replace(design, disturbance="road", mu=None)
     assert on_x_w.controller_z3 == "x_w"
-    opts = dict(fmus=fmus, **SHORT)
-    with CarRunner(design, **opts) as car, CarRunner(on_x_w, **opts) as paper, \
-            CarRunner(None, **opts) as passive:
+    opts = dict(vehicle=Vehicle.car(), fmus=fmus, **SHORT)
+    with BumpRunner(design, **opts) as car, BumpRunner(on_x_w, **opts) as paper, \
+            BumpRunner(None, **opts) as passive:
         for n, a in ((B5, 0.05), (B11, 0.11)):
             open_loop = passive.run(a)
             want = car.run(a).ratios(open_loop)
@@ -371,8 +371,9 @@ def test_the_cars_robust_objective_runs_its_payload_variants(native_fmus):
     assert got.status == "ok", got.message
     body = VehicleParameters().replace(**heavy)
     design = settings.design(x).with_gains(got.gains)  # the candidate as the GA decodes it
-    with CarRunner(design, vehicle=body, fmus=native_fmus, **SHORT) as car, \
-            CarRunner(None, vehicle=body, fmus=native_fmus, **SHORT) as passive:
+    vehicle = Vehicle.car(body)
+    with BumpRunner(design, vehicle=vehicle, fmus=native_fmus, **SHORT) as car, \
+            BumpRunner(None, vehicle=vehicle, fmus=native_fmus, **SHORT) as passive:
         closed, opened = car.run(0.11), passive.run(0.11)
     X = max(closed.ratios(opened).values())
     assert got.scenarios[name].X == X
