@@ -39,8 +39,10 @@ def _refs(args, env):
                           capture_output=True, text=True, timeout=300, env=env)
 
 
-@pytest.mark.parametrize("car,fmu_kind", [(False, "python"), (True, "python"), (True, "native")],
-                         ids=["quarter", "vehicle-full", "vehicle-full-native"])
+@pytest.mark.parametrize("car,fmu_kind", [(False, "python"), (False, "native"),
+                                          (True, "python"), (True, "native")],
+                         ids=["quarter", "quarter-native", "vehicle-full",
+                              "vehicle-full-native"])
 def test_refs_regenerate(cli_env, tmp_path, request, fmus, car, fmu_kind):
     """The quarter car's files as shipped, with or without --vehicle full, from the python
     or the native FMUs; with --vehicle full also VehiclePlant/ (the model name of the
@@ -57,7 +59,7 @@ def test_refs_regenerate(cli_env, tmp_path, request, fmus, car, fmu_kind):
             f"{VEHICLE}_in.csv", f"{VEHICLE}_ref.csv", f"{VEHICLE}_ref.opt"]
         assert (tmp_path / VEHICLE / f"{VEHICLE}_ref.opt").read_text() == (
             REFS / "QuarterCarPlant/QuarterCarPlant_ref.opt").read_text()
-    if fmu_kind == "native":
+    if fmu_kind == "native" and car:
         python = write_reference(tmp_path / "python", *vehicle_job(fmus.vehicle))
         assert compare(python[1], tmp_path / VEHICLE / f"{VEHICLE}_ref.csv") == []
     for model in MODELS:
