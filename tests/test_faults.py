@@ -245,10 +245,11 @@ def test_ctrl_c_stops_a_sweep_between_fmi_calls_and_keeps_the_finished_points(fm
     assert [p["X"] for p in partial["curve"]] == again.X.tolist()
 
 
-def test_ctrl_c_ends_a_command_with_exit_130_and_one_line(cli_env):
+@pytest.mark.parametrize("vehicle", ["quarter", "full"])
+def test_ctrl_c_ends_a_command_with_exit_130_and_one_line(cli_env, vehicle):
     proc = subprocess.Popen(
         [sys.executable, "-m", "fuzzyride.cli.main", "sweep", "--design", "paper-C2fs",
-         "--amplitudes", "0.0025:0.12:0.0025", "--json"], env=cli_env,
+         "--vehicle", vehicle, "--amplitudes", "0.0025:0.12:0.0025", "--json"], env=cli_env,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(5)
     proc.send_signal(signal.SIGINT)

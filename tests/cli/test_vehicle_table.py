@@ -354,24 +354,6 @@ def test_robust_with_a_road_and_its_settings(cli, tmp_path, car):
         assert sample["ride_rms_tire_load_ratio"] == alone["rms_tire_load_ratio"]
 
 
-def test_the_cars_sweep_stopped_by_ctrl_c_exits_130_in_one_line(cli_env):
-    import subprocess
-    import sys
-    import time
-
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fuzzyride.cli.main", "sweep", *CAR, "--design", "paper-C2fs",
-         "--amplitudes", "0.0025:0.12:0.0025", "--json"], env=cli_env,
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(5)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
-    assert err.strip() == "fuzzyride: interrupted"
-    if out.strip():  # interrupted in the closed-loop runs: the finished points printed
-        assert json.loads(out)["interrupted"] is True
-
-
 def test_sweep_and_tune_on_a_dask_cluster_through_the_command(cli, tmp_path):
     """--scheduler: a real LocalCluster on loopback; the quarter car's and the car's sweep
     and the car's tuning give the numbers of the run in this process."""
