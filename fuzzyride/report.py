@@ -452,9 +452,24 @@ def _payload(rep: _Run, vehicle: Vehicle, data: dict, amplitudes: str) -> list[s
         rep.blocks += [Block("p", "Payload on the axle bump: the body's mass as the quarter "
                              "car's payloads, four times a corner's share at 4 x 290 kg (the "
                              "inertias as the car's; nominal gains):"), Block("table", rows)]
-        span = f"--amplitudes {amplitudes} --out car-payload/"
+        grid, out = f" --amplitudes {amplitudes}", "car-payload"
     else:
         rep.blocks += [Block("h2", "Payload (nominal gains)"), Block("table", rows)]
-        span = (f"--amplitudes {amplitudes} " if rep.quick else "") + "--out payload/"
-    return [f"fuzzyride robust{_flags(rep, vehicle, None)} --design {rep.ref} --vary "
-            f"{name}={min(values):g}:{max(values):g} --grid {len(values)} {span}"]
+        grid, out = (f" --amplitudes {amplitudes}" if rep.quick else ""), "payload"
+    return robust_commands(f"fuzzyride robust{_flags(rep, vehicle, None)} --design "
+                           f"{rep.ref}", name, values, grid, out)
+
+
+def robust_commands(head: str, name: str, values, tail: str, out: str) -> list[str]:
+    """The ``robust`` commands (``head`` and ``tail`` around the --vary) that give the
+    rows of ``name`` at ``values``: one grid study when the values are a --grid of their
+    range (robust's linspace), else one study of one point per value (250, 290, 350 kg
+    is no grid: a grid of 3 gives 300 kg)."""
+    import numpy as np
+
+    lo, hi, n = min(values), max(values), len(values)
+    if np.allclose(values, np.linspace(lo, hi, n), rtol=0.0,
+                   atol=1e-9 * max(abs(v) for v in values)):
+        return [f"{head} --vary {name}={lo:g}:{hi:g} --grid {n}{tail} --out {out}/"]
+    return [f"{head} --vary {name}={v:g}:{v:g} --grid 1{tail} --out {out}-{v:g}/"
+            for v in values]

@@ -52,3 +52,26 @@ def test_a_quick_report_of_a_tuned_design(cli_env, tmp_path):
 def test_report_of_an_unknown_design_is_one_line_exit_2(cli_env, tmp_path):
     out = run(["report", "no-such-design", "--out", str(tmp_path / "r")], cli_env)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_the_payload_commands_give_the_payload_rows():
+    """The report's payload rows at 250, 290 and 350 kg are no grid of robust (a grid of 3
+    gives 300 kg): one study per mass; 250 and 350 kg (--quick) one grid study. Each
+    command's variants are the rows' masses (RobustSettings.variants, robust's own)."""
+    import shlex
+
+    from fuzzyride.report import robust_commands
+    from fuzzyride.tuning.robust import RobustSettings
+
+    def variants(command: str) -> list[float]:
+        words = shlex.split(command)
+        lo, hi = words[words.index("--vary") + 1].split("=")[1].split(":")
+        grid = int(words[words.index("--grid") + 1])
+        return [v["Mb"] for v in RobustSettings(design="paper-C2fs", grid=grid, vary={
+            "Mb": (float(lo), float(hi))}).variants()]
+
+    for masses, count in (((250.0, 290.0, 350.0), 3), ((250.0, 350.0), 1),
+                          ((250.0, 300.0, 350.0), 1)):
+        commands = robust_commands("fuzzyride robust --design x", "Mb", masses, "", "p")
+        assert len(commands) == count
+        assert [m for c in commands for m in variants(c)] == list(masses)
