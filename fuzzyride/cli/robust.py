@@ -69,15 +69,11 @@ def cmd_robust(args) -> int:
         grid=args.grid or 0, road=args.road, speed=args.speed, length=args.length,
         road_seed=args.road_seed, step=args.step, amplitudes=args.amplitudes,
         **car_settings)
-    if args.road and car:
-        from fuzzyride.cosim.tracks import car_road_from_spec
+    if args.road:  # a bad or too large road refused before any work
+        from fuzzyride.cosim.tracks import road_for
 
-        car_road_from_spec(args.road, vehicle=base.body, speed=args.speed,
-                           length=args.length, step=args.step)
-    elif args.road:
-        from fuzzyride.cosim.roads import road_from_spec
-
-        road_from_spec(args.road, speed=args.speed, length=args.length, step=args.step)
+        road_for(base, args.road, speed=args.speed, length=args.length, step=args.step,
+                 seed=args.road_seed)
     fmus = fmus_of(args, car=car)
     bar = progress_bar(total=None, unit="variant", desc=f"robust {design.name}",
                        disable=args.json and not args.progress)
