@@ -364,9 +364,12 @@ def test_sweep_and_tune_on_a_dask_cluster_through_the_command(cli, tmp_path):
             "--seed", "1", "--initial", "paper-C2fs", "--quiet", *NATIVE]
     alone = [_json(cli, s) for s in sweeps]
     tuned = _json(cli, [*tune, "--workers", "0", "--out", tmp_path / "a"])
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  silence_logs=50) as cluster:
+    import dask
+
+    with dask.config.set({"temporary-directory": str(tmp_path)}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     host="127.0.0.1", dashboard_address=None,
+                                     silence_logs=50) as cluster:  # its scratch in tmp_path
         on = ["--scheduler", cluster.scheduler_address]
         assert [_drop(_json(cli, [*s, *on])) for s in sweeps] == [_drop(a) for a in alone]
         far = _json(cli, [*tune, *on, "--out", tmp_path / "b"])
