@@ -107,6 +107,16 @@ def _drop(data, keys=TIMES):
      "--link-python is for the python FMUs: the native ones embed no Python"),
     (["refs", "--vehicle-param", "mass=1300"], "--vehicle-param has no meaning for refs"),
     (["build", *CAR], "unrecognized arguments: --vehicle full"),
+    (["sweep", "--design", "paper-C2fs", "--rear-design", "tuned-m2"],
+     "--rear-design is for the car: add --vehicle full"),
+    (["ride", "--design", "paper-C2fs", "--road", "iso8608:C", "--vehicle-param",
+      "mass=1200"], "--vehicle-param is for the car: add --vehicle full"),
+    (["robust", "--design", "paper-C2fs", "--vary", "Mb=250:350", "--grid", "2",
+      "--bump-pattern", "left"], "--bump-pattern is for the car: add --vehicle full"),
+    (["report", "paper-C2fs", "--vehicle-param", "mass=1200"],
+     "--vehicle-param is for the car: add --vehicle full"),
+    (["tune", "--rules", "2", "--per-axle"], "--per-axle is for the car: add --vehicle full"),
+    (["tune", "--rules", "2", "--speed", "15"], "--speed is for the car: add --vehicle full"),
 ])
 def test_refused_in_one_line_with_nothing_written(cli, tmp_path, args, says):
     out = tmp_path / "out"
