@@ -38,8 +38,9 @@ from .options import (
 
 def fitness_of(args, car: bool = False):
     """The fitness of the tune options: the paper's J (default), the robust worst case
-    (--objective robust) or NSGA-II objectives (--pareto); ``car``: of the full car (the
-    nominal car only); CLIError for options that do not go together."""
+    (--objective robust) or NSGA-II objectives (--pareto); ``car``: of the full car (its
+    variants the body's and corners', default the payload); CLIError for options that do
+    not go together."""
     from fuzzyride.tuning.fitness import (
         DEFAULT_CAR_VARIANTS,
         DEFAULT_RIDE,

@@ -155,7 +155,8 @@ OBJECTIVES = {
 #: aw, tire_load and lift_off are the worst corner's.
 CAR_OBJECTIVES = ("aw_seat", "av_total")
 RIDE_OBJECTIVES = ("aw", "tire_load", "lift_off", *CAR_OBJECTIVES)
-#: The vehicles a robust fitness judges: the quarter car, or the full car (nominal only).
+#: The vehicles a robust fitness judges: the quarter car, or the full car (its variants
+#: the body's and corners': DEFAULT_CAR_VARIANTS).
 VEHICLES = ("quarter", "full")
 #: The robust fitness's default plant variants: the nominal car, 40 kg lighter and
 #: 60 kg heavier (SPEC §11's payload range 250-350 kg).
