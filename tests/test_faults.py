@@ -213,19 +213,24 @@ def test_no_command_leaves_folders_in_tmpdir(cli_env, tmp_path):
     assert sorted(p.name for p in private.iterdir()) == []
 
 
-def test_ctrl_c_stops_a_sweep_between_fmi_calls_and_keeps_the_finished_points(fmus):
+@pytest.mark.parametrize("car", [False, True], ids=["quarter", "full"])
+def test_ctrl_c_stops_a_sweep_between_fmi_calls_and_keeps_the_finished_points(
+        fmus, native_fmus, car):
     """A SIGINT during a sweep (sent by its own progress callback after 3 closed-loop
     runs) is deferred to the master loop's next safe point: no FMU is cut off inside its
-    code (no fatal), the sweep raises Interrupted with the 3 finished points, and the
-    same process runs again afterwards."""
+    code (no fatal), the sweep raises Interrupted with the 3 finished points (the car's:
+    each one's X per corner), and the same process runs again afterwards."""
     import os
     import signal
 
     from fuzzyride.cosim import interrupts
     from fuzzyride.cosim.scenarios import sweep
+    from fuzzyride.cosim.vehicles import Vehicle
     from fuzzyride.errors import Interrupted
 
     grid = [0.01, 0.02, 0.03, 0.04, 0.05, 0.06]
+    opts = (dict(vehicle=Vehicle.car(), fmus=native_fmus) if car
+            else dict(fmus=fmus, step=2e-4))
     previous = signal.getsignal(signal.SIGINT)
     interrupts.install()
     try:
@@ -234,15 +239,17 @@ def test_ctrl_c_stops_a_sweep_between_fmi_calls_and_keeps_the_finished_points(fm
                 os.kill(os.getpid(), signal.SIGINT)
 
         with pytest.raises(Interrupted) as info:
-            sweep("paper-C2fs", grid, fmus=fmus, step=2e-4, progress=progress)
+            sweep("paper-C2fs", grid, progress=progress, **opts)
     finally:
         signal.signal(signal.SIGINT, previous)
         interrupts.REQUEST.requested = False
     partial = info.value.partial
     assert partial["interrupted"] is True
     assert [p["amplitude"] for p in partial["curve"]] == grid[:3]
-    again = sweep("paper-C2fs", grid[:3], fmus=fmus, step=2e-4)
-    assert [p["X"] for p in partial["curve"]] == again.X.tolist()
+    again = sweep("paper-C2fs", grid[:3], **opts)
+    want = ([{k: again.X_corners[k][i] for k in again.X_corners} for i in range(3)] if car
+            else again.X.tolist())
+    assert [p["X"] for p in partial["curve"]] == want
 
 
 @pytest.mark.parametrize("vehicle", ["quarter", "full"])

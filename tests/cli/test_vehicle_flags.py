@@ -150,36 +150,6 @@ def test_the_car_sweep_records_a_refused_run_and_goes_on(native_fmus):
     json.dumps(data, allow_nan=False)
 
 
-def test_ctrl_c_stops_the_car_sweep_and_keeps_the_finished_points(native_fmus):
-    """The quarter car's deferred SIGINT on the car's sweep: Interrupted with the
-    finished amplitudes and each one's X per corner, the same as a sweep of those."""
-    import os
-    import signal
-
-    from fuzzyride.cosim import interrupts
-    from fuzzyride.errors import Interrupted
-
-    grid = [0.01, 0.02, 0.03, 0.04]
-    previous = signal.getsignal(signal.SIGINT)
-    interrupts.install()
-    try:
-        def progress(done, total):
-            if done == len(grid) + 2:  # the passive runs, then 2 closed-loop runs
-                os.kill(os.getpid(), signal.SIGINT)
-
-        with pytest.raises(Interrupted) as info:
-            sweep("paper-C2fs", grid, vehicle=Vehicle.car(), fmus=native_fmus,
-                  progress=progress)
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        interrupts.REQUEST.requested = False
-    partial = info.value.partial
-    assert [p["amplitude"] for p in partial["curve"]] == grid[:2]
-    again = sweep("paper-C2fs", grid[:2], vehicle=Vehicle.car(), fmus=native_fmus)
-    assert [p["X"] for p in partial["curve"]] == [
-        {k: again.X_corners[k][i] for k in again.X_corners} for i in range(2)]
-
-
 def test_the_car_sweep_with_early_stop_keeps_every_x_and_a_star(cli_env, native_fmus):
     """--early-stop on the car ends each run once every corner has died out after the
     rear wheels' bump: the runs end before the horizon, and the sweep's X of every

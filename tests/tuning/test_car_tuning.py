@@ -30,7 +30,12 @@ from fuzzyride.fmus.vehicle import CORNERS, VehicleParameters
 from fuzzyride.synthesis.design import Design, load_design, resolve_design
 from fuzzyride.tuning.car import CarTuning
 from fuzzyride.tuning.driver import tune
-from fuzzyride.tuning.evaluation import CandidateEvaluator, EvaluateCandidate, TuningSettings
+from fuzzyride.tuning.evaluation import (
+    CandidateEvaluator,
+    EvaluateCandidate,
+    TuningSettings,
+    evaluate_in_process,
+)
 from fuzzyride.tuning.executors import DaskExecutor, InlineExecutor, ProcessExecutor
 from fuzzyride.tuning.family import family_base
 from fuzzyride.tuning.fitness import RobustFitness, fitness_terms
@@ -253,11 +258,7 @@ def test_the_car_tuning_on_another_pattern_with_early_stop_scores_as_without(nat
             space=SearchSpace(2), car=CarTuning(pattern=pattern), early_stop=early,
             **SHORT).with_open_loop(native_fmus)
         x = embed_design(load_design("paper-C2fs"), settings.space)
-        ev = CandidateEvaluator(settings, native_fmus)
-        try:
-            got = ev.evaluate(x)
-        finally:
-            ev.close()
+        got = evaluate_in_process(settings, native_fmus, x)
         assert got.status == "ok", got
         scores[pattern, early] = got.scenarios
     assert scores["diagonal", True] == scores["diagonal", False]
@@ -363,11 +364,7 @@ def test_the_cars_robust_objective_runs_its_payload_variants(native_fmus):
     name = next(n for n in settings.scenarios if "mass=" in n and "0.11" in n
                 and str(heavy["mass"]) in n)
     x = embed_design(load_design("paper-C2fs"), settings.space)
-    ev = CandidateEvaluator(settings, native_fmus)
-    try:
-        got = ev.evaluate(x)
-    finally:
-        ev.close()
+    got = evaluate_in_process(settings, native_fmus, x)
     assert got.status == "ok", got.message
     body = VehicleParameters().replace(**heavy)
     design = settings.design(x).with_gains(got.gains)  # the candidate as the GA decodes it

@@ -353,18 +353,23 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     return get_int((fr_instance *)c, "fmi2GetBoolean", vr, nvr, value, FR_BOOLEAN);
 }
 
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2String value[])
+/* The models have no String variables: getting or setting none is fine, any is an error. */
+static fmi2Status no_strings(fr_instance *inst, const char *function, int modes, size_t nvr)
 {
-    fr_instance *inst = (fr_instance *)c;
-    (void)vr;
-    (void)value;
-    if (!allowed(inst, "fmi2GetString", GET_MODES))
+    if (!allowed(inst, function, modes))
         return fmi2Error;
     if (nvr == 0)
         return fmi2OK;
-    LOG_ERROR(inst, "fmi2GetString: %s has no String variables", MODEL_IDENTIFIER_STRING);
+    LOG_ERROR(inst, "%s: %s has no String variables", function, MODEL_IDENTIFIER_STRING);
     return fmi2Error;
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         fmi2String value[])
+{
+    (void)vr;
+    (void)value;
+    return no_strings((fr_instance *)c, "fmi2GetString", GET_MODES, nvr);
 }
 
 /* May vr be set now? Parameters (fixed) before exitInitializationMode, inputs before it
@@ -444,15 +449,9 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[])
 {
-    fr_instance *inst = (fr_instance *)c;
     (void)vr;
     (void)value;
-    if (!allowed(inst, "fmi2SetString", SET_MODES))
-        return fmi2Error;
-    if (nvr == 0)
-        return fmi2OK;
-    LOG_ERROR(inst, "fmi2SetString: %s has no String variables", MODEL_IDENTIFIER_STRING);
-    return fmi2Error;
+    return no_strings((fr_instance *)c, "fmi2SetString", SET_MODES, nvr);
 }
 
 /* -- the FMU state ------------------------------------------------------------------- */
