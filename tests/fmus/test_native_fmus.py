@@ -107,6 +107,15 @@ def test_state_machine_refuses_calls_in_the_wrong_state(native):
         assert any("not allowed in state terminated" in m for m in inst.log)
         with pytest.raises(FMICallException):
             fmu.setReal([inst.vr("z1")], [0.0])  # an output
+    with _instance(native.plant) as inst:  # no String variables: none is fine, one an error
+        fmu = inst.fmu
+        assert fmu.getString([]) == []
+        for call in (lambda: fmu.getString([0]), lambda: fmu.setString([0], ["x"])):
+            with pytest.raises(FMICallException):
+                call()
+        for name in ("fmi2GetString", "fmi2SetString"):
+            assert any(f"{name}: QuarterCarPlant has no String variables" in m
+                       for m in inst.log), inst.log
 
 
 @pytest.mark.parametrize("name,value,message", [
