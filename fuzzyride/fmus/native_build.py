@@ -42,7 +42,6 @@ from .layout import (
 #: The physics, no FMI in it (corner.c: the quarter car; control.c: the controller's law;
 #: vehicle.c: the full car's body on four corners).
 PHYSICS_SOURCES = ("corner.c", "control.c", "vehicle.c")
-PHYSICS_HEADERS = ("corner.h", "control.h", "vehicle.h")
 #: C99, optimised, no floating-point contraction (a fused multiply-add rounds once where
 #: the Python model rounds twice) and no fast-math: the Python model's numbers exactly.
 NATIVE_CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC",
@@ -67,7 +66,7 @@ def compile_shared(sources, out: Path, *flags: str, include=(), what: str) -> Pa
 def compile_physics(out_dir: str | Path, *flags: str) -> Path:
     """The physics alone as a shared library ``libfuzzyride_physics.so`` in ``out_dir``: what
     the function-level tests call through ctypes, against the Python model."""
-    sources = [NATIVE / s for s in PHYSICS_SOURCES if (NATIVE / s).is_file()]
+    sources = [NATIVE / s for s in PHYSICS_SOURCES]
     return compile_shared(sources, Path(out_dir) / "libfuzzyride_physics.so",
                           "-DFR_EXPORT_PHYSICS", *flags, what="the native physics")
 
@@ -106,9 +105,9 @@ def native_hash() -> str:
     modules, pythonfmu's version)."""
     h = hashlib.sha256(pythonfmu.__version__.encode())
     h.update(Path(__file__).read_bytes())
-    for path in sorted(NATIVE.glob("*.[ch]")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
+    for name in sorted({s for m in MODELS for s in _sources(m)} - {"config.h"}):
+        h.update(name.encode())
+        h.update((NATIVE / name).read_bytes())
     for name in CORE_MODULES:
         h.update((HERE / name).read_bytes())
     for _, path in sorted(SLAVES.items()):
@@ -144,11 +143,9 @@ def model_description(model: str, defaults: dict | None = None,
     with the native capabilities, a GUID derived from its content and ``sources`` listed
     under <SourceFiles>."""
     slave = _slave_instance(model, defaults)
-    root = slave.to_xml(dict(NATIVE_OPTIONS))
+    root = slave.to_xml(dict(NATIVE_OPTIONS))  # pythonfmu sets each on <CoSimulation>
     root.set("generationTool", f"fuzzyride native build ({native_hash()})")
     cs = root.find("CoSimulation")
-    for name, value in NATIVE_OPTIONS.items():
-        cs.set(name, value)
     if sources:
         files = ElementTree.SubElement(cs, "SourceFiles")
         for name in sources:

@@ -273,3 +273,24 @@ def test_the_guid_is_the_content_s():
     assert second.get("guid") == first.get("guid")
     first = first.get("guid")
     assert model_description("SuspensionController", {"n_rules": 2}).get("guid") != first
+
+
+@pytest.mark.parametrize("kind", ["plant", "controller", "vehicle"])
+def test_the_shipped_sources_compile_with_every_warning_an_error(native, tmp_path, kind):
+    """Each FMU's sources/ as a host compiles them, with the build's flags and -Werror:
+    no warning (an undeclared function, a variable maybe used uninitialised) that a
+    stricter compiler would make an error."""
+    import subprocess
+    import zipfile
+
+    from fuzzyride.fmus.native_build import NATIVE_CFLAGS, fmi_headers
+
+    with zipfile.ZipFile(getattr(native, kind)) as z:
+        names = [n for n in z.namelist() if n.startswith("sources/")]
+        z.extractall(tmp_path, members=names)
+    sources = sorted((tmp_path / "sources").glob("*.c"))
+    assert sources
+    proc = subprocess.run([c_compiler(), "-fsyntax-only", *NATIVE_CFLAGS, "-Werror",
+                           f"-I{fmi_headers()}", f"-I{tmp_path / 'sources'}",
+                           *map(str, sources)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

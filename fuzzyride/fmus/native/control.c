@@ -21,7 +21,7 @@ double fr_smoothstep7(double h, double q, double s)
 
 void fr_memberships(double h, const double *c, const double *d, int n, double *mu)
 {
-    double rises[FR_MAX_RULES - 1];
+    double rises[FR_MAX_RULES - 1] = {0.0};
     int i;
     if (n <= 0) {
         mu[0] = 1.0;

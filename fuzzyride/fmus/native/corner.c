@@ -5,6 +5,25 @@
 
 #define FR_PI 3.141592653589793
 
+const int FR_PLANT_SIGN[13] = {1, 1, 1, 0, 1, 1, 1, 0, 1, 1, 1, 0, 0};
+
+void fr_plant_params_read(fr_plant_params *p, double Mb, const double corner[12])
+{
+    p->Mb = Mb;
+    p->Mw = corner[0];
+    p->Ka = corner[1];
+    p->Ca = corner[2];
+    p->Kt = corner[3];
+    p->z1_max = corner[4];
+    p->alpha = corner[5];
+    p->beta = corner[6];
+    p->gamma = corner[7];
+    p->Ps = corner[8];
+    p->A_p = corner[9];
+    p->stop_stiffness = corner[10];
+    p->stop_damping = corner[11];
+}
+
 void fr_plant_constants_init(fr_plant_constants *c, const fr_plant_params *p, bool passive,
                              bool lift_off)
 {

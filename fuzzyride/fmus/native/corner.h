@@ -40,6 +40,11 @@ typedef struct { double a, t0, T; } fr_bump;
 /* the corner's five states z1, z2, z3, z4, F */
 typedef struct { double v[5]; } fr_corner_state;
 
+/* Which of fr_plant_params' fields, in order, must be > 0 (1) or >= 0 (0): the slaves'
+ * plant check (parameters.plant_parameter_refusal); without Mb: FR_PLANT_SIGN + 1. */
+extern const int FR_PLANT_SIGN[13];
+/* p with Mb and the corner's twelve values from Mw on, in fr_plant_params' order */
+void fr_plant_params_read(fr_plant_params *p, double Mb, const double corner[12]);
 void fr_plant_constants_init(fr_plant_constants *c, const fr_plant_params *p, bool passive,
                              bool lift_off);
 double fr_bump_road(double t, double amplitude, double start, double duration);

@@ -141,6 +141,15 @@ int fr_refuse_real(const fr_data *d, char *msg, unsigned int vr, int sign)
     return 1;
 }
 
+int fr_refuse_reals(const fr_data *d, char *msg, unsigned int first, const int *signs, int n)
+{
+    int k;
+    for (k = 0; k < n; k++)
+        if (fr_refuse_real(d, msg, first + (unsigned int)k, signs[k]))
+            return 1;
+    return 0;
+}
+
 /* -- inquiry ------------------------------------------------------------------------- */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -281,8 +290,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 }
 
 /* -- getting and setting variables --------------------------------------------------- */
-#define GET_MODES (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE \
-                   | MODE_STEP_FAILED | MODE_TERMINATED | MODE_ERROR)
+#define GET_MODES ANY_MODE /* a value may be read in every state */
 
 static bool check_vr(fr_instance *inst, const char *function, fmi2ValueReference vr,
                      fr_type type)

@@ -61,5 +61,11 @@ extern const fr_variable fr_variables[N_VARIABLES];
  * or any finite number (sign -1), else 1 with why in msg, naming it with its value and
  * unit (the python slaves' wording). */
 int fr_refuse_real(const fr_data *d, char *msg, unsigned int vr, int sign);
+/* fr_refuse_real of the n Reals from vr first on, signs[k] for the k-th */
+int fr_refuse_reals(const fr_data *d, char *msg, unsigned int first, const int *signs, int n);
+
+/* A model's check that the generated value references lie as its slave registers them
+ * (runs of variables in order): the build fails otherwise. */
+#define FR_CHECK(name, cond) typedef char fr_check_##name[(cond) ? 1 : -1]
 
 #endif

@@ -1,14 +1,12 @@
 /* QuarterCarPlant: the variables of fuzzyride/fmus/slaves/quarter_car_plant.py mapped to
  * the corner's physics (corner.c); no physics and no FMI here (fmi2_cs.h). */
 #include <math.h>
+#include <stdio.h>
 
 #include "fmi2_cs.h"
 
-/* plant parameters in PlantParameters' order, and which must be > 0 (else >= 0) */
-static const unsigned int PARAMS[13] = {VR_Mb, VR_Mw, VR_Ka, VR_Ca, VR_Kt, VR_z1_max,
-                                        VR_alpha, VR_beta, VR_gamma, VR_Ps, VR_A_p,
-                                        VR_stop_stiffness, VR_stop_damping};
-static const bool POSITIVE[13] = {1, 1, 1, 0, 1, 1, 1, 0, 1, 1, 1, 0, 0};
+/* the plant parameters from VR_Mb on, in PlantParameters' order */
+FR_CHECK(params, VR_Mw == VR_Mb + 1 && VR_stop_damping == VR_Mb + 12);
 
 void fr_model_reset(fr_data *d)
 {
@@ -56,29 +54,15 @@ static void update_outputs(fr_data *d, double t)
 int fr_model_exit_init(fr_data *d, char *msg)
 {
     fr_plant_params p;
-    int k;
-    for (k = 0; k < 13; k++)
-        if (fr_refuse_real(d, msg, PARAMS[k], POSITIVE[k]))
-            return 1;
+    if (fr_refuse_reals(d, msg, VR_Mb, FR_PLANT_SIGN, 13))
+        return 1;
     if (fr_refuse_real(d, msg, VR_bump_amplitude, -1)
         || fr_refuse_real(d, msg, VR_bump_start, -1)
         || fr_refuse_real(d, msg, VR_bump_duration, 1)
         || fr_refuse_real(d, msg, VR_max_substep, 1) || fr_refuse_real(d, msg, VR_u, -1)
         || fr_refuse_real(d, msg, VR_road_in, -1))
         return 1;
-    p.Mb = d->r[VR_Mb];
-    p.Mw = d->r[VR_Mw];
-    p.Ka = d->r[VR_Ka];
-    p.Ca = d->r[VR_Ca];
-    p.Kt = d->r[VR_Kt];
-    p.z1_max = d->r[VR_z1_max];
-    p.alpha = d->r[VR_alpha];
-    p.beta = d->r[VR_beta];
-    p.gamma = d->r[VR_gamma];
-    p.Ps = d->r[VR_Ps];
-    p.A_p = d->r[VR_A_p];
-    p.stop_stiffness = d->r[VR_stop_stiffness];
-    p.stop_damping = d->r[VR_stop_damping];
+    fr_plant_params_read(&p, d->r[VR_Mb], &d->r[VR_Mw]);
     fr_plant_constants_init(&d->s.c, &p, d->i[VR_passive] != 0, d->i[VR_tire_lift_off] != 0);
     d->s.bump.a = d->r[VR_bump_amplitude];
     d->s.bump.t0 = d->r[VR_bump_start];

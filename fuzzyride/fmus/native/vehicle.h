@@ -23,14 +23,7 @@
 #define FR_VEHICLE_N_CORNER_OUTPUTS 11
 #define FR_VEHICLE_N_BODY_OUTPUTS 7
 #define FR_VEHICLE_N_OUTPUTS (4 * FR_VEHICLE_N_CORNER_OUTPUTS + FR_VEHICLE_N_BODY_OUTPUTS)
-/* quarter_car.MAX_SUBSTEP: integrate's default longest substep [s] */
-#define FR_VEHICLE_MAX_SUBSTEP 5e-4
-
-/* vehicle.BUMP_PATTERNS, in its order */
-#define FR_VEHICLE_BUMP_AXLE 0
-#define FR_VEHICLE_BUMP_LEFT 1
-#define FR_VEHICLE_BUMP_RIGHT 2
-#define FR_VEHICLE_BUMP_DIAGONAL 3
+/* len(vehicle.BUMP_PATTERNS): axle, left, right, diagonal (codes 0..3) */
 #define FR_VEHICLE_N_BUMP_PATTERNS 4
 
 /* vehicle.VehicleParameters, in its field order (corner.Mb unused) */
@@ -72,7 +65,7 @@ void fr_vehicle_corner_sprung_masses(const fr_vehicle_params *vp, double out[4])
 void fr_vehicle_static_tire_loads(const fr_vehicle_params *vp, double out[4]);
 void fr_vehicle_constants_init(fr_vehicle_constants *vc, const fr_vehicle_params *vp,
                                bool passive, bool lift_off);
-/* pattern: FR_VEHICLE_BUMP_*; 0, or 1 for an unknown pattern, 2 for a speed that is not
+/* pattern: 0..FR_VEHICLE_N_BUMP_PATTERNS - 1 (axle, left, right, diagonal); 0, or 1 for an unknown pattern, 2 for a speed that is not
  * finite and > 0 (vehicle.corner_bumps' ValueError; out then untouched) */
 int fr_vehicle_corner_bumps(double amplitude, int pattern, double speed,
                             const fr_vehicle_params *vp, double start, double duration,

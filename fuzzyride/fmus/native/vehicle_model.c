@@ -5,9 +5,7 @@
 
 #include "fmi2_cs.h"
 
-/* The slave registers these runs of variables in order: the checks below hold the
- * generated value references to it (a build fails otherwise). */
-#define FR_CHECK(name, cond) typedef char fr_check_##name[(cond) ? 1 : -1]
+/* The slave registers these runs of variables in order (FR_CHECK, fmi2_cs.h). */
 FR_CHECK(outputs, VR_stop_step_limit == VR_z1_fl + FR_VEHICLE_N_OUTPUTS
                   && VR_seat_acc == VR_z1_fl + FR_VEHICLE_N_OUTPUTS - 1
                   && VR_z1_fr == VR_z1_fl + FR_VEHICLE_N_CORNER_OUTPUTS);
@@ -16,10 +14,9 @@ FR_CHECK(body, VR_anti_roll_rear == VR_mass + 10 && VR_stop_damping == VR_Mw + 1
 FR_CHECK(contacts, VR_stop_contacts_rr == VR_stop_contacts_fl + 3);
 
 /* body parameters from VR_mass (VehicleParameters' order): which must be > 0, >= 0
- * (anti-roll bars) or be finite (the seat); the corner's from VR_Mw (PlantParameters'
- * without Mb) */
+ * (anti-roll bars) or be finite (the seat); the corner's from VR_Mw are PlantParameters'
+ * without Mb (FR_PLANT_SIGN + 1) */
 static const int BODY_SIGN[11] = {1, 1, 1, 1, 1, 1, 1, -1, -1, 0, 0};
-static const int CORNER_SIGN[12] = {1, 1, 0, 1, 1, 1, 0, 1, 1, 1, 0, 0};
 
 void fr_model_reset(fr_data *d) { (void)d; }
 
@@ -60,9 +57,8 @@ int fr_model_exit_init(fr_data *d, char *msg)
     fr_vehicle_params vp;
     double *b = &d->r[VR_mass], *c = &d->r[VR_Mw], x, y, half;
     int k;
-    for (k = 0; k < 11; k++)
-        if (fr_refuse_real(d, msg, VR_mass + k, BODY_SIGN[k]))
-            return 1;
+    if (fr_refuse_reals(d, msg, VR_mass, BODY_SIGN, 11))
+        return 1;
     x = d->r[VR_seat_x];
     y = d->r[VR_seat_y];
     if (!(-d->r[VR_b] <= x && x <= d->r[VR_a])) {
@@ -78,9 +74,8 @@ int fr_model_exit_init(fr_data *d, char *msg)
                  "at most the half-track %.17g m at seat_x = %.17g m", y, half, x);
         return 1;
     }
-    for (k = 0; k < 12; k++)
-        if (fr_refuse_real(d, msg, VR_Mw + k, CORNER_SIGN[k]))
-            return 1;
+    if (fr_refuse_reals(d, msg, VR_Mw, FR_PLANT_SIGN + 1, 12))
+        return 1;
     if (!(d->i[VR_bump_pattern] >= 0 && d->i[VR_bump_pattern] < FR_VEHICLE_N_BUMP_PATTERNS)) {
         snprintf(msg, FR_MESSAGE, "bump_pattern = %d must be one of 0 (axle), 1 (left), "
                  "2 (right), 3 (diagonal)", d->i[VR_bump_pattern]);
@@ -106,19 +101,8 @@ int fr_model_exit_init(fr_data *d, char *msg)
     vp.seat_y = b[8];
     vp.anti_roll_front = b[9];
     vp.anti_roll_rear = b[10];
-    vp.corner.Mb = 290.0; /* unused: each corner's sprung load is its share of the body */
-    vp.corner.Mw = c[0];
-    vp.corner.Ka = c[1];
-    vp.corner.Ca = c[2];
-    vp.corner.Kt = c[3];
-    vp.corner.z1_max = c[4];
-    vp.corner.alpha = c[5];
-    vp.corner.beta = c[6];
-    vp.corner.gamma = c[7];
-    vp.corner.Ps = c[8];
-    vp.corner.A_p = c[9];
-    vp.corner.stop_stiffness = c[10];
-    vp.corner.stop_damping = c[11];
+    /* Mb unused: each corner's sprung load is its share of the body */
+    fr_plant_params_read(&vp.corner, 290.0, c);
     fr_vehicle_constants_init(&d->s.vc, &vp, d->i[VR_passive] != 0,
                               d->i[VR_tire_lift_off] != 0);
     fr_vehicle_corner_bumps(d->r[VR_bump_amplitude], d->i[VR_bump_pattern], d->r[VR_speed],
