@@ -51,7 +51,7 @@ from fuzzyride.cosim.scenarios import (
 )
 from fuzzyride.cosim.stepping import describe_step
 from fuzzyride.cosim.tracks import road_for
-from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle
+from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle, body_changes
 from fuzzyride.files import atomic_write
 from fuzzyride.fmus.build import FMUPaths, ensure_fmus
 from fuzzyride.fmus.interface import GAIN_UNITS
@@ -285,10 +285,9 @@ def _flags(rep: _Run, vehicle: Vehicle, rear: Design | None) -> str:
     """The command-line flags of ``vehicle`` (the car's, its body's changes, the rear)."""
     if not vehicle.is_car:
         return ""
-    nominal = VehicleParameters().as_dict()
     return " --vehicle full" + "".join(
-        f" --vehicle-param {k}={x:g}" for k, x in vehicle.body.as_dict().items()
-        if x != nominal[k]) + (f" --rear-design {rep.rear_ref}" if rear is not None else "")
+        f" --vehicle-param {k}={x:g}" for k, x in body_changes(vehicle.body).items()) + (
+        f" --rear-design {rep.rear_ref}" if rear is not None else "")
 
 
 def _bumps(rep: _Run, vehicle: Vehicle, rear, data: dict, amplitudes: str) -> list[str]:
@@ -412,12 +411,10 @@ def _ride_cells(m, vehicle: Vehicle, d, rear) -> list[str]:
         return [m.design, _fmt(m.aw_body_acc), _fmt(m.rms_tire_load_ratio),
                 _fmt(100 * m.lift_off_fraction, 3), _fmt(100 * m.max_travel),
                 str(m.stop_contacts)]
-    tire = max(CORNERS, key=lambda k: m.corners[k]["rms_tire_load_ratio"])
-    travel = max(CORNERS, key=lambda k: m.corners[k]["max_travel"])
+    tire, ratio = m.worst("rms_tire_load_ratio")
+    travel, z1 = m.worst("max_travel")
     return [m.design if d is None else _on(d, rear), _fmt(m.aw_seat), _fmt(m.av_total),
-            f"{_fmt(m.corners[tire]['rms_tire_load_ratio'])} ({tire})",
-            f"{_fmt(100 * m.corners[travel]['max_travel'])} ({travel})",
-            str(m.stop_contacts)]
+            f"{_fmt(ratio)} ({tire})", f"{_fmt(100 * z1)} ({travel})", str(m.stop_contacts)]
 
 
 def _payload(rep: _Run, vehicle: Vehicle, data: dict, amplitudes: str) -> list[str]:
@@ -434,9 +431,7 @@ def _payload(rep: _Run, vehicle: Vehicle, data: dict, amplitudes: str) -> list[s
     if car:
         name = "mass"
         values = [vehicle.body.mass * mb / PlantParameters().Mb for mb in rep.payloads]
-        nominal = VehicleParameters().as_dict()
-        extra = dict(vehicle="full", speed=vehicle.speed, body={
-            k: x for k, x in vehicle.body.as_dict().items() if x != nominal[k]})
+        extra = dict(vehicle="full", speed=vehicle.speed, body=body_changes(vehicle.body))
     else:
         name, values, extra = "Mb", list(rep.payloads), {}
     settings = RobustSettings(design=rep.ref, vary={name: (min(values), max(values))},

@@ -6,6 +6,7 @@ import argparse
 import json
 
 from .options import (
+    VEHICLES,
     CLIError,
     add_fmu_kind,
     add_link_python,
@@ -73,8 +74,7 @@ def cmd_refs(args) -> int:
             raise CLIError(f"{flag} has no meaning for refs: the references run the FMUs "
                            "with every start value at its default (--vehicle full: the "
                            "nominal car)")
-    vehicle = vehicle_of(args) is not None
-    for path in generate_refs(args.out, fmus=built_fmus(args), vehicle=vehicle):
+    for path in generate_refs(args.out, fmus=built_fmus(args), vehicle=args.vehicle == "full"):
         print(path)
     return 0
 
@@ -89,14 +89,12 @@ def add_commands(sub) -> None:
     p.add_argument("--fmu-dir", type=output_dir, default=None,
                    help="folder of the library's FMUs, built there when missing or stale")
     add_fmu_kind(p)
-    add_vehicle_options(p)  # --vehicle full: also VehiclePlant/
-    for action in p._actions:  # the car's settings: refused (cmd_refs), not offered
-        if set(action.option_strings) & set(REFS_REFUSED):
-            action.help = argparse.SUPPRESS
-        elif "--vehicle" in action.option_strings:
-            action.help = ("quarter: the quarter car's two FMUs (default); full: also the "
-                           "vehicle plant's reference (VehiclePlant/: valve pulses on two "
-                           "corners, a dip on the left track)")
+    p.add_argument("--vehicle", choices=VEHICLES, default="quarter",
+                   help="quarter: the quarter car's two FMUs (default); full: also the "
+                   "vehicle plant's reference (VehiclePlant/: valve pulses on two corners, a "
+                   "dip on the left track)")
+    for flag in REFS_REFUSED:  # the car's settings: refused in one line (cmd_refs)
+        p.add_argument(flag, default=None, help=argparse.SUPPRESS)
     p.set_defaults(execute=cmd_refs)
 
     p = sub.add_parser("export", help="controller FMU with a design's start values, plus the "

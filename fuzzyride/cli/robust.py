@@ -52,11 +52,10 @@ def cmd_robust(args) -> int:
         raise CLIError("--bump-pattern is for the car: add --vehicle full")
     car_settings = {}
     if car:
-        from fuzzyride.fmus.vehicle import VehicleParameters
+        from fuzzyride.cosim.vehicles import body_changes
 
-        nominal = VehicleParameters().as_dict()
         car_settings = dict(vehicle="full", pattern=args.bump_pattern or "axle",
-                            body={k: v for k, v in body.as_dict().items() if v != nominal[k]})
+                            body=body_changes(body))
     base = study_vehicle(car_settings.get("vehicle", "quarter"), car_settings.get("body"),
                          args.speed)
     vary = {}

@@ -25,9 +25,8 @@ from .master import DEFAULT_STEP
 from .runner import BumpRunner
 from .vehicles import Vehicle
 
-#: The worst-corner keys of a bump row: the row's key, the corner metric's.
-BUMP_WORST = (("peak_body_acc", "peak_body_acc"), ("peak_travel", "peak_travel"),
-              ("peak_force", "peak_force"))
+#: The worst-corner keys of a bump row (the corners' BumpResult fields).
+BUMP_WORST = ("peak_body_acc", "peak_travel", "peak_force")
 #: The worst-corner keys of a ride row (CarRideMetrics.corners' keys).
 RIDE_WORST = ("rms_tire_load_ratio", "max_travel")
 
@@ -44,8 +43,8 @@ def bump_row(result: BumpResult, passive: BumpResult, design: str,
     row: dict = {"design": design, "rear_design": rear_design,
                  "amplitude": result.amplitude, "pattern": result.pattern,
                  "speed": result.speed}
-    for key, metric in BUMP_WORST:
-        corner, value = _worst({k: getattr(r, metric) for k, r in result.corners.items()})
+    for key in BUMP_WORST:
+        corner, value = _worst({k: getattr(r, key) for k, r in result.corners.items()})
         row[key], row[f"{key}_corner"] = value, corner
     row.update({f"peak_{name}": result.body[name]
                 for name in ("seat_acc", "heave_acc", "pitch_acc", "roll_acc")})
@@ -73,11 +72,12 @@ def bump_rows(designs, amplitudes, vehicle: Vehicle, pattern: str | None = None,
     total = len(amplitudes) * (1 + len(controlled))
     done = 0
     rows = []
+    opts["start_at_bump"] = False  # from t = 0, as simulate
     with BumpRunner(None, **opts) as open_loop:
         runners = {id(d): BumpRunner(d, rear_design=rear_design, **opts) for d in controlled}
         try:
             for a in amplitudes:
-                passive = _run(open_loop, a, pattern)
+                passive = open_loop.run(a, pattern)
                 done += 1
                 if progress is not None:
                     progress(done, total)
@@ -86,7 +86,7 @@ def bump_rows(designs, amplitudes, vehicle: Vehicle, pattern: str | None = None,
                         rows.append(bump_row(passive, passive, "passive", "passive"))
                         continue
                     runner = runners[id(d)]
-                    rows.append(bump_row(_run(runner, a, pattern), passive, d.name,
+                    rows.append(bump_row(runner.run(a, pattern), passive, d.name,
                                          runner.rear_design.name))
                     done += 1
                     if progress is not None:
@@ -95,11 +95,6 @@ def bump_rows(designs, amplitudes, vehicle: Vehicle, pattern: str | None = None,
             for runner in runners.values():
                 runner.close()
     return rows
-
-
-def _run(runner: BumpRunner, amplitude: float, pattern: str | None) -> BumpResult:
-    trace = runner.trace(amplitude, pattern, record_controller=("F_cmd",))
-    return runner.metrics(trace, amplitude, pattern)
 
 
 def ride_row(metrics) -> dict:
@@ -112,7 +107,6 @@ def ride_row(metrics) -> dict:
     for key in ("aw_seat", "aw_pitch", "aw_roll", "av_total", "vdv_seat"):
         row[key] = getattr(metrics, key)
     for key in RIDE_WORST:
-        corner, value = _worst({k: c[key] for k, c in metrics.corners.items()})
-        row[key], row[f"{key}_corner"] = value, corner
+        row[f"{key}_corner"], row[key] = metrics.worst(key)
     row["stop_contacts"] = metrics.stop_contacts
     return row

@@ -236,11 +236,11 @@ def ride(design, road, *, vehicle: Vehicle | None = None, rear_design=None, fmus
         vehicle = dataclasses.replace(vehicle, speed=road.speed)
     if rear is not None and (design is None or not vehicle.is_car):
         raise ValueError("a rear design is the car's, beside a design on its front axle")
-    values = _ride_values(vehicle, design, plant)
+    values = dict(vehicle.plant_values(passive=design is None), **(plant or {}))
     meter = ride_meter(vehicle, step, road.measure_from, spectra)
     columns = ride_csv_columns(vehicle)
-    units = {c: unit_of(c) for c in columns} if vehicle.is_car else UNITS
-    sink = meter if csv is None else _Tee(meter, csv, step, csv_interval, columns, units)
+    sink = meter if csv is None else _Tee(meter, csv, step, csv_interval, columns,
+                                          {c: unit_of(c) for c in columns})
     own = loop is None
     if own:
         fmus = fmus or ensure_fmus()
@@ -266,13 +266,6 @@ def ride(design, road, *, vehicle: Vehicle | None = None, rear_design=None, fmus
         out.plant = {k: v for k, v in values.items() if k != "passive"}
     out.wall_seconds = wall
     return out
-
-
-def _ride_values(vehicle: Vehicle, design, plant: dict | None) -> dict:
-    """The plant's start values of a ride: the vehicle's (the quarter car's changes from
-    the nominal corner; the car's body, corners and speed) and ``passive``, then
-    ``plant``."""
-    return dict(vehicle.plant_values(passive=design is None), **(plant or {}))
 
 
 def ride_meter(vehicle: Vehicle, step: float, measure_from: float = 0.0,
@@ -355,6 +348,12 @@ class CarRideMetrics:
     wall_seconds: float = math.nan
     #: corner -> (body acceleration PSD, dynamic tire load PSD), None without spectra
     spectra: dict = field(default_factory=dict, repr=False)
+
+    def worst(self, key: str) -> tuple[str, float]:
+        """The corner of the largest ``key`` (one of CORNER_METRICS; the first in CORNERS
+        order on a tie) and that value."""
+        corner = max(CORNERS, key=lambda k: self.corners[k][key])
+        return corner, self.corners[corner][key]
 
     def as_dict(self) -> dict:
         return {"vehicle": self.vehicle, "design": self.design,

@@ -81,9 +81,11 @@ class BumpRunner:
     def use(self, design: Design, rear_design: Design | None = None) -> None:
         """Run ``design`` (and on the car's rear axle ``rear_design``, default ``design``)
         from the next run on, on the same FMU instances (a runner made with a design: a
-        passive runner has no controllers)."""
-        self.design = design
-        self.rear_design = (rear_design or design) if self.vehicle.is_car else None
+        passive runner has no controllers); nothing to do for the designs it runs."""
+        rear = (rear_design or design) if self.vehicle.is_car else None
+        if design is self.design and rear is self.rear_design:
+            return
+        self.design, self.rear_design = design, rear
         self.controller_values = self.vehicle.controller_values(design, rear_design)
 
     def trace(self, amplitude: float, pattern: str | None = None, *, eta_signals: int = 0,
@@ -117,23 +119,13 @@ class BumpRunner:
         return car_metrics(trace, amplitude, pattern or "axle", self.speed,
                            self.plant.z1_max)
 
-    def drive(self, road, sink=None, plant: dict | None = None) -> Trace:
-        """Co-simulate over ``road`` (its road inputs at the step midpoints, no built-in
-        bump) from 0 to its end, the record streamed to ``sink``; ``plant``: more plant
-        start values (``tire_lift_off``)."""
-        values = dict(self.plant_values, **(plant or {}))
-        return self.loop.run(values, self.controller_values, stop_time=road.duration,
-                             step=self.step, road=road, sink=sink, record_controller=False)
-
     def coarse(self, result: BumpResult) -> bool:
         """Whether ``result`` (a run of this runner) is not step-converged: its force
         command moved by more than COARSE_FCMD_JUMP * F1 in one step (on the car: at a
         corner)."""
         if self.design is None or self.step_controlled:
             return False
-        results = (result.corners.values() if self.vehicle.is_car else (result,))
-        return any(r.max_fcmd_step > COARSE_FCMD_JUMP * self.design.inner.F1
-                   for r in results)
+        return result.max_fcmd_step > COARSE_FCMD_JUMP * self.design.inner.F1  # of any corner
 
     def close(self) -> None:
         self.loop.close()

@@ -388,15 +388,13 @@ def sweep(
                            "interrupted": True, "curve": done}) from None
     finally:
         runner.close()
+    ratios = [_x_of(c, o, vehicle) for c, o in zip(closed, opened, strict=True)]
     if vehicle.is_car:
-        X_corners = {k: np.array([_x_of(c, o, vehicle)[k] for c, o in zip(closed, opened,
-                                                                           strict=True)])
-                     for k in vehicle.corners}
+        X_corners = {k: np.array([x[k] for x in ratios]) for k in vehicle.corners}
         X = np.fmax.reduce(np.array(list(X_corners.values())), axis=0)
     else:
         X_corners = {}
-        X = np.array([c.peak_body_acc / o.peak_body_acc for c, o in zip(closed, opened,
-                                                                          strict=True)])
+        X = np.array(ratios)
     X_0_5 = _small_max(grid, X)
     too_coarse = [c for c in closed if runner.coarse(c)]
     coarse = tuple(float(c.amplitude) for c in too_coarse)

@@ -22,7 +22,7 @@ from fuzzyride.fmus.vehicle import (
 )
 
 from .master import EarlyStop
-from .plants import plant_value, plant_variant, setting_value
+from .plants import plant_changes, plant_value, plant_variant, setting_value
 from .wiring import QUARTER_CAR, VEHICLE, Wiring
 
 #: The car's default forward speed [m/s] on a bump: 20 m/s = 72 km/h, the rear wheels
@@ -36,6 +36,13 @@ def vehicle_values(vehicle: VehicleParameters, plant: PlantParameters) -> dict:
     values = vehicle.as_dict()
     values.update({k: v for k, v in plant.as_dict().items() if k != "Mb"})
     return values
+
+
+def body_changes(body: VehicleParameters) -> dict[str, float]:
+    """The body parameters of ``body`` that differ from the default car's, by name (the
+    body's counterpart of plants.plant_changes)."""
+    nominal = VehicleParameters().as_dict()
+    return {k: v for k, v in body.as_dict().items() if v != nominal[k]}
 
 
 def check_vehicle(vehicle: VehicleParameters) -> VehicleParameters:
@@ -109,11 +116,7 @@ class Vehicle:
             values = vehicle_values(self.body, self.corner)
             values.update(passive=passive, speed=self.speed)
             return values
-        defaults = PlantParameters()
-        values = {k: v for k, v in self.corner.as_dict().items()
-                  if v != getattr(defaults, k)}
-        values["passive"] = passive
-        return values
+        return dict(plant_changes(self.corner), passive=passive)
 
     def bump_values(self, pattern: str | None) -> dict:
         """The start values of the bump ``pattern`` (the car's; None: axle), {} for the

@@ -7,7 +7,8 @@ front wheels meet the paper's bump, the rear ones a wheelbase later) at the car'
 a ride scenario ``ride:CLASS,SPEED,LENGTH,SEED`` the one ride on two correlated ISO 8608
 tracks (cosim/tracks.py); both are scored as the quarter car's (scores.py: the worst
 corner's, so the paper's J judges the worst corner). Plant variants change the body
-(mass, Ixx, Iyy, a, b, ...) and every corner (:func:`car_on`).
+(mass, Ixx, Iyy, a, b, ...) and every corner (``TuningSettings.vehicle``:
+``Vehicle.with_changes``).
 
 One design runs on all four corners or, ``per_axle``, the front design on the front axle
 and the rear design on the rear axle (the genes: space.AxleSpace).
@@ -15,12 +16,10 @@ and the rear design on the rear axle (the genes: space.AxleSpace).
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 from fuzzyride.checks import check_positive
-from fuzzyride.cosim.vehicles import DEFAULT_SPEED, Vehicle, check_pattern, check_vehicle
-from fuzzyride.fmus.parameters import PlantParameters
+from fuzzyride.cosim.vehicles import DEFAULT_SPEED, check_pattern, check_vehicle
 from fuzzyride.fmus.vehicle import VehicleParameters
 
 #: The bump pattern of the car's tuning: both front wheels, then both rear ones.
@@ -57,11 +56,3 @@ class CarTuning:
                 "pattern": self.pattern, "per_axle": self.per_axle}
 
 
-def car_on(car: CarTuning, plant: PlantParameters, variant=()
-           ) -> tuple[CarTuning, PlantParameters]:
-    """The car and its corner on a plant ``variant`` (name-value pairs: the body's mass,
-    Ixx, ... and the corners' parameters but Mb); ValueError (one line) for a bad one."""
-    if not variant:
-        return car, plant
-    v = Vehicle.car(car.vehicle, plant, car.speed).with_changes(dict(variant))
-    return dataclasses.replace(car, vehicle=v.body), v.corner

@@ -40,7 +40,7 @@ from fuzzyride.fmus.vehicle import CORNERS, VEHICLE_UNITS
 from fuzzyride.synthesis.design import Design
 from fuzzyride.synthesis.disturbance import Formulation
 
-from .car import CarTuning, car_on
+from .car import CarTuning
 from .executors import ShipsFMUs
 from .family import base_formulation, check_family
 from .fitness import Fitness, PaperFitness
@@ -126,7 +126,7 @@ class TuningSettings:
             raise ValueError("the car's corner (car.vehicle.corner) must be the settings' "
                              "plant")
         for v in variants:  # ValueError (one line) for Mb or a body the car refuses
-            car_on(self.car, self.plant, v)
+            self.vehicle(v)
 
     @property
     def formulation(self) -> Formulation:
@@ -173,10 +173,9 @@ class TuningSettings:
         """The vehicle of a plant ``variant`` (name-value pairs): the quarter car of the
         settings' plant with its changes, or the car (its body and corners changed) at the
         car's speed (``speed``: another, a ride's)."""
-        if self.car is None:
-            return Vehicle.quarter(self.plant.replace(**dict(variant)))
-        car, plant = car_on(self.car, self.plant, variant)
-        return Vehicle.car(car.vehicle, plant, speed or car.speed)
+        base = (Vehicle.quarter(self.plant) if self.car is None else
+                Vehicle.car(self.car.vehicle, self.plant, speed or self.car.speed))
+        return base.with_changes(dict(variant)) if variant else base
 
     def designs(self, x: Sequence[float], gains=None) -> tuple[Design, ...]:
         """The candidate designs of x (no gains unless given: the rules' gains, the front
@@ -370,8 +369,7 @@ class CandidateEvaluator:
                     front, vehicle=s.vehicle(scenario.variant), rear_design=rear,
                     fmus=self.fmus, step=s.step, stop_time=s.stop_time,
                     early_stop=s.early_stop)
-        elif runner.design is not front or runner.rear_design is not _rear_of(runner, front,
-                                                                             rear):
+        else:
             runner.use(front, rear)  # the same FMU instances, the candidate's values
         return runner
 
@@ -463,12 +461,6 @@ class CandidateEvaluator:
 
 _evaluators: dict[tuple[TuningSettings, FMUPaths], CandidateEvaluator] = {}
 _evaluators_lock = threading.Lock()
-
-
-def _rear_of(runner: BumpRunner, front: Design, rear: Design | None) -> Design | None:
-    """The rear axle's design a runner runs for ``front`` and ``rear`` (the car's: rear,
-    default front; the quarter car has none)."""
-    return (rear or front) if runner.vehicle.is_car else None
 
 
 def process_evaluator(settings: TuningSettings, fmus: FMUPaths) -> CandidateEvaluator:

@@ -198,9 +198,8 @@ def _ride(settings: RobustSettings, vehicle: Vehicle, design, fmus: FMUPaths) ->
     if not vehicle.is_car:
         metrics = m.as_dict()
         return {f"ride_{k}": metrics[k] for k in METRICS}
-    c = m.corners
     return {"ride_aw_seat": m.aw_seat, "ride_av_total": m.av_total,
-            **{f"ride_{key}": max(c[k][key] for k in c)
+            **{f"ride_{key}": m.worst(key)[1]
                for key in ("rms_tire_load_ratio", "lift_off_fraction", "max_travel")}}
 
 

@@ -60,18 +60,16 @@ class BumpScore:
         """The score of a run against the passive vehicle's peak |x_b''| [m/s^2]: the
         quarter car's one number, the car's one per corner (CORNERS order). The worst
         corner is the one of largest X (the first in CORNERS order of equal ones)."""
+        common = dict(peak_travel=result.peak_travel, peak_force=result.peak_force,
+                      limit_hit=result.limit_hit)  # the largest of any corner (BumpResult)
         if not result.corners:
             return cls(X=result.peak_body_acc / open_loop,
-                       peak_body_acc=result.peak_body_acc, peak_travel=result.peak_travel,
-                       peak_force=result.peak_force, limit_hit=result.limit_hit)
+                       peak_body_acc=result.peak_body_acc, **common)
         X = {k: result.corners[k].peak_body_acc / p
              for k, p in zip(CORNERS, open_loop, strict=True)}
         worst = max(CORNERS, key=lambda k: X[k])
-        corners = result.corners.values()
-        return cls(X=X[worst], peak_body_acc=result.corners[worst].peak_body_acc,
-                   peak_travel=max(r.peak_travel for r in corners),
-                   peak_force=max(r.peak_force for r in corners),
-                   limit_hit=result.limit_hit, worst_corner=worst, X_corners=X,
+        return cls(X=X[worst], peak_body_acc=result.corners[worst].peak_body_acc, **common,
+                   worst_corner=worst, X_corners=X,
                    peak_travel_corners={k: r.peak_travel for k, r in result.corners.items()},
                    **{f"peak_{name}": result.body[name] for name in BODY_PEAKS})
 
@@ -102,12 +100,10 @@ class RideScore:
             return cls(aw_body_acc=m.aw_body_acc, rms_tire_load_ratio=m.rms_tire_load_ratio,
                        lift_off_fraction=m.lift_off_fraction, max_travel=m.max_travel,
                        stop_contacts=int(m.stop_contacts))
-        c = m.corners
-        worst = max(CORNERS, key=lambda k: c[k]["rms_tire_load_ratio"])
-        return cls(aw_body_acc=max(c[k]["aw_body_acc"] for k in CORNERS),
-                   rms_tire_load_ratio=c[worst]["rms_tire_load_ratio"],
-                   lift_off_fraction=max(c[k]["lift_off_fraction"] for k in CORNERS),
-                   max_travel=max(c[k]["max_travel"] for k in CORNERS),
+        worst, tire = m.worst("rms_tire_load_ratio")
+        return cls(aw_body_acc=m.worst("aw_body_acc")[1], rms_tire_load_ratio=tire,
+                   lift_off_fraction=m.worst("lift_off_fraction")[1],
+                   max_travel=m.worst("max_travel")[1],
                    stop_contacts=int(m.stop_contacts), aw_seat=m.aw_seat,
                    av_total=m.av_total, aw_pitch=m.aw_pitch, aw_roll=m.aw_roll,
                    tire_load_corner=worst)

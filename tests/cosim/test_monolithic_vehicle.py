@@ -134,7 +134,7 @@ def _ride_against_reference(fmus, name, length, lead_in, peak_rel, rms_rel):
     midpoints) against the monolithic reference on the same road (linear between its
     samples): every corner's peak and RMS of body acceleration, travel, force and tire
     load, the seat's, over the measured part."""
-    from fuzzyride.cosim.runner import BumpRunner
+    from fuzzyride.cosim.master import ClosedLoop
     from fuzzyride.cosim.tracks import car_road_from_spec
     from fuzzyride.cosim.vehicles import Vehicle
     from fuzzyride.synthesis.design import resolve_design
@@ -146,8 +146,11 @@ def _ride_against_reference(fmus, name, length, lead_in, peak_rel, rms_rel):
     no_bump = ((0.0, 0.5, 0.25),) * 4
     ref = simulate_vehicle_monolithic(design, no_bump, vehicle=vp, road=road,
                                       stop_time=road.duration, sample_step=5e-5, rtol=1e-8)
-    with BumpRunner(design, vehicle=Vehicle.car(speed=SPEED), fmus=fmus, step=5e-5) as runner:
-        got = runner.drive(road)
+    car = Vehicle.car(speed=SPEED)
+    with ClosedLoop(car.plant_fmu(fmus), fmus.controller if design else None,
+                    wiring=car.wiring) as loop:
+        got = loop.run(car.plant_values(passive=design is None), car.controller_values(design),
+                       stop_time=road.duration, step=5e-5, road=road, record_controller=False)
     np.testing.assert_allclose(got["time"], ref.time, atol=1e-9)
     m = ref.time >= road.measure_from
 
